@@ -1,0 +1,1 @@
+"""Analysis of results: equilibria, regret curves and reports, on tidy pandas frames."""

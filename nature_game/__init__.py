@@ -1,0 +1,76 @@
+"""nature-game: learning hierarchically structured strategies in a game against nature.
+
+A framework for reproducing and extending Rosman & Ramamoorthy, "A
+Game-Theoretic Procedure for Learning Hierarchically Structured Strategies"
+(ICRA 2010): a driver learns primitive policies from an expert and composes
+them, region by region, in a game against nature, which generates cars and
+changes the terrain.
+
+The public names:
+
+* roads: :class:`Road` (the text format of SPEC section 1); built-in roads
+  are in the :mod:`scenarios` package;
+* the game: :class:`Rules`, the batched rules engine :class:`Engine`, and the
+  PettingZoo environment :func:`env`, :class:`raw_env`, :func:`parallel_env`
+  (registered as ``"nature_game/multilane-v0"``), plus the Gymnasium view
+  :class:`DriverEnv`;
+* policies: :class:`Policy`, nature's built-in strategies
+  (:func:`nature_policy`, :mod:`nature_game.nature`), :class:`RandomDriver`,
+  and :func:`rollout`.
+"""
+
+from __future__ import annotations
+
+from pettingzoo import aec_registry, register
+
+from nature_game import multilane_v0
+from nature_game.engine import Engine, Step
+from nature_game.errors import (
+    IllegalActionError,
+    NatureGameError,
+    ParameterError,
+    RoadFormatError,
+    UnknownNameError,
+)
+from nature_game.gym_env import DriverEnv
+from nature_game.multilane import env, parallel_env, raw_env
+from nature_game.nature import Nature, nature_policy
+from nature_game.policy import DRIVER, NATURE, Policy, RandomDriver
+from nature_game.road import Road
+from nature_game.rollout import driver_policy, rollout
+from nature_game.rules import Rules
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DRIVER",
+    "NATURE",
+    "DriverEnv",
+    "Engine",
+    "IllegalActionError",
+    "Nature",
+    "NatureGameError",
+    "ParameterError",
+    "Policy",
+    "RandomDriver",
+    "Road",
+    "RoadFormatError",
+    "Rules",
+    "Step",
+    "UnknownNameError",
+    "__version__",
+    "driver_policy",
+    "env",
+    "multilane_v0",
+    "nature_policy",
+    "parallel_env",
+    "raw_env",
+    "rollout",
+]
+
+#: The environment's id in PettingZoo's registry.
+ENV_ID = "nature_game/multilane-v0"
+
+if ENV_ID not in aec_registry:  # registering our own built-in is the only import-time effect
+    register("aec", ENV_ID, entry_point="nature_game.multilane:env")
+    register("parallel", ENV_ID, entry_point="nature_game.multilane:parallel_env")

@@ -1,0 +1,441 @@
+"""The rules engine: ``B`` independent driving games stepped at once (SPEC section 2).
+
+This module is the only place where the rules of a time step are written.
+The PettingZoo environment (:mod:`nature_game.multilane`) is this engine with
+``B = 1``, and rollouts, the Gymnasium view and every later stage run on it,
+so no two parts of the project can disagree about the game.
+
+State, per game ``b``: the driver's row ``row[b]`` and lane ``lane[b]``, and
+for every lane the distance ``distance[b, l]`` in ``1..H`` to the one car in
+that lane, or ``H + 1`` for none. One step, given nature's action (a set of
+lanes, see :class:`~nature_game.rules.Rules`) and the driver's action
+(``0`` left, ``1`` stay, ``2`` right):
+
+1. the driver moves to lane ``l' = clip(l + a - 1, 0, W - 1)`` and to row
+   ``r' = (r + 1) mod L``; if ``r'`` starts a region and nature controls the
+   terrain, that region becomes the road as given with nature's terrain
+   choice applied;
+2. every car's distance drops by one; a car that reaches 0 in lane ``l'`` is
+   a *collision*; every car at distance 0 is removed;
+3. nature's new cars appear at distance ``H`` in the lanes it chose (its
+   action mask only allows lanes that held no car);
+4. the driver's reward is ``paved_reward`` or ``unpaved_reward`` for the cell
+   ``(r', l')`` it moved into, plus ``collision_reward`` on a collision;
+   nature's reward is minus the driver's (the game is zero-sum).
+
+The engine's only randomness is the start lane drawn at :meth:`Engine.reset`;
+everything else follows from the actions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nature_game.errors import IllegalActionError, ParameterError
+from nature_game.road import PAVED_THRESHOLD
+from nature_game.rules import Rules
+from nature_game.terrain import AS_GIVEN
+
+__all__ = ["Engine", "Step"]
+
+_LEFT, _STAY, _RIGHT = 0, 1, 2
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """What one step of ``B`` games produced; every array has ``B`` rows.
+
+    Attributes:
+        row: the driver's new row, int ``(B,)``.
+        lane: the driver's new lane, int ``(B,)``.
+        reward: the driver's reward, float ``(B,)``.
+        deviation: whether the driver moved into an unpaved cell, bool ``(B,)``.
+        collision: whether a car reached the driver, bool ``(B,)``.
+        spawned: the lanes that received a car, bool ``(B, W)``.
+        truncated: whether the episode reached ``max_steps`` with this step.
+    """
+
+    row: np.ndarray
+    lane: np.ndarray
+    reward: np.ndarray
+    deviation: np.ndarray
+    collision: np.ndarray
+    spawned: np.ndarray
+    truncated: bool
+
+    @property
+    def nature_reward(self) -> np.ndarray:
+        """Nature's reward, minus the driver's (the game is zero-sum)."""
+        return -self.reward
+
+    def driver_info(self, game: int = 0) -> dict[str, int]:
+        """The driver's ``info`` for one game (SPEC section 7): row, lane, deviation, collision."""
+        return {
+            "row": int(self.row[game]),
+            "lane": int(self.lane[game]),
+            "deviation": int(self.deviation[game]),
+            "collision": int(self.collision[game]),
+        }
+
+    def spawned_lanes(self, game: int = 0) -> tuple[int, ...]:
+        """The lanes that received a car in one game, in order."""
+        return tuple(int(lane) for lane in np.flatnonzero(self.spawned[game]))
+
+
+class Engine:
+    """``batch_size`` games under the same rules, stepped in lockstep.
+
+    Args:
+        rules: the game's parameters.
+        batch_size: ``B``, how many independent games to play at once.
+        max_steps: truncate every game after this many steps (``None``: never).
+
+    Example:
+        >>> from nature_game import Road, Rules
+        >>> engine = Engine(Rules(Road.from_text("#####\\n" * 5)), batch_size=3)
+        >>> engine.reset(seed=0, lane=2)
+        >>> step = engine.step(nature=[1, 0, 0], driver=[1, 0, 2])
+        >>> step.lane.tolist(), step.spawned[0].tolist()
+        ([2, 1, 3], [True, False, False, False, False])
+    """
+
+    def __init__(self, rules: Rules, batch_size: int = 1, *, max_steps: int | None = None) -> None:
+        if isinstance(batch_size, bool) or not isinstance(batch_size, int | np.integer) or batch_size < 1:
+            raise ParameterError(f"batch_size must be a positive integer, not {batch_size!r}")
+        if max_steps is not None and (
+            isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer) or max_steps < 1
+        ):
+            raise ParameterError(f"max_steps must be a positive integer or None, not {max_steps!r}")
+        self.rules = rules
+        self.batch_size = int(batch_size)
+        self.max_steps = None if max_steps is None else int(max_steps)
+        road = rules.road
+        self._lanes = road.lanes
+        self._length = road.length
+        self._region_length = road.region_length
+        self._horizon = rules.horizon
+        self._no_car = rules.no_car
+        self._set_lanes = rules.set_lanes()
+        self._set_bits = self._set_lanes @ (1 << np.arange(self._lanes, dtype=np.int64))
+        self._lane_bits = 1 << np.arange(self._lanes, dtype=np.int64)
+        self._paved_flat = road.paved.ravel()
+        self._games = np.arange(self.batch_size)
+        self._terrain_table = (
+            rules.terrain.table(road) if rules.terrain is not None else None
+        )
+        self._np_random: np.random.Generator | None = None
+        self._row = np.zeros(self.batch_size, dtype=np.int64)
+        self._lane = np.zeros(self.batch_size, dtype=np.int64)
+        self._distance = np.full((self.batch_size, self._lanes), self._no_car, dtype=np.int64)
+        self._navigability: np.ndarray | None = None
+        self.steps = 0
+        self._started = False
+
+    # -- episode -------------------------------------------------------------
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The generator for start lanes; seeded by :meth:`reset`, else from the OS."""
+        if self._np_random is None:
+            self._np_random = np.random.default_rng()
+        return self._np_random
+
+    def reset(
+        self,
+        seed: int | np.random.SeedSequence | None = None,
+        *,
+        row: int | np.ndarray = 0,
+        lane: int | np.ndarray | None = None,
+    ) -> None:
+        """Start every game afresh: no cars, the driver at ``row`` in ``lane``.
+
+        Args:
+            seed: re-seed the start-lane generator (else it continues).
+            row: the start row (or one per game).
+            lane: the start lane (or one per game); drawn uniformly from the
+                ``W`` lanes when ``None``, as SPEC section 2 says.
+        """
+        if seed is not None:
+            self._np_random = np.random.default_rng(seed)
+        if lane is None:
+            lane = self.np_random.integers(0, self._lanes, size=self.batch_size)
+        self._row = self._per_game("row", row, self._length)
+        self._lane = self._per_game("lane", lane, self._lanes)
+        self._distance = np.full((self.batch_size, self._lanes), self._no_car, dtype=np.int64)
+        if self._terrain_table is not None:
+            self._navigability = np.repeat(
+                self.rules.road.navigability[None], self.batch_size, axis=0
+            )
+        self.steps = 0
+        self._started = True
+
+    def set_state(
+        self,
+        *,
+        row: int | np.ndarray,
+        lane: int | np.ndarray,
+        distance: np.ndarray,
+    ) -> None:
+        """Put every game in a given state (for scripted episodes and exact models).
+
+        Args:
+            row: the driver's row, one value or one per game.
+            lane: the driver's lane, one value or one per game.
+            distance: int ``(W,)`` or ``(B, W)``: the car distance per lane,
+                ``1..H``, or ``H + 1`` for no car.
+        """
+        dist = np.array(distance, dtype=np.int64)
+        if dist.ndim == 1:
+            dist = np.repeat(dist[None], self.batch_size, axis=0)
+        if dist.shape != (self.batch_size, self._lanes):
+            raise ParameterError(
+                f"distance must have shape ({self._lanes},) or ({self.batch_size}, {self._lanes}), "
+                f"not {dist.shape}"
+            )
+        if dist.min() < 1 or dist.max() > self._no_car:
+            raise ParameterError(f"car distances must be in 1..{self._horizon}, or {self._no_car} for no car")
+        if not self._started:
+            self.reset(row=row, lane=lane)
+        self._row = self._per_game("row", row, self._length)
+        self._lane = self._per_game("lane", lane, self._lanes)
+        self._distance = dist
+
+    def _per_game(self, name: str, value: int | np.ndarray, bound: int) -> np.ndarray:
+        arr = np.array(value)
+        if arr.dtype.kind not in "iu" or arr.ndim > 1:
+            raise ParameterError(f"{name} must be an integer or a 1-D integer array, not {value!r}")
+        arr = np.broadcast_to(arr.astype(np.int64), (self.batch_size,)).copy()
+        if arr.min() < 0 or arr.max() >= bound:
+            raise ParameterError(f"{name} must be in 0..{bound - 1}, got {value!r}")
+        return arr
+
+    # -- what the agents see ---------------------------------------------------
+
+    @property
+    def row(self) -> np.ndarray:
+        """The driver's row in each game (a copy), int ``(B,)``."""
+        return self._row.copy()
+
+    @property
+    def lane(self) -> np.ndarray:
+        """The driver's lane in each game (a copy), int ``(B,)``."""
+        return self._lane.copy()
+
+    @property
+    def distance(self) -> np.ndarray:
+        """The car distance per lane (a copy), int ``(B, W)``; ``H + 1`` means none."""
+        return self._distance.copy()
+
+    @property
+    def navigability(self) -> np.ndarray:
+        """Each game's current terrain, float ``(B, L, W)`` (a copy).
+
+        It is the road as given unless nature controls the terrain.
+        """
+        if self._navigability is None:
+            return np.repeat(self.rules.road.navigability[None], self.batch_size, axis=0)
+        return self._navigability.copy()
+
+    def nature_observation(self) -> np.ndarray:
+        """Nature's view of the whole state, int ``(B, 2 + W)``: row, lane, distance per lane."""
+        obs = np.empty((self.batch_size, 2 + self._lanes), dtype=np.int64)
+        obs[:, 0] = self._row
+        obs[:, 1] = self._lane
+        obs[:, 2:] = self._distance
+        return obs
+
+    def driver_observation(self) -> np.ndarray:
+        """The driver's view, int ``(B, 2 + W)``: lane, row within the region, distance per lane."""
+        obs = np.empty((self.batch_size, 2 + self._lanes), dtype=np.int64)
+        obs[:, 0] = self._lane
+        obs[:, 1] = self._row % self._region_length
+        obs[:, 2:] = self._distance
+        return obs
+
+    def nature_view(self) -> dict[str, object]:
+        """Nature's observation of every game, in the environment's format, batched.
+
+        Returns:
+            ``{"observation": int (B, 2 + W), "action_mask": int8 (B, n_lane_sets)}``;
+            with terrain control, ``action_mask`` is the pair
+            ``(spawn mask (B, n_lane_sets), terrain mask (B, n_terrain))``.
+        """
+        mask: object = self.nature_mask().view(np.int8)
+        if self.rules.terrain_control:
+            mask = (mask, self.terrain_mask().view(np.int8))
+        return {"observation": self.nature_observation(), "action_mask": mask}
+
+    def driver_info(self) -> dict[str, np.ndarray]:
+        """Where each driver is: ``{"row": (B,), "lane": (B,)}`` (copies)."""
+        return {"row": self._row.copy(), "lane": self._lane.copy()}
+
+    def _occupied_bits(self) -> np.ndarray:
+        return (self._distance <= self._horizon) @ self._lane_bits
+
+    def nature_mask(self) -> np.ndarray:
+        """Which spawn actions are legal, bool ``(B, n_lane_sets)``: sets of free lanes only."""
+        return (self._set_bits[None, :] & self._occupied_bits()[:, None]) == 0
+
+    def entering_region(self) -> np.ndarray:
+        """Whether the driver's next row starts a region, bool ``(B,)``."""
+        return (self._row + 1) % self._length % self._region_length == 0
+
+    def terrain_mask(self) -> np.ndarray:
+        """Which terrain actions are legal, bool ``(B, n_terrain)``.
+
+        Every catalogue entry where the driver is about to enter a region;
+        elsewhere only ``as_given`` (0), since there is nothing to choose.
+        """
+        mask = np.zeros((self.batch_size, self.rules.n_terrain), dtype=bool)
+        mask[:, AS_GIVEN] = True
+        if self.rules.terrain_control:
+            mask[self.entering_region()] = True
+        return mask
+
+    # -- checking actions --------------------------------------------------------
+
+    def _where(self, game: int) -> str:
+        return f" (game {game} of {self.batch_size})" if self.batch_size > 1 else ""
+
+    def _as_actions(self, who: str, actions: object, n: int) -> np.ndarray:
+        arr = np.asarray(actions)
+        if arr.ndim == 0 and self.batch_size == 1:
+            arr = arr.reshape(1)
+        if arr.shape != (self.batch_size,):
+            raise IllegalActionError(
+                f"{who} needs one action per game, shape ({self.batch_size},); got shape {arr.shape}"
+            )
+        if arr.dtype.kind not in "iu":
+            raise IllegalActionError(f"{who}'s actions must be integers, not {arr.dtype}")
+        bad = np.flatnonzero((arr < 0) | (arr >= n))
+        if bad.size:
+            g = int(bad[0])
+            raise IllegalActionError(
+                f"{who}'s action {int(arr[g])}{self._where(g)} is not in 0..{n - 1}"
+            )
+        return arr
+
+    def check_nature_action(self, nature: object) -> tuple[np.ndarray, np.ndarray | None]:
+        """Validate nature's actions against its masks; split them into spawn and terrain.
+
+        Args:
+            nature: int ``(B,)`` spawn actions, or with terrain control int
+                ``(B, 2)`` rows ``[spawn, terrain]`` (the action space's format).
+
+        Returns:
+            The spawn actions ``(B,)`` and the terrain actions ``(B,)`` (``None``
+            without terrain control).
+
+        Raises:
+            IllegalActionError: for a spawn in a lane that holds a car, a
+                terrain choice where none is open, or a malformed action.
+        """
+        arr = np.asarray(nature)
+        terrain_arr = None
+        if self.rules.terrain_control:
+            if arr.shape == (2,) and self.batch_size == 1:
+                arr = arr[None]
+            if arr.ndim != 2 or arr.shape[1] != 2:
+                raise IllegalActionError(
+                    "with terrain control nature's action is [spawn, terrain] per game, "
+                    f"shape ({self.batch_size}, 2); got shape {arr.shape}"
+                )
+            arr, terrain_arr = arr[:, 0], arr[:, 1]
+        spawn_arr = self._as_actions("nature", arr, self.rules.n_lane_sets)
+        clash = self._set_bits[spawn_arr] & self._occupied_bits()
+        bad = np.flatnonzero(clash)
+        if bad.size:
+            g = int(bad[0])
+            lanes = [l for l in range(self._lanes) if clash[g] >> l & 1]  # noqa: E741
+            raise IllegalActionError(
+                f"nature's action {int(spawn_arr[g])} (cars in lanes "
+                f"{self.rules.lanes_of(int(spawn_arr[g]))}){self._where(g)} is ruled out by "
+                f"its action_mask: lane {lanes[0]} already holds a car "
+                f"(distance {int(self._distance[g, lanes[0]])})"
+            )
+        if terrain_arr is None:
+            return spawn_arr, None
+        terrain_arr = self._as_actions("nature's terrain", terrain_arr, self.rules.n_terrain)
+        bad = np.flatnonzero((terrain_arr != AS_GIVEN) & ~self.entering_region())
+        if bad.size:
+            g = int(bad[0])
+            name = self.rules.terrain.names[int(terrain_arr[g])]
+            raise IllegalActionError(
+                f"nature's terrain action {int(terrain_arr[g])} ({name}){self._where(g)} is ruled "
+                f"out by its action_mask: the driver is at row {int(self._row[g])} and does not "
+                f"enter a new region this step, so only {AS_GIVEN} (as_given) is allowed"
+            )
+        return spawn_arr, terrain_arr
+
+    def check_driver_action(self, driver: object) -> np.ndarray:
+        """Validate the driver's actions (0 left, 1 stay, 2 right); return them as an array."""
+        return self._as_actions("driver", driver, 3)
+
+    # -- the rules of one step -------------------------------------------------
+
+    def step(self, nature: object, driver: object, *, validate: bool = True) -> Step:
+        """Play one step of every game (the rules in the module docstring).
+
+        Args:
+            nature: nature's action per game: int ``(B,)`` spawn actions, or
+                ``(B, 2)`` rows ``[spawn, terrain]`` with terrain control.
+            driver: the driver's action per game, int ``(B,)``.
+            validate: check the actions first. ``False`` is for the
+                environment, which checks each agent's action as it is taken;
+                it then passes nature's checked ``(spawn, terrain)`` pair.
+
+        Raises:
+            IllegalActionError: for an action the rules or masks rule out.
+            RuntimeError: before :meth:`reset`, or after truncation.
+        """
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        if self.max_steps is not None and self.steps >= self.max_steps:
+            raise RuntimeError(
+                f"the episode was truncated after max_steps={self.max_steps} steps; call reset()"
+            )
+        if validate:
+            spawn, terrain = self.check_nature_action(nature)
+            driver = self.check_driver_action(driver)
+        else:
+            spawn, terrain = nature
+        # 1. the driver moves one lane (or stays) and one row
+        lane = self._lane + driver
+        lane -= 1
+        np.clip(lane, 0, self._lanes - 1, out=lane)
+        row = self._row + 1
+        row[row == self._length] = 0
+        if self._navigability is not None:
+            self._apply_terrain(row, terrain)
+        # 2. cars come one row closer; one that reaches the driver's lane collides
+        dist = self._distance
+        collision = dist[self._games, lane] == 1
+        dist = dist - (dist <= self._horizon)
+        dist[dist == 0] = self._no_car
+        # 3. nature's new cars appear at the horizon
+        spawned = self._set_lanes[spawn]
+        dist[spawned] = self._horizon
+        # 4. the reward of the cell moved into
+        if self._navigability is None:
+            paved = self._paved_flat[row * self._lanes + lane]
+        else:
+            paved = self._navigability[self._games, row, lane] >= PAVED_THRESHOLD
+        rules = self.rules
+        reward = np.where(paved, float(rules.paved_reward), float(rules.unpaved_reward))
+        reward += collision * float(rules.collision_reward)
+        self._row, self._lane, self._distance = row, lane, dist
+        self.steps += 1
+        truncated = self.max_steps is not None and self.steps >= self.max_steps
+        return Step(row, lane, reward, ~paved, collision, spawned, truncated)
+
+    def _apply_terrain(self, row: np.ndarray, terrain: np.ndarray) -> None:
+        entering = np.flatnonzero(row % self._region_length == 0)
+        if entering.size == 0:
+            return
+        region = row[entering] // self._region_length
+        by_region = self._navigability.reshape(
+            self.batch_size, -1, self._region_length, self._lanes
+        )
+        by_region[entering, region] = self._terrain_table[region, terrain[entering]]
