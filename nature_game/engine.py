@@ -29,7 +29,7 @@ everything else follows from the actions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,10 +41,12 @@ from nature_game.terrain import AS_GIVEN
 __all__ = ["Engine", "Step"]
 
 _LEFT, _STAY, _RIGHT = 0, 1, 2
+_INTEGERS = (int, np.integer)
+#: The largest table of legal spawn actions per occupancy the engine keeps (entries).
+_MAX_MASK_TABLE = 1 << 22
 
 
-@dataclass(frozen=True, slots=True)
-class Step:
+class Step(NamedTuple):
     """What one step of ``B`` games produced; every array has ``B`` rows.
 
     Attributes:
@@ -73,10 +75,10 @@ class Step:
     def driver_info(self, game: int = 0) -> dict[str, int]:
         """The driver's ``info`` for one game (SPEC section 7): row, lane, deviation, collision."""
         return {
-            "row": int(self.row[game]),
-            "lane": int(self.lane[game]),
-            "deviation": int(self.deviation[game]),
-            "collision": int(self.collision[game]),
+            "row": self.row.item(game),
+            "lane": self.lane.item(game),
+            "deviation": int(self.deviation.item(game)),
+            "collision": int(self.collision.item(game)),
         }
 
     def spawned_lanes(self, game: int = 0) -> tuple[int, ...]:
@@ -118,10 +120,33 @@ class Engine:
         self._horizon = rules.horizon
         self._no_car = rules.no_car
         self._set_lanes = rules.set_lanes()
-        self._set_bits = self._set_lanes @ (1 << np.arange(self._lanes, dtype=np.int64))
         self._lane_bits = 1 << np.arange(self._lanes, dtype=np.int64)
-        self._paved_flat = road.paved.ravel()
+        self._set_bits = self._set_lanes @ self._lane_bits
+        # the legal spawn actions for every bitmask of occupied lanes
+        self._legal_sets = (
+            (self._set_bits[None, :] & np.arange(1 << self._lanes)[:, None]) == 0
+            if (1 << self._lanes) * len(self._set_bits) <= _MAX_MASK_TABLE
+            else None
+        )
+        self._occupied: np.ndarray | None = None
         self._games = np.arange(self.batch_size)
+        # The rules of a step as lookup tables, so that a step is a few gathers:
+        # the lane after each action, the next row, a car's distance after one
+        # step (a car at distance 1 leaves), and the reward of each cell.
+        self._next_lane = np.clip(
+            np.arange(self._lanes)[:, None] + np.array([_LEFT, _STAY, _RIGHT]) - _STAY,
+            0,
+            self._lanes - 1,
+        )
+        self._next_row = (np.arange(self._length) + 1) % self._length
+        self._closer = np.arange(-1, self._no_car, dtype=np.int64)
+        self._closer[1] = self._no_car
+        self._closer[self._no_car] = self._no_car
+        self._paved = road.paved
+        self._paved_reward = float(rules.paved_reward)
+        self._unpaved_reward = float(rules.unpaved_reward)
+        self._collision_reward = float(rules.collision_reward)
+        self._cell_reward = np.where(road.paved, self._paved_reward, self._unpaved_reward)
         self._terrain_table = (
             rules.terrain.table(road) if rules.terrain is not None else None
         )
@@ -164,6 +189,7 @@ class Engine:
         self._row = self._per_game("row", row, self._length)
         self._lane = self._per_game("lane", lane, self._lanes)
         self._distance = np.full((self.batch_size, self._lanes), self._no_car, dtype=np.int64)
+        self._occupied = None
         if self._terrain_table is not None:
             self._navigability = np.repeat(
                 self.rules.road.navigability[None], self.batch_size, axis=0
@@ -201,6 +227,7 @@ class Engine:
         self._row = self._per_game("row", row, self._length)
         self._lane = self._per_game("lane", lane, self._lanes)
         self._distance = dist
+        self._occupied = None
 
     def _per_game(self, name: str, value: int | np.ndarray, bound: int) -> np.ndarray:
         arr = np.array(value)
@@ -272,11 +299,16 @@ class Engine:
         return {"row": self._row.copy(), "lane": self._lane.copy()}
 
     def _occupied_bits(self) -> np.ndarray:
-        return (self._distance <= self._horizon) @ self._lane_bits
+        """Per game, the bitmask of lanes that hold a car (computed once per state)."""
+        if self._occupied is None:
+            self._occupied = (self._distance <= self._horizon) @ self._lane_bits
+        return self._occupied
 
     def nature_mask(self) -> np.ndarray:
         """Which spawn actions are legal, bool ``(B, n_lane_sets)``: sets of free lanes only."""
-        return (self._set_bits[None, :] & self._occupied_bits()[:, None]) == 0
+        if self._legal_sets is None:  # too many lanes for a table
+            return (self._set_bits[None, :] & self._occupied_bits()[:, None]) == 0
+        return self._legal_sets[self._occupied_bits()]
 
     def entering_region(self) -> np.ndarray:
         """Whether the driver's next row starts a region, bool ``(B,)``."""
@@ -300,18 +332,27 @@ class Engine:
         return f" (game {game} of {self.batch_size})" if self.batch_size > 1 else ""
 
     def _as_actions(self, who: str, actions: object, n: int) -> np.ndarray:
-        arr = np.asarray(actions)
-        if arr.ndim == 0 and self.batch_size == 1:
-            arr = arr.reshape(1)
-        if arr.shape != (self.batch_size,):
-            raise IllegalActionError(
-                f"{who} needs one action per game, shape ({self.batch_size},); got shape {arr.shape}"
-            )
-        if arr.dtype.kind not in "iu":
-            raise IllegalActionError(f"{who}'s actions must be integers, not {arr.dtype}")
-        bad = np.flatnonzero((arr < 0) | (arr >= n))
-        if bad.size:
-            g = int(bad[0])
+        if (
+            self.batch_size == 1
+            and isinstance(actions, _INTEGERS)
+            and not isinstance(actions, bool)
+        ):  # the environment's case: one game, one integer
+            if not 0 <= actions < n:
+                raise IllegalActionError(f"{who}'s action {int(actions)} is not in 0..{n - 1}")
+            return np.array([actions], dtype=np.int64)
+        else:
+            arr = np.asarray(actions)
+            if arr.ndim == 0 and self.batch_size == 1:
+                arr = arr.reshape(1)
+            if arr.shape != (self.batch_size,):
+                raise IllegalActionError(
+                    f"{who} needs one action per game, shape ({self.batch_size},); "
+                    f"got shape {arr.shape}"
+                )
+            if arr.dtype.kind not in "iu":
+                raise IllegalActionError(f"{who}'s actions must be integers, not {arr.dtype}")
+        if arr.min() < 0 or arr.max() >= n:
+            g = int(np.flatnonzero((arr < 0) | (arr >= n))[0])
             raise IllegalActionError(
                 f"{who}'s action {int(arr[g])}{self._where(g)} is not in 0..{n - 1}"
             )
@@ -332,9 +373,10 @@ class Engine:
             IllegalActionError: for a spawn in a lane that holds a car, a
                 terrain choice where none is open, or a malformed action.
         """
-        arr = np.asarray(nature)
+        arr = nature
         terrain_arr = None
         if self.rules.terrain_control:
+            arr = np.asarray(nature)
             if arr.shape == (2,) and self.batch_size == 1:
                 arr = arr[None]
             if arr.ndim != 2 or arr.shape[1] != 2:
@@ -345,9 +387,8 @@ class Engine:
             arr, terrain_arr = arr[:, 0], arr[:, 1]
         spawn_arr = self._as_actions("nature", arr, self.rules.n_lane_sets)
         clash = self._set_bits[spawn_arr] & self._occupied_bits()
-        bad = np.flatnonzero(clash)
-        if bad.size:
-            g = int(bad[0])
+        if np.count_nonzero(clash):
+            g = int(np.flatnonzero(clash)[0])
             lanes = [l for l in range(self._lanes) if clash[g] >> l & 1]  # noqa: E741
             raise IllegalActionError(
                 f"nature's action {int(spawn_arr[g])} (cars in lanes "
@@ -358,9 +399,9 @@ class Engine:
         if terrain_arr is None:
             return spawn_arr, None
         terrain_arr = self._as_actions("nature's terrain", terrain_arr, self.rules.n_terrain)
-        bad = np.flatnonzero((terrain_arr != AS_GIVEN) & ~self.entering_region())
-        if bad.size:
-            g = int(bad[0])
+        bad = (terrain_arr != AS_GIVEN) & ~self.entering_region()
+        if np.count_nonzero(bad):
+            g = int(np.flatnonzero(bad)[0])
             name = self.rules.terrain.names[int(terrain_arr[g])]
             raise IllegalActionError(
                 f"nature's terrain action {int(terrain_arr[g])} ({name}){self._where(g)} is ruled "
@@ -402,30 +443,26 @@ class Engine:
         else:
             spawn, terrain = nature
         # 1. the driver moves one lane (or stays) and one row
-        lane = self._lane + driver
-        lane -= 1
-        np.clip(lane, 0, self._lanes - 1, out=lane)
-        row = self._row + 1
-        row[row == self._length] = 0
+        lane = self._next_lane[self._lane, driver]
+        row = self._next_row.take(self._row)
         if self._navigability is not None:
             self._apply_terrain(row, terrain)
         # 2. cars come one row closer; one that reaches the driver's lane collides
-        dist = self._distance
-        collision = dist[self._games, lane] == 1
-        dist = dist - (dist <= self._horizon)
-        dist[dist == 0] = self._no_car
+        collision = self._distance[self._games, lane] == 1
+        dist = self._closer.take(self._distance)
         # 3. nature's new cars appear at the horizon
-        spawned = self._set_lanes[spawn]
-        dist[spawned] = self._horizon
+        spawned = self._set_lanes.take(spawn, axis=0)
+        np.putmask(dist, spawned, self._horizon)
         # 4. the reward of the cell moved into
         if self._navigability is None:
-            paved = self._paved_flat[row * self._lanes + lane]
+            paved = self._paved[row, lane]
+            reward = self._cell_reward[row, lane]
         else:
             paved = self._navigability[self._games, row, lane] >= PAVED_THRESHOLD
-        rules = self.rules
-        reward = np.where(paved, float(rules.paved_reward), float(rules.unpaved_reward))
-        reward += collision * float(rules.collision_reward)
+            reward = np.where(paved, self._paved_reward, self._unpaved_reward)
+        reward = reward + collision * self._collision_reward
         self._row, self._lane, self._distance = row, lane, dist
+        self._occupied = None
         self.steps += 1
         truncated = self.max_steps is not None and self.steps >= self.max_steps
         return Step(row, lane, reward, ~paved, collision, spawned, truncated)

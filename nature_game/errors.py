@@ -65,7 +65,7 @@ class UnknownNameError(NatureGameError, LookupError):
         self.name = name
         self.known = tuple(known)
         super().__init__(
-            f"unknown {kind} {name!r}; known {kind}s: {', '.join(self.known)}"
+            f"unknown {kind} {name!r}; the known ones are: {', '.join(self.known)}"
         )
 
     def __str__(self) -> str:  # LookupError would quote the message

@@ -27,6 +27,7 @@ import gymnasium
 import numpy as np
 
 from nature_game import render
+from nature_game.engine import Step
 from nature_game.multilane import raw_env
 from nature_game.policy import NATURE, Policy
 from nature_game.road import Road
@@ -66,7 +67,7 @@ class DriverEnv(gymnasium.Env):
         self.action_space = aec.action_space("driver_0")
         self.nature = resolve_policy(nature, NATURE).bind(self.rules)
         self.render_mode = render.check_mode(render_mode)
-        self._status = ""
+        self._last_step: Step | None = None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -79,7 +80,7 @@ class DriverEnv(gymnasium.Env):
             self.nature.reset(nature_seed)
         else:
             self.engine.reset(row=self.start_row)
-        self._status = "start"
+        self._last_step = None
         info = {"row": int(self.engine.row[0]), "lane": int(self.engine.lane[0])}
         if self.render_mode == "human":
             self.render()
@@ -89,7 +90,7 @@ class DriverEnv(gymnasium.Env):
         """Nature acts, then the driver's ``action``; one step of the game."""
         nature_action = self.nature.act_batch(self.engine.nature_view(), {})
         step = self.engine.step(nature_action, np.asarray(action).reshape(1))
-        self._status = render.status(step, self.engine.steps)
+        self._last_step = step
         if self.render_mode == "human":
             self.render()
         return (
@@ -102,4 +103,4 @@ class DriverEnv(gymnasium.Env):
 
     def render(self) -> str | np.ndarray | None:
         """Draw the road ahead: text (``ansi``, printed for ``human``) or an image (``rgb_array``)."""
-        return render.show(self.engine, self.render_mode, status=self._status)
+        return render.show(self.engine, self.render_mode, self._last_step)

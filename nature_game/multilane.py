@@ -148,13 +148,13 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import AECEnv
-from pettingzoo.utils import AgentSelector, wrappers
+from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_wrapper_fn
 
 import scenarios
 
 from nature_game import render
-from nature_game.engine import Engine
+from nature_game.engine import Engine, Step
 from nature_game.errors import IllegalActionError, ParameterError
 from nature_game.policy import DRIVER, NATURE
 from nature_game.road import Road
@@ -210,7 +210,7 @@ class raw_env(AECEnv[str, Any, Any]):
         self.possible_agents = [NATURE, DRIVER]
         self._build_spaces()
         self._pending: tuple[np.ndarray, np.ndarray | None] | None = None
-        self._status = ""
+        self._last_step: Step | None = None
 
     def _build_spaces(self) -> None:
         rules = self.rules
@@ -265,10 +265,9 @@ class raw_env(AECEnv[str, Any, Any]):
             NATURE: {"spawned": ()},
             DRIVER: {"row": int(self.engine.row[0]), "lane": int(self.engine.lane[0])},
         }
-        self._agent_selector = AgentSelector(self.agents)
-        self.agent_selection = self._agent_selector.reset()
+        self.agent_selection = NATURE
         self._pending = None
-        self._status = "start"
+        self._last_step = None
         if self.render_mode == "human":
             self.render()
 
@@ -288,48 +287,44 @@ class raw_env(AECEnv[str, Any, Any]):
         return self.engine.nature_observation()[0]
 
     def step(self, action: Any) -> None:
-        """Take the action of ``agent_selection``; the world advances after the driver's."""
+        """Take the action of ``agent_selection``; the world advances after the driver's.
+
+        The bookkeeping is PettingZoo's (``_cumulative_rewards`` of the agent
+        that acts restart from 0, then every agent's ``rewards`` are added),
+        written out for the two agents, since this runs at every turn.
+        """
         agent = self.agent_selection
         if self.terminations[agent] or self.truncations[agent]:
             self._was_dead_step(action)
             return
-        self._cumulative_rewards[agent] = 0.0
+        if action is None:
+            raise IllegalActionError(f"{agent} must act (None is only for agents that are done)")
         if agent == NATURE:
-            self._pending = self._nature_action(action)
-            self._clear_rewards()
-        else:
-            self._advance(self._driver_action(action))
-        self.agent_selection = self._agent_selector.next()
-        self._accumulate_rewards()
-        if self.render_mode == "human" and agent == DRIVER:
-            self.render()
-
-    def _nature_action(self, action: Any) -> tuple[np.ndarray, np.ndarray | None]:
-        if action is None:
-            raise IllegalActionError("nature_0 must act (None is only for agents that are done)")
-        return self.engine.check_nature_action(action)
-
-    def _driver_action(self, action: Any) -> np.ndarray:
-        if action is None:
-            raise IllegalActionError("driver_0 must act (None is only for agents that are done)")
-        return self.engine.check_driver_action(action)
-
-    def _advance(self, driver: np.ndarray) -> None:
-        step = self.engine.step(self._pending, driver, validate=False)
-        reward = float(step.reward[0])
+            self._pending = self.engine.check_nature_action(action)
+            self.rewards[NATURE] = self.rewards[DRIVER] = 0.0
+            self._cumulative_rewards[NATURE] = 0.0
+            self.agent_selection = DRIVER
+            return
+        step = self.engine.step(self._pending, self.engine.check_driver_action(action), validate=False)
+        reward = step.reward.item(0)
         self.rewards[DRIVER] = reward
         self.rewards[NATURE] = -reward
+        self._cumulative_rewards[DRIVER] = reward
+        self._cumulative_rewards[NATURE] -= reward
         self.infos[DRIVER] = step.driver_info()
-        self.infos[NATURE] = {"spawned": step.spawned_lanes()}
+        self.infos[NATURE] = {"spawned": self.rules.lane_sets[self._pending[0].item(0)]}
         if step.truncated:
             self.truncations = dict.fromkeys(self.agents, True)
-        self._status = render.status(step, self.engine.steps)
+        self._last_step = step
+        self.agent_selection = NATURE
+        if self.render_mode == "human":
+            self.render()
 
     # -- rendering -------------------------------------------------------------
 
     def render(self) -> str | np.ndarray | None:
         """Draw the road ahead: text (``ansi``, printed for ``human``) or an image (``rgb_array``)."""
-        return render.show(self.engine, self.render_mode, status=self._status)
+        return render.show(self.engine, self.render_mode, self._last_step)
 
     def close(self) -> None:
         """Nothing to release: rendering opens no window."""

@@ -130,10 +130,11 @@ def filmstrip(frames: Sequence[np.ndarray], *, columns: int = 10, gap: int = 6) 
     return sheet
 
 
-def show(engine: Engine, mode: str | None, *, status: str | None = None) -> str | np.ndarray | None:
+def show(engine: Engine, mode: str | None, last: Step | None) -> str | np.ndarray | None:
     """Render game 0 of ``engine`` the way an environment's ``render()`` does in ``mode``.
 
-    ``"ansi"`` returns the text, ``"human"`` prints it and returns ``None``,
+    ``"ansi"`` returns the text (with a status line about ``last``, the step
+    that led here, or "start"), ``"human"`` prints it and returns ``None``,
     ``"rgb_array"`` returns the image; ``None`` warns (no mode was chosen).
     """
     if mode is None:
@@ -141,7 +142,7 @@ def show(engine: Engine, mode: str | None, *, status: str | None = None) -> str 
         return None
     if mode == "rgb_array":
         return image(engine)
-    drawing = text(engine, status=status)
+    drawing = text(engine, status="start" if last is None else status(last, engine.steps))
     if mode == "human":
         print(drawing)
         return None
