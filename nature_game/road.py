@@ -221,8 +221,8 @@ class Road:
             extra = len(rows) % region_length
             raise RoadFormatError(
                 f"the road has {len(rows)} rows, not a multiple of region_length "
-                f"{region_length}: the farthest region is {extra} row(s) short of "
-                f"{region_length} (lines {line_numbers[0]}-{line_numbers[extra - 1]})",
+                f"{region_length}: its farthest region has only {extra} of "
+                f"{region_length} rows (lines {line_numbers[0]}-{line_numbers[extra - 1]})",
                 line=line_numbers[0],
                 column=1,
                 source=source,

@@ -1,0 +1,25 @@
+"""Shared test settings and helpers.
+
+Hypothesis runs a modest, fixed number of examples without deadlines, so the
+suite stays well inside CI's time limit on a shared 2-core machine; set
+``HYPOTHESIS_PROFILE=thorough`` for a longer search.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+settings.register_profile(
+    "ci", max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile("thorough", max_examples=500, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)

@@ -1,0 +1,73 @@
+"""Helpers shared by the tests: hypothesis strategies and an independent oracle of the rules."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import strategies as st
+
+from nature_game import Road
+
+
+@st.composite
+def roads(draw, *, max_lanes: int = 6, max_regions: int = 3, region_lengths=(1, 2, 5)):
+    """Random 0/1 roads of a few regions (and, now and then, in-between navigability)."""
+    region_length = draw(st.sampled_from(region_lengths))
+    lanes = draw(st.integers(1, max_lanes))
+    rows = region_length * draw(st.integers(1, max_regions))
+    digits = draw(
+        st.lists(
+            st.lists(st.sampled_from([0, 9, 0, 9, 4]), min_size=lanes, max_size=lanes),
+            min_size=rows,
+            max_size=rows,
+        )
+    )
+    return Road(np.array(digits) / 9, region_length)
+
+
+class ReferenceGame:
+    """One game played by the words of SPEC section 2, in plain Python: the oracle.
+
+    It shares no code with the engine: cars are a dict ``lane -> distance``.
+    """
+
+    def __init__(self, road: Road, *, horizon=5, max_spawn=2, rewards=(0.0, -1.0, -1.0),
+                 terrain=None, row=0, lane=0):
+        self.paved = [[bool(v >= 0.5) for v in r] for r in road.navigability]
+        self.lanes, self.length, self.horizon = road.lanes, road.length, horizon
+        self.max_spawn = max_spawn
+        self.paved_reward, self.unpaved_reward, self.collision_reward = rewards
+        self.row, self.lane, self.cars = row, lane, {}
+
+    def free_lanes(self):
+        return [l for l in range(self.lanes) if l not in self.cars]
+
+    def step(self, spawn_lanes, action):
+        """Apply nature's lanes and the driver's action; return (reward, deviation, collision)."""
+        assert len(spawn_lanes) <= self.max_spawn
+        assert all(l not in self.cars for l in spawn_lanes), "the mask rules this out"
+        # 2. the driver's action: moving past the edge leaves the lane unchanged
+        new_lane = self.lane + (action - 1)
+        if not 0 <= new_lane < self.lanes:
+            new_lane = self.lane
+        # 3. the world: the driver moves and advances one row, the road repeats
+        self.lane, self.row = new_lane, (self.row + 1) % self.length
+        collision = False
+        cars = {}
+        for lane, distance in self.cars.items():
+            distance -= 1
+            if distance == 0:
+                collision = collision or lane == self.lane
+                continue  # every car at distance 0 is removed
+            cars[lane] = distance
+        for lane in spawn_lanes:
+            cars[lane] = self.horizon
+        self.cars = cars
+        # 4. the reward of the cell moved into
+        paved = self.paved[self.row][self.lane]
+        reward = (self.paved_reward if paved else self.unpaved_reward) + (
+            self.collision_reward if collision else 0.0
+        )
+        return reward, not paved, collision
+
+    def distances(self):
+        return [self.cars.get(l, self.horizon + 1) for l in range(self.lanes)]
