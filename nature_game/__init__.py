@@ -21,6 +21,7 @@ The public names:
 
 from __future__ import annotations
 
+import gymnasium
 from pettingzoo import aec_registry, register
 
 from nature_game import multilane_v0
@@ -44,6 +45,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "DRIVER",
+    "ENV_ID",
+    "GYM_ENV_ID",
     "NATURE",
     "DriverEnv",
     "Engine",
@@ -70,7 +73,12 @@ __all__ = [
 
 #: The environment's id in PettingZoo's registry.
 ENV_ID = "nature_game/multilane-v0"
+#: The Gymnasium view's id in Gymnasium's registry.
+GYM_ENV_ID = "nature_game/Driver-v0"
 
-if ENV_ID not in aec_registry:  # registering our own built-in is the only import-time effect
+# Registering our own environments is the package's only import-time effect.
+if ENV_ID not in aec_registry:
     register("aec", ENV_ID, entry_point="nature_game.multilane:env")
     register("parallel", ENV_ID, entry_point="nature_game.multilane:parallel_env")
+if GYM_ENV_ID not in gymnasium.registry:
+    gymnasium.register(GYM_ENV_ID, entry_point="nature_game.gym_env:DriverEnv")
