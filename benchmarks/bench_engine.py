@@ -3,11 +3,19 @@
 Run: ``python benchmarks/bench_engine.py [--seconds S]``. Every figure comes from
 this one run, so the ratios compare like with like on a shared, noisy machine.
 
-* AEC loops follow PettingZoo's own ``performance_benchmark``: ``env.agent_iter()``,
-  ``env.last()``, a random legal action (``random.choice`` over the
-  ``action_mask`` where there is one, ``action_space.sample()`` otherwise),
-  ``env.step()``; a *step* is one agent's turn. PettingZoo's rock-paper-scissors
-  (``rps_v2``) runs through the same loop as a reference, if pygame is installed.
+* AEC loops, two of them; a *step* is one agent's turn (``env.step`` once):
+
+  - *benchmark loop*: PettingZoo's own ``pettingzoo.test.performance_benchmark``,
+    line for line: ``env.agent_iter(env.num_agents)``, ``env.last()``, a random
+    legal action (``random.choice`` over the ``action_mask`` where there is one,
+    ``action_space.sample()`` otherwise), ``env.step()``, and a check of
+    ``env.terminations`` and ``env.truncations`` after every step;
+  - *usage loop*: the loop of PettingZoo's documentation,
+    ``for agent in env.agent_iter(): ... env.last() ...
+    env.action_space(agent).sample(mask) ... env.step(action)``.
+
+  PettingZoo's rock-paper-scissors (``rps_v2``) runs through the same loops as a
+  reference, if pygame is installed (``pip install '.[bench]'``).
 * The batched engine plays ``B`` games at once; each step draws a uniformly
   random legal action for nature (from its action mask) and a random action
   for the driver in every game, then steps all games. An *env-step* is one
@@ -20,12 +28,13 @@ from __future__ import annotations
 import argparse
 import random
 import time
+import warnings
 
 import numpy as np
 
 import nature_game
-from nature_game import Engine, Rules
 import scenarios
+from nature_game import Engine, Rules
 
 ROAD = "fig4"
 
@@ -48,6 +57,29 @@ def aec_steps_per_second(env, seconds: float) -> float:
             turns += 1
             if all(env.terminations.values()) or all(env.truncations.values()):
                 env.reset()
+    return turns / (time.perf_counter() - start)
+
+
+def usage_loop_steps_per_second(env, seconds: float) -> float:
+    """Agent turns per second of the loop in PettingZoo's documentation."""
+    env.reset(seed=0)
+    for agent in env.possible_agents:
+        env.action_space(agent).seed(0)
+    turns = 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for agent in env.agent_iter(2000):
+            observation, reward, termination, truncation, info = env.last()
+            if termination or truncation:
+                action = None
+            elif isinstance(observation, dict) and "action_mask" in observation:
+                action = env.action_space(agent).sample(observation["action_mask"])
+            else:
+                action = env.action_space(agent).sample()
+            env.step(action)
+            turns += 1
+        if not env.agents:
+            env.reset()
     return turns / (time.perf_counter() - start)
 
 
@@ -78,31 +110,49 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=5.0, help="time per measurement")
     args = parser.parse_args()
     random.seed(0)
+    loops = {"benchmark loop": aec_steps_per_second, "usage loop": usage_loop_steps_per_second}
     rows = []
+    rps = None
     try:
-        from pettingzoo.classic import rps_v2
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            from pettingzoo.classic import rps_v2
 
-        rows.append(("rps_v2, wrapped AEC loop (reference)", "steps/s",
-                     aec_steps_per_second(rps_v2.env(max_cycles=10**9), args.seconds)))
+        rps = rps_v2
     except ImportError:
-        print("(pygame is not installed: skipping PettingZoo's rock-paper-scissors)")
-    wrapped = aec_steps_per_second(nature_game.env(road=ROAD, max_steps=10**9), args.seconds)
-    rows.append((f"nature_game.env({ROAD!r}), wrapped AEC loop", "steps/s", wrapped))
-    rows.append((f"nature_game.raw_env({ROAD!r}), AEC loop", "steps/s",
-                 aec_steps_per_second(nature_game.raw_env(road=ROAD, max_steps=10**9), args.seconds)))
+        print("(pygame is not installed: PettingZoo's rock-paper-scissors is left out)")
+    wrapped = {}
+    for loop, measure in loops.items():
+        if rps is not None:
+            rows.append(
+                (
+                    f"rps_v2.env(), wrapped, {loop}",
+                    "steps/s",
+                    measure(rps.env(max_cycles=10**9), args.seconds),
+                )
+            )
+        wrapped[loop] = measure(nature_game.env(road=ROAD, max_steps=10**9), args.seconds)
+        rows.append((f"nature_game.env({ROAD!r}), wrapped, {loop}", "steps/s", wrapped[loop]))
+        rows.append(
+            (
+                f"nature_game.raw_env({ROAD!r}), {loop}",
+                "steps/s",
+                measure(nature_game.raw_env(road=ROAD, max_steps=10**9), args.seconds),
+            )
+        )
     engine_rates = {}
     for batch in (1, 256, 4096):
         engine_rates[batch] = engine_env_steps_per_second(batch, args.seconds)
         rows.append((f"Engine, B = {batch}", "env-steps/s", engine_rates[batch]))
-    print(f"{'what':48s} {'unit':>12s} {'rate':>14s}")
+    print(f"{'what':58s} {'unit':>12s} {'rate':>12s}")
     for what, unit, rate in rows:
-        print(f"{what:48s} {unit:>12s} {rate:14,.0f}")
+        print(f"{what:58s} {unit:>12s} {rate:12,.0f}")
     print()
-    print(f"wrapped AEC loop, cycles/s (= steps/s / 2): {wrapped / 2:,.0f}")
-    print(f"batched engine B=4096 / wrapped AEC loop (env-steps/s over steps/s): "
-          f"{engine_rates[4096] / wrapped:,.0f}x")
-    print(f"batched engine B=4096 / wrapped AEC loop (env-steps/s over cycles/s): "
-          f"{engine_rates[4096] / (wrapped / 2):,.0f}x")
+    for loop, rate in wrapped.items():
+        print(
+            f"batched engine at B = 4096 / wrapped AEC {loop}: {engine_rates[4096] / rate:,.0f}x "
+            f"(env-steps/s over steps/s); {engine_rates[4096] / (rate / 2):,.0f}x over cycles/s"
+        )
 
 
 if __name__ == "__main__":

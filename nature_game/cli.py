@@ -41,7 +41,9 @@ def _road_drawing(road: Road, label: str) -> str:
     lines = [header]
     for row, text in zip(range(road.length - 1, -1, -1), road.to_text().splitlines(), strict=True):
         region_start = row % road.region_length == 0
-        lines.append(f"  {row:>3} {text}" + (f"   <- region {road.region_of(row)}" if region_start else ""))
+        lines.append(
+            f"  {row:>3} {text}" + (f"   <- region {road.region_of(row)}" if region_start else "")
+        )
     return "\n".join(lines)
 
 
@@ -63,7 +65,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
     engine = env.unwrapped.engine
     # the seeding of nature_game.rollout: start lane, nature, driver
     start, nature_seed, driver_seed = np.random.SeedSequence(args.seed).spawn(3)
-    nature = nature_policy(args.nature, terrain=args.terrain, p=args.p, seed=nature_seed).bind(rules)
+    nature = nature_policy(args.nature, terrain=args.terrain, p=args.p, seed=nature_seed).bind(
+        rules
+    )
     driver = driver_policy(args.driver, seed=driver_seed).bind(rules)
     env.reset(seed=start)
     frames = [render.image(engine)]
@@ -122,27 +126,41 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     roads = commands.add_parser("roads", help="list the built-in roads, drawn")
-    roads.add_argument("roads", nargs="*", metavar="ROAD", help="road names or road files (default: all)")
+    roads.add_argument(
+        "roads", nargs="*", metavar="ROAD", help="road names or road files (default: all)"
+    )
     roads.set_defaults(run=_cmd_roads)
 
     play = commands.add_parser("play", help="show an episode of a driver against nature")
     play.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
     play.add_argument(
-        "--nature", required=True, metavar="STRATEGY",
+        "--nature",
+        required=True,
+        metavar="STRATEGY",
         help=f"nature's car strategy: {', '.join(CAR_STRATEGIES)}",
     )
     play.add_argument(
-        "--terrain", default="fixed", metavar="STRATEGY",
+        "--terrain",
+        default="fixed",
+        metavar="STRATEGY",
         help=f"nature's terrain strategy: {', '.join(TERRAIN_STRATEGIES)} (default: fixed; "
         "any other turns terrain control on)",
     )
     play.add_argument(
-        "--driver", default="random", metavar="POLICY",
+        "--driver",
+        default="random",
+        metavar="POLICY",
         help=f"the driver: {', '.join(DRIVERS)} (default: random)",
     )
-    play.add_argument("--steps", type=_positive, default=20, metavar="N", help="steps to play (default: 20)")
-    play.add_argument("--seed", type=int, default=0, metavar="S", help="the master seed (default: 0)")
-    play.add_argument("--p", type=_probability, default=0.5, help="nature's spawn probability (default: 0.5)")
+    play.add_argument(
+        "--steps", type=_positive, default=20, metavar="N", help="steps to play (default: 20)"
+    )
+    play.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="the master seed (default: 0)"
+    )
+    play.add_argument(
+        "--p", type=_probability, default=0.5, help="nature's spawn probability (default: 0.5)"
+    )
     play.add_argument("--png", type=Path, metavar="FILE", help="write the frames to this PNG image")
     play.add_argument("--columns", type=_positive, default=10, help="frames per line in the image")
     play.set_defaults(run=_cmd_play)

@@ -95,8 +95,9 @@ class Engine:
         max_steps: truncate every game after this many steps (``None``: never).
 
     Example:
-        >>> from nature_game import Road, Rules
-        >>> engine = Engine(Rules(Road.from_text("#####\\n" * 5)), batch_size=3)
+        >>> import scenarios
+        >>> from nature_game import Rules
+        >>> engine = Engine(Rules(scenarios.get("R2")), batch_size=3)
         >>> engine.reset(seed=0, lane=2)
         >>> step = engine.step(nature=[1, 0, 0], driver=[1, 0, 2])
         >>> step.lane.tolist(), step.spawned[0].tolist()
@@ -104,10 +105,16 @@ class Engine:
     """
 
     def __init__(self, rules: Rules, batch_size: int = 1, *, max_steps: int | None = None) -> None:
-        if isinstance(batch_size, bool) or not isinstance(batch_size, int | np.integer) or batch_size < 1:
+        if (
+            isinstance(batch_size, bool)
+            or not isinstance(batch_size, int | np.integer)
+            or batch_size < 1
+        ):
             raise ParameterError(f"batch_size must be a positive integer, not {batch_size!r}")
         if max_steps is not None and (
-            isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer) or max_steps < 1
+            isinstance(max_steps, bool)
+            or not isinstance(max_steps, int | np.integer)
+            or max_steps < 1
         ):
             raise ParameterError(f"max_steps must be a positive integer or None, not {max_steps!r}")
         self.rules = rules
@@ -147,9 +154,7 @@ class Engine:
         self._unpaved_reward = float(rules.unpaved_reward)
         self._collision_reward = float(rules.collision_reward)
         self._cell_reward = np.where(road.paved, self._paved_reward, self._unpaved_reward)
-        self._terrain_table = (
-            rules.terrain.table(road) if rules.terrain is not None else None
-        )
+        self._terrain_table = rules.terrain.table(road) if rules.terrain is not None else None
         self._np_random: np.random.Generator | None = None
         self._row = np.zeros(self.batch_size, dtype=np.int64)
         self._lane = np.zeros(self.batch_size, dtype=np.int64)
@@ -221,7 +226,9 @@ class Engine:
                 f"not {dist.shape}"
             )
         if dist.min() < 1 or dist.max() > self._no_car:
-            raise ParameterError(f"car distances must be in 1..{self._horizon}, or {self._no_car} for no car")
+            raise ParameterError(
+                f"car distances must be in 1..{self._horizon}, or {self._no_car} for no car"
+            )
         if not self._started:
             self.reset(row=row, lane=lane)
         self._row = self._per_game("row", row, self._length)
@@ -281,18 +288,24 @@ class Engine:
         obs[:, 2:] = self._distance
         return obs
 
-    def nature_view(self) -> dict[str, object]:
-        """Nature's observation of every game, in the environment's format, batched.
+    def nature_view(self, game: int | None = None) -> dict[str, object]:
+        """Nature's observation in the environment's format: of every game, or of one.
+
+        Args:
+            game: ``None`` for the batch (arrays with a leading axis of ``B``),
+                or the index of one game.
 
         Returns:
             ``{"observation": int (B, 2 + W), "action_mask": int8 (B, n_lane_sets)}``;
             with terrain control, ``action_mask`` is the pair
-            ``(spawn mask (B, n_lane_sets), terrain mask (B, n_terrain))``.
+            ``(spawn mask (B, n_lane_sets), terrain mask (B, n_terrain))``. Without
+            the batch axis for one game.
         """
-        mask: object = self.nature_mask().view(np.int8)
+        pick = slice(None) if game is None else game
+        mask: object = self.nature_mask()[pick].view(np.int8)  # bool and int8 share a layout
         if self.rules.terrain_control:
-            mask = (mask, self.terrain_mask().view(np.int8))
-        return {"observation": self.nature_observation(), "action_mask": mask}
+            mask = (mask, self.terrain_mask()[pick].view(np.int8))
+        return {"observation": self.nature_observation()[pick], "action_mask": mask}
 
     def driver_info(self) -> dict[str, np.ndarray]:
         """Where each driver is: ``{"row": (B,), "lane": (B,)}`` (copies)."""

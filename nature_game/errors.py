@@ -39,9 +39,7 @@ class RoadFormatError(NatureGameError, ValueError):
         problem: what is wrong, without the location.
     """
 
-    def __init__(
-        self, problem: str, *, line: int, column: int, source: str | None = None
-    ) -> None:
+    def __init__(self, problem: str, *, line: int, column: int, source: str | None = None) -> None:
         self.problem = problem
         self.line = line
         self.column = column
@@ -64,9 +62,7 @@ class UnknownNameError(NatureGameError, LookupError):
         self.kind = kind
         self.name = name
         self.known = tuple(known)
-        super().__init__(
-            f"unknown {kind} {name!r}; the known ones are: {', '.join(self.known)}"
-        )
+        super().__init__(f"unknown {kind} {name!r}; the known ones are: {', '.join(self.known)}")
 
     def __str__(self) -> str:  # LookupError would quote the message
         return str(self.args[0])

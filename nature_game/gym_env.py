@@ -21,7 +21,7 @@ Example:
 from __future__ import annotations
 
 from os import PathLike
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -48,7 +48,10 @@ class DriverEnv(gymnasium.Env):
             ``start_row``, ``max_steps``).
     """
 
-    metadata = {"render_modes": list(render.RENDER_MODES), "render_fps": 4}
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": list(render.RENDER_MODES),
+        "render_fps": 4,
+    }
 
     def __init__(
         self,
@@ -102,5 +105,5 @@ class DriverEnv(gymnasium.Env):
         )
 
     def render(self) -> str | np.ndarray | None:
-        """Draw the road ahead: text (``ansi``, printed for ``human``) or an image (``rgb_array``)."""
+        """Draw the road ahead: text (``ansi``, printed for ``human``) or an image."""
         return render.show(self.engine, self.render_mode, self._last_step)

@@ -1,5 +1,4 @@
-"""
-# Multi-lane driving against nature
+"""# Multi-lane driving against nature
 
 | | |
 |---|---|
@@ -142,7 +141,7 @@ each cycle, so nature sees the cycle's reward at its next turn.
 from __future__ import annotations
 
 from os import PathLike
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -152,13 +151,13 @@ from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_wrapper_fn
 
 import scenarios
-
 from nature_game import render
 from nature_game.engine import Engine, Step
 from nature_game.errors import IllegalActionError, ParameterError
 from nature_game.policy import DRIVER, NATURE
 from nature_game.road import Road
 from nature_game.rules import Rules
+from nature_game.spaces import FastDiscrete
 
 __all__ = ["env", "parallel_env", "raw_env"]
 
@@ -166,7 +165,7 @@ __all__ = ["env", "parallel_env", "raw_env"]
 class raw_env(AECEnv[str, Any, Any]):
     """The multi-lane driving game as a PettingZoo AEC environment (see the module docstring)."""
 
-    metadata = {
+    metadata: ClassVar[dict[str, Any]] = {
         "name": "multilane_v0",
         "render_modes": list(render.RENDER_MODES),
         "is_parallelizable": True,
@@ -198,8 +197,10 @@ class raw_env(AECEnv[str, Any, Any]):
             terrain_control=terrain_control,
         )
         self.engine = Engine(self.rules, batch_size=1, max_steps=max_steps)
-        if isinstance(start_row, bool) or not isinstance(start_row, int | np.integer) or not (
-            0 <= start_row < self.rules.road.length
+        if (
+            isinstance(start_row, bool)
+            or not isinstance(start_row, int | np.integer)
+            or not (0 <= start_row < self.rules.road.length)
         ):
             raise ParameterError(
                 f"start_row must be a row of the road, 0..{self.rules.road.length - 1}, "
@@ -222,7 +223,7 @@ class raw_env(AECEnv[str, Any, Any]):
             mask = spaces.Tuple((mask, spaces.Box(0, 1, shape=(rules.n_terrain,), dtype=np.int8)))
             nature_action = spaces.MultiDiscrete([rules.n_lane_sets, rules.n_terrain])
         else:
-            nature_action = spaces.Discrete(rules.n_lane_sets)
+            nature_action = FastDiscrete(rules.n_lane_sets)
         nature_state = spaces.Box(
             low=np.array([0, 0, *distance_low]),
             high=np.array([rules.road.length - 1, lanes - 1, *distance_high]),
@@ -236,7 +237,7 @@ class raw_env(AECEnv[str, Any, Any]):
                 dtype=np.int64,
             ),
         }
-        self.action_spaces = {NATURE: nature_action, DRIVER: spaces.Discrete(3)}
+        self.action_spaces = {NATURE: nature_action, DRIVER: FastDiscrete(3)}
         self.state_space = nature_state
 
     def observation_space(self, agent: str) -> gymnasium.Space:
@@ -274,12 +275,7 @@ class raw_env(AECEnv[str, Any, Any]):
     def observe(self, agent: str) -> Any:
         """The agent's observation of the current state."""
         if agent == NATURE:
-            view = self.engine.nature_view()
-            mask = view["action_mask"]
-            return {
-                "observation": view["observation"][0],
-                "action_mask": tuple(m[0] for m in mask) if isinstance(mask, tuple) else mask[0],
-            }
+            return self.engine.nature_view(0)
         return self.engine.driver_observation()[0]
 
     def state(self) -> np.ndarray:
@@ -305,7 +301,9 @@ class raw_env(AECEnv[str, Any, Any]):
             self._cumulative_rewards[NATURE] = 0.0
             self.agent_selection = DRIVER
             return
-        step = self.engine.step(self._pending, self.engine.check_driver_action(action), validate=False)
+        step = self.engine.step(
+            self._pending, self.engine.check_driver_action(action), validate=False
+        )
         reward = step.reward.item(0)
         self.rewards[DRIVER] = reward
         self.rewards[NATURE] = -reward

@@ -24,8 +24,9 @@ catalogue), consulted only when the driver is about to enter a region:
 * ``narrowing``: always ``narrowing``.
 
 Example:
-    >>> from nature_game import Road, Rules, Engine
-    >>> engine = Engine(Rules(Road.from_text("#####\\n" * 5)), batch_size=4)
+    >>> import scenarios
+    >>> from nature_game import Engine, Rules
+    >>> engine = Engine(Rules(scenarios.get("R2")), batch_size=4)
     >>> engine.reset(seed=0)
     >>> nature = nature_policy("two_cars", p=1.0, seed=0).bind(engine.rules)
     >>> [len(engine.rules.lanes_of(a)) for a in nature.act(engine.nature_view())]
@@ -311,7 +312,9 @@ class Nature(Policy):
         self._lane_bits = 1 << np.arange(rules.lanes, dtype=np.int64)
         self._set_index = rules.set_index()
 
-    def act_batch(self, observation: Mapping[str, Any], info: Mapping[str, np.ndarray]) -> np.ndarray:
+    def act_batch(
+        self, observation: Mapping[str, Any], info: Mapping[str, np.ndarray]
+    ) -> np.ndarray:
         """Spawn actions ``(B,)``, or ``(B, 2)`` spawn and terrain actions with terrain control."""
         rules = self.rules
         state = np.asarray(observation["observation"])

@@ -70,7 +70,7 @@ class Policy(abc.ABC):
         self.rules = rules
         return self
 
-    def _bind(self, rules: Rules) -> None:
+    def _bind(self, rules: Rules) -> None:  # noqa: B027 - an optional hook, empty by default
         """Check that the policy can play these rules; precompute what it needs."""
 
     def reset(self, seed: SeedLike = None) -> Self:

@@ -45,7 +45,10 @@ def status(step: Step, steps: int, game: int = 0) -> str:
     """A one-line account of a step: its number, reward, events and new cars."""
     events = [
         name
-        for name, hit in (("off the road", step.deviation[game]), ("collision", step.collision[game]))
+        for name, hit in (
+            ("off the road", step.deviation[game]),
+            ("collision", step.collision[game]),
+        )
         if hit
     ]
     spawned = step.spawned_lanes(game)
@@ -152,5 +155,7 @@ def show(engine: Engine, mode: str | None, last: Step | None) -> str | np.ndarra
 def check_mode(mode: str | None) -> str | None:
     """``mode`` if it is one of :data:`RENDER_MODES` or ``None``; else a clear error."""
     if mode is not None and mode not in RENDER_MODES:
-        raise ParameterError(f"render_mode must be one of {list(RENDER_MODES)} or None, not {mode!r}")
+        raise ParameterError(
+            f"render_mode must be one of {list(RENDER_MODES)} or None, not {mode!r}"
+        )
     return mode

@@ -1,4 +1,4 @@
-"""Roads: a grid of lanes by rows with a navigability per cell (SPEC section 1).
+r"""Roads: a grid of lanes by rows with a navigability per cell (SPEC section 1).
 
 A road is ``W`` lanes (numbered ``0 .. W-1`` left to right) by ``L`` rows
 (numbered ``0 .. L-1`` in the direction of travel), cut into regions of
@@ -16,7 +16,7 @@ navigability ``d/9``. Blank lines and lines starting with ``;`` are ignored.
 A cell *is paved* when its navigability is at least :data:`PAVED_THRESHOLD`.
 
 Example:
-    >>> road = Road.from_text(".#.#.\\n" * 5)
+    >>> road = Road.from_text(".#.#.\n" * 5)
     >>> road.lanes, road.length, road.n_regions
     (5, 5, 1)
     >>> Road.from_text(road.to_text()) == road
@@ -128,9 +128,7 @@ class Road:
     def region(self, index: int) -> Road:
         """Region ``index`` as a road of its own (``region_length`` rows)."""
         if not 0 <= index < self.n_regions:
-            raise IndexError(
-                f"region {index} is off a road of {self.n_regions} regions"
-            )
+            raise IndexError(f"region {index} is off a road of {self.n_regions} regions")
         start = index * self.region_length
         return Road(
             self._navigability[start : start + self.region_length],

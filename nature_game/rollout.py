@@ -24,7 +24,6 @@ import numpy as np
 import pandas as pd
 
 import scenarios
-
 from nature_game.engine import Engine
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.nature import nature_policy

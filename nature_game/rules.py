@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nature_game.errors import ParameterError
-
 from nature_game.road import Road
 from nature_game.terrain import TerrainCatalogue
 
@@ -74,10 +73,16 @@ class Rules:
         _check_int("max_spawn", self.max_spawn, low=0, high=lanes)
         for name in ("paved_reward", "unpaved_reward", "collision_reward"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not np.isfinite(value)
+            ):
                 raise ParameterError(f"{name} must be a finite number, not {value!r}")
         if not isinstance(self.terrain_control, bool):
-            raise ParameterError(f"terrain_control must be True or False, not {self.terrain_control!r}")
+            raise ParameterError(
+                f"terrain_control must be True or False, not {self.terrain_control!r}"
+            )
         sets = tuple(
             combo
             for size in range(self.max_spawn + 1)
@@ -116,7 +121,9 @@ class Rules:
     def lanes_of(self, action: int) -> tuple[int, ...]:
         """The lanes that nature's spawn action ``action`` puts cars in."""
         if not 0 <= action < self.n_lane_sets:
-            raise IndexError(f"nature's spawn action must be in 0..{self.n_lane_sets - 1}, not {action}")
+            raise IndexError(
+                f"nature's spawn action must be in 0..{self.n_lane_sets - 1}, not {action}"
+            )
         return self.lane_sets[action]
 
     def action_of(self, lanes: tuple[int, ...] | list[int]) -> int:

@@ -31,7 +31,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from nature_game.errors import ParameterError
-
 from nature_game.road import PAVED_THRESHOLD, Road
 
 __all__ = ["AS_GIVEN", "TerrainCatalogue"]
@@ -53,7 +52,7 @@ class TerrainCatalogue:
         names += [
             f"pothole({r}, {l})"
             for r in range(self.region_length)
-            for l in range(self.lanes)  # noqa: E741 - l is the lane, as in SPEC
+            for l in range(self.lanes)  # noqa: E741 - l is the lane, as in SPEC's pothole(r, l)
         ]
         names.append("narrowing")
         object.__setattr__(self, "names", tuple(names))
@@ -85,7 +84,7 @@ class TerrainCatalogue:
         if entry == self.narrowing:
             centre = (self.lanes - 1) / 2
             # farther from the centre first; on a tie the lower lane first
-            order = sorted(range(self.lanes), key=lambda l: (-abs(l - centre), l))
+            order = sorted(range(self.lanes), key=lambda lane: (-abs(lane - centre), lane))
             for row in out:
                 for lane in order:
                     if row[lane] >= PAVED_THRESHOLD:

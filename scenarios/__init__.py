@@ -48,7 +48,8 @@ BROAD: tuple[str, ...] = ("R1", "R2", "R4", "R5")
 #: The paper's "narrow" basis roads.
 NARROW: tuple[str, ...] = ("R3", "R6", "R7", "R8")
 #: Every one-region road: the basis and the other region templates.
-TEMPLATES: tuple[str, ...] = BASIS + (
+TEMPLATES: tuple[str, ...] = (
+    *BASIS,
     "NARROW",
     "WIDEN",
     "CORNERS",
@@ -61,7 +62,7 @@ TEMPLATES: tuple[str, ...] = BASIS + (
 #: The assessment roads of figure 6, sorted by length.
 ASSESSMENT: tuple[str, ...] = tuple("abcdefghijk")
 #: Every road made of several templates.
-COMPOSITES: tuple[str, ...] = ("fig4", "fig5") + ASSESSMENT
+COMPOSITES: tuple[str, ...] = ("fig4", "fig5", *ASSESSMENT)
 
 _SUFFIX = ".road"
 _REGIONS_LINE = "; regions, region 0 first:"

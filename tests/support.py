@@ -30,8 +30,17 @@ class ReferenceGame:
     It shares no code with the engine: cars are a dict ``lane -> distance``.
     """
 
-    def __init__(self, road: Road, *, horizon=5, max_spawn=2, rewards=(0.0, -1.0, -1.0),
-                 terrain=None, row=0, lane=0):
+    def __init__(
+        self,
+        road: Road,
+        *,
+        horizon=5,
+        max_spawn=2,
+        rewards=(0.0, -1.0, -1.0),
+        terrain=None,
+        row=0,
+        lane=0,
+    ):
         self.paved = [[bool(v >= 0.5) for v in r] for r in road.navigability]
         self.lanes, self.length, self.horizon = road.lanes, road.length, horizon
         self.max_spawn = max_spawn
@@ -39,12 +48,12 @@ class ReferenceGame:
         self.row, self.lane, self.cars = row, lane, {}
 
     def free_lanes(self):
-        return [l for l in range(self.lanes) if l not in self.cars]
+        return [lane for lane in range(self.lanes) if lane not in self.cars]
 
     def step(self, spawn_lanes, action):
         """Apply nature's lanes and the driver's action; return (reward, deviation, collision)."""
         assert len(spawn_lanes) <= self.max_spawn
-        assert all(l not in self.cars for l in spawn_lanes), "the mask rules this out"
+        assert all(lane not in self.cars for lane in spawn_lanes), "the mask rules this out"
         # 2. the driver's action: moving past the edge leaves the lane unchanged
         new_lane = self.lane + (action - 1)
         if not 0 <= new_lane < self.lanes:
@@ -70,4 +79,4 @@ class ReferenceGame:
         return reward, not paved, collision
 
     def distances(self):
-        return [self.cars.get(l, self.horizon + 1) for l in range(self.lanes)]
+        return [self.cars.get(lane, self.horizon + 1) for lane in range(self.lanes)]

@@ -31,8 +31,25 @@ def test_roads_draws_a_user_file(tmp_path, capsys):
 
 def test_play_shows_every_frame_and_matches_rollout(tmp_path, capsys):
     png = tmp_path / "frames.png"
-    assert main(["play", "fig4", "--nature", "mixture", "--steps", "12", "--seed", "4",
-                 "--png", str(png), "--columns", "4"]) == 0
+    assert (
+        main(
+            [
+                "play",
+                "fig4",
+                "--nature",
+                "mixture",
+                "--steps",
+                "12",
+                "--seed",
+                "4",
+                "--png",
+                str(png),
+                "--columns",
+                "4",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert out.count("driver in lane") == 13  # the start and 12 steps
     assert "step 12: reward" in out
@@ -78,7 +95,11 @@ def test_argument_errors_exit_2(capsys):
     assert "must be a positive integer" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(shutil.which("nature-game") is None, reason="the console script is not installed")
+@pytest.mark.skipif(
+    shutil.which("nature-game") is None, reason="the console script is not installed"
+)
 def test_the_console_script():
-    done = subprocess.run(["nature-game", "roads", "R1"], capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        ["nature-game", "roads", "R1"], capture_output=True, text=True, check=True
+    )
     assert done.stdout.startswith("R1: 5 rows x 5 lanes")

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from support import ReferenceGame, roads
 
 import scenarios
 from nature_game import Engine, IllegalActionError, ParameterError, Road, Rules
-from support import ReferenceGame, roads
 
 LEFT, STAY, RIGHT = 0, 1, 2
 
@@ -58,7 +58,10 @@ def test_scripted_episode_worked_out_by_hand():
     for lanes, action, row, lane, distance, reward, deviation, collision in script:
         step = engine.step([rules.action_of(lanes)], [action])
         assert step.driver_info() == {
-            "row": row, "lane": lane, "deviation": deviation, "collision": collision
+            "row": row,
+            "lane": lane,
+            "deviation": deviation,
+            "collision": collision,
         }
         assert step.reward.tolist() == [reward]
         assert step.nature_reward.tolist() == [-reward]
@@ -138,10 +141,10 @@ def test_start_lanes_are_uniform_and_seeded():
 
 def test_global_numpy_random_state_is_not_used():
     engine = Engine(Rules(scenarios.get("R1")), batch_size=50)
-    np.random.seed(1)
+    np.random.seed(1)  # noqa: NPY002 - the global state, set on purpose to show it is unused
     engine.reset(seed=3)
     a = engine.lane
-    np.random.seed(2)
+    np.random.seed(2)  # noqa: NPY002 - the global state, set on purpose to show it is unused
     engine.reset(seed=3)
     np.testing.assert_array_equal(engine.lane, a)
 
@@ -197,12 +200,20 @@ def games(draw):
 def test_property_engine_agrees_with_the_oracle(game):
     """Random legal play: every step of every game matches SPEC's words, and the invariants hold."""
     road, horizon, max_spawn, rewards, batch, seed = game
-    rules = Rules(road, horizon=horizon, max_spawn=max_spawn, paved_reward=rewards[0],
-                  unpaved_reward=rewards[1], collision_reward=rewards[2])
+    rules = Rules(
+        road,
+        horizon=horizon,
+        max_spawn=max_spawn,
+        paved_reward=rewards[0],
+        unpaved_reward=rewards[1],
+        collision_reward=rewards[2],
+    )
     engine = Engine(rules, batch_size=batch)
     engine.reset(seed=seed)
-    oracles = [ReferenceGame(road, horizon=horizon, max_spawn=max_spawn, rewards=rewards,
-                             lane=int(lane)) for lane in engine.lane]
+    oracles = [
+        ReferenceGame(road, horizon=horizon, max_spawn=max_spawn, rewards=rewards, lane=int(lane))
+        for lane in engine.lane
+    ]
     rng = np.random.default_rng(seed)
     for _ in range(3 * road.length + 2 * horizon):
         chosen = []
@@ -250,7 +261,9 @@ def test_property_an_illegal_spawn_is_refused_and_changes_nothing(game, data):
 
 
 @given(st.integers(1, 5), st.integers(0, 2), st.integers(1, 6))
-def test_property_collision_exactly_when_the_car_reaches_the_drivers_new_lane(lane, action, horizon):
+def test_property_collision_exactly_when_the_car_reaches_the_drivers_new_lane(
+    lane, action, horizon
+):
     """A car at distance 1 collides iff it is in the lane the driver moves into."""
     rules = Rules(Road(np.ones((5, 7))), horizon=horizon)
     engine = Engine(rules)

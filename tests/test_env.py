@@ -22,13 +22,15 @@ from nature_game.multilane import raw_env
 # environments, by name), the driver a Box of another size.
 TOLERATED = (
     "Observation is not a NumPy array",
-    "Observation space for each agent probably should be gymnasium.spaces.box or gymnasium.spaces.discrete",
+    "Observation space for each agent probably should be "
+    "gymnasium.spaces.box or gymnasium.spaces.discrete",
     "The class of observation spaces is different between two agents",
     "Agents have different observation space sizes",
 )
 # With terrain control nature's action is a MultiDiscrete, as SPEC section 2 says.
 TOLERATED_TERRAIN = (
-    "Action space for each agent probably should be gymnasium.spaces.box or gymnasium.spaces.discrete",
+    "Action space for each agent probably should be "
+    "gymnasium.spaces.box or gymnasium.spaces.discrete",
 )
 
 
@@ -45,28 +47,47 @@ def run_quietly(check, tolerated, capsys):
 
 @pytest.mark.parametrize("road", scenarios.names())
 def test_pettingzoo_suite_on_every_builtin_road(road, capsys):
-    seen = run_quietly(lambda: api_test(nature_game.env(road=road), num_cycles=1000), TOLERATED, capsys)
+    seen = run_quietly(
+        lambda: api_test(nature_game.env(road=road), num_cycles=1000), TOLERATED, capsys
+    )
     assert seen == set(TOLERATED)  # the heterogeneity is really there
-    run_quietly(lambda: parallel_api_test(nature_game.parallel_env(road=road), num_cycles=1000),
-                TOLERATED, capsys)
+    run_quietly(
+        lambda: parallel_api_test(nature_game.parallel_env(road=road), num_cycles=1000),
+        TOLERATED,
+        capsys,
+    )
     run_quietly(lambda: seed_test(lambda: nature_game.env(road=road)), TOLERATED, capsys)
 
 
 @pytest.mark.parametrize("road", ["R3", "fig4", "k"])
 def test_pettingzoo_suite_with_terrain_control(road, capsys):
     tolerated = TOLERATED + TOLERATED_TERRAIN
-    run_quietly(lambda: api_test(nature_game.env(road=road, terrain_control=True), num_cycles=1000),
-                tolerated, capsys)
-    run_quietly(lambda: parallel_api_test(nature_game.parallel_env(road=road, terrain_control=True)),
-                tolerated, capsys)
-    run_quietly(lambda: seed_test(lambda: nature_game.env(road=road, terrain_control=True)),
-                tolerated, capsys)
+    run_quietly(
+        lambda: api_test(nature_game.env(road=road, terrain_control=True), num_cycles=1000),
+        tolerated,
+        capsys,
+    )
+    run_quietly(
+        lambda: parallel_api_test(nature_game.parallel_env(road=road, terrain_control=True)),
+        tolerated,
+        capsys,
+    )
+    run_quietly(
+        lambda: seed_test(lambda: nature_game.env(road=road, terrain_control=True)),
+        tolerated,
+        capsys,
+    )
 
 
 @pytest.mark.parametrize("road", ["R1", "fig5"])
 def test_render_suite(road, capsys):
-    run_quietly(lambda: render_test(lambda render_mode: nature_game.env(road=road, render_mode=render_mode)),
-                (), capsys)
+    run_quietly(
+        lambda: render_test(
+            lambda render_mode: nature_game.env(road=road, render_mode=render_mode)
+        ),
+        (),
+        capsys,
+    )
 
 
 def test_registered_with_pettingzoo():
@@ -96,7 +117,9 @@ def test_spaces_are_what_the_docstring_says():
     terrain = nature_game.env(road="fig4", terrain_control=True)
     assert terrain.action_space("nature_0") == spaces.MultiDiscrete([16, 27])
     mask = terrain.observation_space("nature_0")["action_mask"]
-    assert mask == spaces.Tuple((spaces.Box(0, 1, (16,), np.int8), spaces.Box(0, 1, (27,), np.int8)))
+    assert mask == spaces.Tuple(
+        (spaces.Box(0, 1, (16,), np.int8), spaces.Box(0, 1, (27,), np.int8))
+    )
 
 
 def test_the_decoding_table_of_the_docstring_is_the_rules():
@@ -142,7 +165,10 @@ def test_infos_rewards_and_turn_order():
     assert info["deviation"] == int(start["lane"] not in (1, 3))
     assert info["collision"] == 0
     assert env.infos["nature_0"] == {"spawned": (free,)}
-    assert env.rewards == {"nature_0": float(info["deviation"]), "driver_0": -float(info["deviation"])}
+    assert env.rewards == {
+        "nature_0": float(info["deviation"]),
+        "driver_0": -float(info["deviation"]),
+    }
     # nature sees the cycle's reward at its next turn
     assert env.agent_selection == "nature_0"
     assert env.last()[1] == float(info["deviation"])
@@ -187,7 +213,10 @@ def test_an_action_the_mask_rules_out_raises():
     obs, *_ = env.last()
     illegal = rules.action_of((1, 2))
     assert obs["action_mask"][illegal] == 0
-    with pytest.raises(IllegalActionError, match=r"action 10 \(cars in lanes \(1, 2\)\) is ruled out.*lane 2 already holds a car"):
+    with pytest.raises(
+        IllegalActionError,
+        match=r"action 10 \(cars in lanes \(1, 2\)\) is ruled out.*lane 2 already holds a car",
+    ):
         env.step(illegal)
     assert env.agent_selection == "nature_0"  # nothing happened
     with pytest.raises(IllegalActionError, match="nature_0 must act"):

@@ -10,10 +10,14 @@ from gymnasium.utils.env_checker import check_env
 from nature_game import GYM_ENV_ID, DriverEnv, ParameterError, nature_policy
 
 
-@pytest.mark.parametrize(("road", "nature"), [("R3", "mixture"), ("fig5", "two_cars"), ("k", "none")])
+@pytest.mark.parametrize(
+    ("road", "nature"), [("R3", "mixture"), ("fig5", "two_cars"), ("k", "none")]
+)
 def test_gymnasium_check_env_passes(road, nature):
     # pytest turns every warning into an error here, so check_env must not even warn
-    check_env(gymnasium.make(GYM_ENV_ID, road=road, nature=nature).unwrapped, skip_render_check=False)
+    check_env(
+        gymnasium.make(GYM_ENV_ID, road=road, nature=nature).unwrapped, skip_render_check=False
+    )
 
 
 @pytest.mark.parametrize("mode", ["rgb_array", "ansi", "human"])

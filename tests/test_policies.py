@@ -6,12 +6,20 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from support import roads
 
 import nature_game
 import scenarios
-from nature_game import Engine, Nature, ParameterError, RandomDriver, Rules, UnknownNameError, nature_policy
+from nature_game import (
+    Engine,
+    Nature,
+    ParameterError,
+    RandomDriver,
+    Rules,
+    UnknownNameError,
+    nature_policy,
+)
 from nature_game.nature import Mixture, NoCars, RandomLane, TwoCars, choose_one
-from support import roads
 
 CAR_NAMES = ["random_lane", "random_paved_lane", "two_cars", "mixture", "none"]
 
@@ -49,7 +57,10 @@ def test_spawn_rate_is_p():
         spawned = play(nature_policy("random_lane", p=p), rules, steps=50)
         steps_with_a_car = int(spawned.any(axis=2).sum())
         assert spawned.sum(axis=2).max() <= 1
-        assert binomial_ok(steps_with_a_car, spawned.shape[0] * spawned.shape[1], p), (p, steps_with_a_car)
+        assert binomial_ok(steps_with_a_car, spawned.shape[0] * spawned.shape[1], p), (
+            p,
+            steps_with_a_car,
+        )
 
 
 def test_random_lane_is_uniform_over_free_lanes():
@@ -120,9 +131,9 @@ def test_none_spawns_nothing():
 
 def test_same_seed_same_actions_and_global_state_is_not_used():
     rules = Rules(scenarios.get("fig4"))
-    np.random.seed(0)
+    np.random.seed(0)  # noqa: NPY002 - the global state, set on purpose to show it is unused
     a = play(nature_policy("mixture"), rules, seed=9)
-    np.random.seed(1)
+    np.random.seed(1)  # noqa: NPY002 - the global state, set on purpose to show it is unused
     b = play(nature_policy("mixture"), rules, seed=9)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, play(nature_policy("mixture"), rules, seed=10))
@@ -154,8 +165,11 @@ def test_terrain_strategies_choose_only_at_region_entry():
     rules = Rules(scenarios.get("fig4"), terrain_control=True)
     engine = Engine(rules, batch_size=64)
     engine.reset(seed=0)
-    for name, expect in [("fixed", {0}), ("narrowing", {0, rules.terrain.narrowing}),
-                         ("pothole", set(range(26)))]:
+    for name, expect in [
+        ("fixed", {0}),
+        ("narrowing", {0, rules.terrain.narrowing}),
+        ("pothole", set(range(26))),
+    ]:
         engine.reset(seed=0)
         policy = nature_policy("none", terrain=name, seed=1).bind(rules)
         chosen = set()
@@ -173,9 +187,9 @@ def test_terrain_strategies_choose_only_at_region_entry():
 
 
 def test_bad_strategies_are_refused():
-    with pytest.raises(UnknownNameError, match="unknown nature strategy 'storm'.*mixture"):
+    with pytest.raises(UnknownNameError, match=r"unknown nature strategy 'storm'.*mixture"):
         nature_policy("storm")
-    with pytest.raises(UnknownNameError, match="unknown terrain strategy 'flood'.*pothole"):
+    with pytest.raises(UnknownNameError, match=r"unknown terrain strategy 'flood'.*pothole"):
         nature_policy("mixture", terrain="flood")
     with pytest.raises(ParameterError, match=r"p must be in \[0, 1\]"):
         nature_policy("random_lane", p=1.5)
@@ -197,8 +211,10 @@ def test_custom_mixture_and_strategy_objects():
     assert play(Nature(RandomLane(0.0)), rules, steps=5).sum() == 0
 
 
-@given(st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=1, max_size=8),
-       st.floats(0, 1, exclude_max=True))
+@given(
+    st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=1, max_size=8),
+    st.floats(0, 1, exclude_max=True),
+)
 def test_property_choose_one_picks_a_candidate(candidates, u):
     cand = np.array(candidates)
     pick = choose_one(cand, np.full(len(cand), u))

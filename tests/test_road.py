@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from support import roads
 
 from nature_game import ParameterError, Road, RoadFormatError
-from support import roads
 
 R4_TEXT = """\
 ###..
@@ -122,14 +122,18 @@ def test_malformed_roads_are_refused_with_line_and_column(text, region_length, l
 def test_file_errors_name_the_file(tmp_path):
     path = tmp_path / "broken.road"
     path.write_text("#####\n##?##\n#####\n#####\n#####\n")
-    with pytest.raises(RoadFormatError, match=r"broken\.road, line 2, column 3: unexpected character '\?'"):
+    with pytest.raises(
+        RoadFormatError, match=r"broken\.road, line 2, column 3: unexpected character '\?'"
+    ):
         Road.from_file(path)
 
 
 def test_a_file_that_is_not_text_is_refused(tmp_path):
     path = tmp_path / "binary.road"
     path.write_bytes(b"#####\n\xff\xfe###\n")
-    with pytest.raises(RoadFormatError, match=r"binary\.road, line 2, column 1: the file is not UTF-8"):
+    with pytest.raises(
+        RoadFormatError, match=r"binary\.road, line 2, column 1: the file is not UTF-8"
+    ):
         Road.from_file(path)
 
 

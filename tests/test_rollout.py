@@ -24,8 +24,17 @@ class StayDriver(Policy):
 def test_the_frame_is_tidy_and_consistent():
     frame = rollout("random", "mixture", "fig4", games=32, steps=300, seed=1)
     assert list(frame.columns) == [
-        "seed", "game", "steps", "deviations", "collisions", "reward",
-        "lane_use_0", "lane_use_1", "lane_use_2", "lane_use_3", "lane_use_4",
+        "seed",
+        "game",
+        "steps",
+        "deviations",
+        "collisions",
+        "reward",
+        "lane_use_0",
+        "lane_use_1",
+        "lane_use_2",
+        "lane_use_3",
+        "lane_use_4",
     ]
     assert len(frame) == 32 and frame["game"].tolist() == list(range(32))
     assert (frame["steps"] == 300).all() and (frame["seed"] == 1).all()
@@ -96,7 +105,7 @@ def test_the_frame_round_trips_through_parquet(tmp_path):
 
 
 def test_bad_arguments_are_refused():
-    with pytest.raises(UnknownNameError, match="unknown driver policy 'expert'.*random"):
+    with pytest.raises(UnknownNameError, match=r"unknown driver policy 'expert'.*random"):
         rollout("expert", "mixture", "R1")
     with pytest.raises(UnknownNameError, match="unknown nature strategy"):
         rollout("random", "hail", "R1")

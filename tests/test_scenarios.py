@@ -57,10 +57,10 @@ TEMPLATES = _spec_templates()
 
 def test_names_cover_spec_section_5_in_order():
     assert scenarios.names() == list(TEMPLATES) + list(SPEC_COMPOSITES)
-    assert scenarios.BASIS == tuple(f"R{k}" for k in range(1, 9))
+    assert tuple(f"R{k}" for k in range(1, 9)) == scenarios.BASIS
     assert set(scenarios.BROAD) == {"R1", "R2", "R4", "R5"}
     assert set(scenarios.NARROW) == {"R3", "R6", "R7", "R8"}
-    assert scenarios.ASSESSMENT == tuple("abcdefghijk")
+    assert tuple("abcdefghijk") == scenarios.ASSESSMENT
 
 
 @pytest.mark.parametrize("name", list(TEMPLATES))
@@ -105,7 +105,9 @@ def test_region_length_for_a_user_road(tmp_path):
     path = tmp_path / "short.road"
     path.write_text("###\n" * 3)
     assert scenarios.get(path, region_length=1).n_regions == 3
-    with pytest.raises(RoadFormatError, match=r"short\.road, line 1, column 1: the road has 3 rows"):
+    with pytest.raises(
+        RoadFormatError, match=r"short\.road, line 1, column 1: the road has 3 rows"
+    ):
         scenarios.get(path)
 
 
