@@ -6,7 +6,11 @@ Subcommands:
   and road files), drawn;
 * ``nature-game play ROAD --nature STRATEGY [--steps N] [--seed S] [--png FILE]``
   shows an episode of a driver against a nature strategy as text, and writes
-  its frames as one image where asked.
+  its frames as one image where asked;
+* ``nature-game reproduce --out DIR [--quick] [--seed N] [--jobs N] [--primitives DIR]``
+  runs the paper's whole procedure (:mod:`nature_game.pipeline`);
+* ``nature-game train``, ``nature-game compose ROAD`` and ``nature-game assess``
+  run its stages one at a time.
 
 Bad input (an unknown road or strategy, a malformed road file) ends the
 command with a one-line error and exit status 2, never a traceback.
@@ -28,6 +32,10 @@ from nature_game.multilane import env as make_env
 from nature_game.nature import CAR_STRATEGIES, TERRAIN_STRATEGIES, nature_policy
 from nature_game.road import Road
 from nature_game.rollout import DRIVERS, driver_policy
+from nature_game.rules import Rules
+
+# the pipeline's commands import their modules when they run, so that `roads`
+# and `play` start quickly
 
 __all__ = ["main"]
 
@@ -102,6 +110,211 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _settings(args: argparse.Namespace):
+    from nature_game.composition import MODES
+    from nature_game.pipeline import QUICK, Settings
+
+    base = QUICK if args.quick else Settings()
+    changes = {"seed": args.seed, "features": args.features, "nature": args.nature_strategy}
+    if getattr(args, "mode", None):
+        if args.mode not in MODES:
+            raise NatureGameError(f"--mode must be one of {', '.join(MODES)}, not {args.mode!r}")
+        changes["mode"] = args.mode
+    for option, field in (
+        ("iterations", "compose_iterations"),
+        ("steps", "assess_steps"),
+        ("seeds", "assess_seeds"),
+    ):
+        value = getattr(args, option, None)
+        if value is not None:
+            changes[field] = value
+    return base.replace(**changes)
+
+
+class _Bars:
+    """Progress bars (tqdm, on standard error) for the pipeline's stages."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.bars: dict[str, object] = {}
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        from tqdm import tqdm
+
+        bar = self.bars.get(stage)
+        if bar is None:
+            bar = self.bars[stage] = tqdm(total=total, desc=f"{stage:>11}", unit="road", leave=True)
+        bar.n = done
+        bar.refresh()
+        if done >= total:
+            bar.close()
+
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
+
+
+def _with_bars(args: argparse.Namespace, run):
+    bars = _Bars(not args.no_progress)
+    try:
+        return run(bars)
+    finally:
+        bars.close()
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from nature_game.pipeline import reproduce
+
+    settings = _settings(args)
+    out = _with_bars(
+        args,
+        lambda bars: reproduce(
+            args.out,
+            settings,
+            jobs=args.jobs,
+            primitives=args.primitives,
+            demonstrations=args.demonstrations,
+            force=args.force,
+            progress=bars,
+        ),
+    )
+    print(f"wrote the run to {out} (open {out / 'report.html'})")
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from nature_game import demonstrations as demos
+    from nature_game.pipeline import commit_output, demonstrate, prepare_output, train
+    from nature_game.primitives import MANIFEST
+
+    settings = _settings(args)
+    roads = args.roads.split(",") if args.roads else list(scenarios.BASIS)
+    for road in roads:
+        scenarios.get(road)
+    given = demos.load(args.demonstrations) if args.demonstrations else None
+    tmp = prepare_output(
+        Path(args.out), force=args.force, marker=MANIFEST, what="primitive library"
+    )
+    try:
+
+        def run(bars):
+            frame = (
+                given
+                if given is not None
+                else demonstrate(settings, roads, jobs=args.jobs, progress=bars)
+            )
+            return frame, train(
+                settings,
+                frame,
+                roads,
+                source=str(args.demonstrations or "the expert"),
+                jobs=args.jobs,
+                progress=bars,
+            )
+
+        frame, library = _with_bars(args, run)
+        library.save(tmp)
+        demos.save(frame, tmp / "demonstrations.parquet")
+        out = commit_output(tmp, Path(args.out))
+    except BaseException:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    table = library.tables["primitives.parquet"]
+    summary = (
+        table.groupby(["primitive", "driver"], sort=False)["collisions_per_step"].first().unstack()
+    )
+    print(f"wrote {len(library.primitives)} primitives to {out}")
+    print("collisions per step:\n" + summary.round(4).to_string())
+    return 0
+
+
+def _library(args: argparse.Namespace):
+    from nature_game.primitives import load_library
+
+    return load_library(args.primitives)
+
+
+def _write_tables(out: Path | None, tables: dict, force: bool, what: str) -> None:
+    if out is None:
+        return
+    from nature_game.pipeline import commit_output, prepare_output
+
+    tmp = prepare_output(out, force=force, marker=next(iter(tables)), what=what)
+    try:
+        for name, table in tables.items():
+            table.to_parquet(tmp / name, index=False)
+        commit_output(tmp, out)
+    except BaseException:
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(f"wrote {', '.join(tables)} to {out}")
+
+
+def _cmd_compose(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from nature_game.pipeline import compose_roads, final_weights
+
+    settings = _settings(args)
+    library = _library(args)
+    road = scenarios.resolve(args.road)
+    label = road.name or str(args.road)
+    library.check_fits(Rules(road), label)
+    compositions = _with_bars(
+        args, lambda bars: compose_roads(settings, library, [args.road], jobs=1, progress=bars)
+    )
+    composition = next(iter(compositions.values()))
+    weights = final_weights([composition])
+    print(f"final weights on {label} (rows: regions, region 0 first):")
+    print(
+        weights.pivot(index="region", columns="primitive", values="weight")[composition.names]
+        .round(3)
+        .to_string()
+    )
+    values = composition.log.groupby(["region", "iteration"])["game_value"].first().unstack(0)
+    print("game value, first and last tenth of the iterations:")
+    tenth = max(1, len(values) // 10)
+    print(
+        pd.DataFrame({"first": values.head(tenth).mean(), "last": values.tail(tenth).mean()})
+        .round(4)
+        .to_string()
+    )
+    _write_tables(
+        args.out,
+        {"composition.parquet": composition.log, "composites.parquet": weights},
+        args.force,
+        "composition",
+    )
+    return 0
+
+
+def _cmd_assess(args: argparse.Namespace) -> int:
+    from nature_game.pipeline import assess_roads, compose_roads
+
+    settings = _settings(args)
+    library = _library(args)
+    roads = args.roads.split(",") if args.roads else list(scenarios.ASSESSMENT)
+
+    def run(bars):
+        compositions = compose_roads(settings, library, roads, jobs=args.jobs, progress=bars)
+        return assess_roads(settings, library, compositions, roads, jobs=args.jobs, progress=bars)
+
+    assessment = _with_bars(args, run)
+    table = (
+        assessment.groupby(["road", "policy"], sort=False)["deviations_per_step"].mean().unstack()
+    )
+    print("deviations per step (mean over seeds):")
+    print(table.round(3).to_string())
+    _write_tables(args.out, {"assessment.parquet": assessment}, args.force, "assessment")
+    return 0
+
+
 def _positive(text: str) -> int:
     value = int(text)
     if value < 1:
@@ -164,6 +377,87 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--png", type=Path, metavar="FILE", help="write the frames to this PNG image")
     play.add_argument("--columns", type=_positive, default=10, help="frames per line in the image")
     play.set_defaults(run=_cmd_play)
+
+    def common(sub: argparse.ArgumentParser, *, jobs: bool = True) -> None:
+        sub.add_argument(
+            "--seed", type=int, default=0, metavar="N", help="the master seed (default: 0)"
+        )
+        sub.add_argument("--quick", action="store_true", help="a small run of the same pipeline")
+        sub.add_argument(
+            "--features",
+            default="lanes",
+            metavar="MAP",
+            help="MWAL's feature map: lanes, terrain or lanes+terrain (default: lanes)",
+        )
+        sub.add_argument(
+            "--nature",
+            dest="nature_strategy",
+            default="mixture",
+            metavar="STRATEGY",
+            help=f"nature's car strategy in every stage: {', '.join(CAR_STRATEGIES)} "
+            "(default: mixture, the paper's)",
+        )
+        if jobs:
+            sub.add_argument(
+                "--jobs",
+                type=_positive,
+                default=1,
+                metavar="N",
+                help="processes for the parallel stages (results do not depend on it)",
+            )
+        sub.add_argument("--force", action="store_true", help="replace earlier results in --out")
+        sub.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+    reproduce = commands.add_parser("reproduce", help="run the paper's whole procedure")
+    reproduce.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="the results directory"
+    )
+    reproduce.add_argument(
+        "--primitives", type=Path, metavar="DIR", help="reuse this primitive library"
+    )
+    reproduce.add_argument(
+        "--demonstrations",
+        type=Path,
+        metavar="FILE",
+        help="learn from these demonstrations (Parquet) instead of the expert's",
+    )
+    reproduce.add_argument("--mode", metavar="MODE", help="the composite's mode: switch or mixture")
+    common(reproduce)
+    reproduce.set_defaults(run=_cmd_reproduce)
+
+    train = commands.add_parser("train", help="learn the primitives from the expert (MWAL)")
+    train.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="the library directory"
+    )
+    train.add_argument("--roads", metavar="R1,...", help="the basis roads (default: R1..R8)")
+    train.add_argument(
+        "--demonstrations",
+        type=Path,
+        metavar="FILE",
+        help="learn from these demonstrations (Parquet) instead of the expert's",
+    )
+    common(train)
+    train.set_defaults(run=_cmd_train)
+
+    compose = commands.add_parser("compose", help="compose the primitives on a road (Algorithm 2)")
+    compose.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
+    compose.add_argument(
+        "--primitives", type=Path, required=True, metavar="DIR", help="the library"
+    )
+    compose.add_argument("--out", type=Path, metavar="DIR", help="write the tables here")
+    compose.add_argument("--iterations", type=_positive, metavar="T", help="T (default: 1000)")
+    common(compose, jobs=False)
+    compose.set_defaults(run=_cmd_compose)
+
+    assess = commands.add_parser("assess", help="assess the primitives and composites on roads")
+    assess.add_argument("--primitives", type=Path, required=True, metavar="DIR", help="the library")
+    assess.add_argument("--roads", metavar="a,...", help="the roads (default: a..k)")
+    assess.add_argument("--out", type=Path, metavar="DIR", help="write the table here")
+    assess.add_argument("--steps", type=_positive, metavar="N", help="time steps per road and seed")
+    assess.add_argument("--seeds", type=_positive, metavar="N", help="games per road and policy")
+    assess.add_argument("--mode", metavar="MODE", help="the composite's mode: switch or mixture")
+    common(assess)
+    assess.set_defaults(run=_cmd_assess)
     return parser
 
 

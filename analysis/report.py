@@ -1,0 +1,773 @@
+"""The report of a run: one self-contained HTML page (and the same in Markdown).
+
+``nature-game reproduce --out DIR`` writes its results as tidy tables in ``DIR`` and then calls
+:func:`write_report`, which reads whichever of them exist, draws the figures after the paper's
+figures 3, 4, 5, 7 and 8 (:mod:`analysis.plots`) and writes
+
+* ``DIR/report.html``: one page that opens offline, every figure embedded as a base64 PNG, no
+  external style sheet, script, font or link;
+* ``DIR/report.md``: the same content in Markdown, the figures saved in ``DIR/figures/`` and
+  linked relatively.
+
+The tables (a partial run may lack some; its section then says "not in this run"):
+
+========================  ===================================================================
+``primitives.parquet``    one row per (primitive, driver, lane): ``primitive``, ``driver``
+                          (``expert`` or ``apprentice``), ``lane``, ``lane_use``,
+                          ``collisions_per_step``
+``composition.parquet``   one row per (road, region, iteration, primitive): ``road``,
+                          ``region``, ``iteration``, ``primitive``, ``weight``, ``game_value``
+``assessment.parquet``    one row per (road, policy, seed): ``road``, ``policy``, ``seed``,
+                          ``steps``, ``deviations_per_step``, ``collisions_per_step``
+``mwal.parquet``          one row per (primitive, iteration, feature): ``primitive``,
+                          ``iteration``, ``feature``, ``weight``, ``mu``, ``mu_expert``,
+                          ``game``, ``value``
+``run.json``              ``seed``, ``quick``, ``version``, ``road_lengths`` (road -> rows),
+                          ``stages`` (stage -> seconds), and any other keys
+========================  ===================================================================
+
+A results directory that does not exist, a table that cannot be read, lacks a column, holds a
+column of the wrong kind or repeats a key raise :class:`ReportError`, naming the file and the
+problem. The report is written to a temporary file and renamed into place, so a failure never
+leaves a half-written ``report.html``.
+
+Example:
+    >>> from analysis.report import write_report
+    >>> write_report("results")  # doctest: +SKIP
+    PosixPath('results/report.html')
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+import os
+import re
+import tempfile
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import pandas as pd
+import pyarrow as pa
+from matplotlib.figure import Figure
+
+from analysis.plots import (
+    COMPOSITE,
+    METRICS,
+    PRIMITIVE_AVERAGE,
+    assessment_plot,
+    assessment_summary,
+    confidence_interval,
+    game_value_plot,
+    lane_use_plot,
+    mwal_plot,
+    natural_key,
+    weights_plot,
+)
+from nature_game.errors import NatureGameError
+
+__all__ = [
+    "TABLES",
+    "ReportError",
+    "Results",
+    "confidence_interval",
+    "load_results",
+    "write_report",
+]
+
+_STRING, _INTEGER, _NUMBER = "text", "integers", "numbers"
+
+#: Every table of a run: its file name, its columns and the kind each holds, and its key.
+TABLES: dict[str, tuple[str, dict[str, str], tuple[str, ...]]] = {
+    "primitives": (
+        "primitives.parquet",
+        {
+            "primitive": _STRING,
+            "driver": _STRING,
+            "lane": _INTEGER,
+            "lane_use": _NUMBER,
+            "collisions_per_step": _NUMBER,
+        },
+        ("primitive", "driver", "lane"),
+    ),
+    "composition": (
+        "composition.parquet",
+        {
+            "road": _STRING,
+            "region": _INTEGER,
+            "iteration": _INTEGER,
+            "primitive": _STRING,
+            "weight": _NUMBER,
+            "game_value": _NUMBER,
+        },
+        ("road", "region", "iteration", "primitive"),
+    ),
+    "assessment": (
+        "assessment.parquet",
+        {
+            "road": _STRING,
+            "policy": _STRING,
+            "seed": _INTEGER,
+            "steps": _INTEGER,
+            "deviations_per_step": _NUMBER,
+            "collisions_per_step": _NUMBER,
+        },
+        ("road", "policy", "seed"),
+    ),
+    "mwal": (
+        "mwal.parquet",
+        {
+            "primitive": _STRING,
+            "iteration": _INTEGER,
+            "feature": _STRING,
+            "weight": _NUMBER,
+            "mu": _NUMBER,
+            "mu_expert": _NUMBER,
+            "game": _NUMBER,
+            "value": _NUMBER,
+        },
+        ("primitive", "iteration", "feature"),
+    ),
+}
+_RUN_FILE = "run.json"
+_RUN_KEYS = ("seed", "quick", "version", "road_lengths", "stages")
+_HTML_FILE, _MARKDOWN_FILE, _FIGURES = "report.html", "report.md", "figures"
+_NOT_IN_RUN = "not in this run"
+#: The roads whose composition the report draws, and the paper figure each follows.
+_FIGURE_ROADS = {"fig4": "4", "fig5": "5"}
+
+
+class ReportError(NatureGameError, ValueError):
+    """A results directory or table that the report cannot use; the message names the file."""
+
+
+@dataclass(frozen=True)
+class Results:
+    """The tables of a run, as read by :func:`load_results`; a missing table is ``None``.
+
+    Attributes:
+        directory: the results directory.
+        run: the metadata of ``run.json``.
+        primitives: ``primitives.parquet``.
+        composition: ``composition.parquet``.
+        assessment: ``assessment.parquet``.
+        mwal: ``mwal.parquet``.
+    """
+
+    directory: Path
+    run: dict[str, Any] | None = None
+    primitives: pd.DataFrame | None = field(default=None, repr=False)
+    composition: pd.DataFrame | None = field(default=None, repr=False)
+    assessment: pd.DataFrame | None = field(default=None, repr=False)
+    mwal: pd.DataFrame | None = field(default=None, repr=False)
+
+    def road_lengths(self) -> dict[str, int]:
+        """Road name -> rows: ``run.json``'s ``road_lengths``, else the built-in roads' lengths.
+
+        Returns:
+            The lengths of the roads of the assessment table (and any ``run.json`` lists);
+            a road that neither knows is left out.
+        """
+        lengths = {
+            str(road): int(rows) for road, rows in (self.run or {}).get("road_lengths", {}).items()
+        }
+        roads = set() if self.assessment is None else set(self.assessment["road"])
+        for road in sorted(roads - set(lengths)):
+            length = _builtin_length(road)
+            if length is not None:
+                lengths[road] = length
+        return lengths
+
+
+def _builtin_length(road: str) -> int | None:
+    import scenarios  # the built-in roads; only when run.json does not give a length
+
+    try:
+        return int(scenarios.get(road).length)
+    except (NatureGameError, OSError):
+        return None
+
+
+# --- reading ----------------------------------------------------------------------------------
+
+
+def load_results(results_dir: str | PathLike[str]) -> Results:
+    """Read and check the tables of a results directory.
+
+    Args:
+        results_dir: the directory ``nature-game reproduce --out`` wrote.
+
+    Returns:
+        The tables that exist, checked against their schemas (see the module docstring).
+
+    Raises:
+        ReportError: when the directory does not exist, or a table cannot be read, lacks a
+            column, holds a column of the wrong kind or repeats a key; the message names the
+            file and the problem.
+    """
+    directory = Path(results_dir)
+    if not directory.exists():
+        raise ReportError(f"results directory {directory} does not exist")
+    if not directory.is_dir():
+        raise ReportError(f"results directory {directory} is not a directory")
+    tables = {name: _read_table(directory / spec[0], *spec[1:]) for name, spec in TABLES.items()}
+    return Results(directory=directory, run=_read_run(directory / _RUN_FILE), **tables)
+
+
+def _read_table(path: Path, columns: Mapping[str, str], key: Sequence[str]) -> pd.DataFrame | None:
+    if not path.exists():
+        return None
+    try:
+        frame = pd.read_parquet(path)
+    except (OSError, ValueError, pa.ArrowException) as err:
+        raise ReportError(f"{path}: not a readable Parquet file ({err})") from err
+    missing = [column for column in columns if column not in frame.columns]
+    if missing:
+        raise ReportError(
+            f"{path}: lacks the required column(s) {', '.join(map(repr, missing))} "
+            f"(it has {', '.join(map(repr, frame.columns)) or 'no columns'})"
+        )
+    frame = frame.copy()
+    for column, kind in columns.items():
+        frame[column] = _check_column(path, column, kind, frame[column])
+    duplicated = frame.duplicated(list(key))
+    if duplicated.any():
+        first = frame.loc[duplicated, list(key)].iloc[0].to_dict()
+        raise ReportError(
+            f"{path}: {int(duplicated.sum())} row(s) repeat a key ({', '.join(key)}), "
+            f"e.g. {first}; the table holds one row per key"
+        )
+    return frame.reset_index(drop=True)
+
+
+def _check_column(path: Path, column: str, kind: str, values: pd.Series) -> pd.Series:
+    dtype = values.dtype
+    if kind == _STRING:
+        if (
+            pd.api.types.is_string_dtype(dtype)
+            or pd.api.types.is_object_dtype(dtype)
+            or isinstance(dtype, pd.CategoricalDtype)
+        ):
+            return values.astype(str)
+    elif kind == _INTEGER:
+        if pd.api.types.is_integer_dtype(dtype) and not pd.api.types.is_bool_dtype(dtype):
+            return values.astype("int64")
+    elif pd.api.types.is_numeric_dtype(dtype) and not pd.api.types.is_bool_dtype(dtype):
+        return values.astype("float64")
+    raise ReportError(f"{path}: column {column!r} should hold {kind}, but its type is {dtype}")
+
+
+def _read_run(path: Path) -> dict[str, Any] | None:
+    if not path.exists():
+        return None
+    try:
+        run = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ReportError(f"{path}: not a readable JSON file ({err})") from err
+    if not isinstance(run, dict):
+        raise ReportError(f"{path}: should hold a JSON object, not {type(run).__name__}")
+    missing = [key for key in _RUN_KEYS if key not in run]
+    if missing:
+        raise ReportError(f"{path}: lacks the key(s) {', '.join(map(repr, missing))}")
+    for key in ("road_lengths", "stages"):
+        entries = run[key]
+        if not isinstance(entries, dict) or not all(
+            isinstance(value, int | float) and not isinstance(value, bool)
+            for value in entries.values()
+        ):
+            raise ReportError(f"{path}: {key!r} should map names to numbers, not {entries!r}")
+    return run
+
+
+# --- the content, as blocks rendered to HTML and to Markdown ----------------------------------
+
+
+@dataclass(frozen=True)
+class _Heading:
+    level: int
+    text: str
+    anchor: str | None = None
+
+
+@dataclass(frozen=True)
+class _Paragraph:
+    text: str
+
+
+@dataclass(frozen=True)
+class _Table:
+    frame: pd.DataFrame
+    caption: str
+
+
+@dataclass(frozen=True)
+class _Figure:
+    name: str
+    png: bytes
+    caption: str
+
+
+_Block = _Heading | _Paragraph | _Table | _Figure
+
+
+def _encode(figure: Figure) -> bytes:
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=100, bbox_inches="tight", metadata={"Software": None})
+    return buffer.getvalue()
+
+
+def _figure(name: str, caption: str, draw: Callable[[], Any]) -> _Figure:
+    """Draw a figure, encode it as PNG and close it (whatever happens)."""
+    before = set(plt.get_fignums())
+    try:
+        drawn = draw()
+        figure = drawn.figure
+        return _Figure(name, _encode(figure), caption)
+    finally:
+        for number in set(plt.get_fignums()) - before:
+            plt.close(number)
+
+
+def _number(value: float | None, digits: int = 4) -> str:
+    if value is None or math.isnan(value):
+        return "—"
+    return f"{value:.{digits}f}"
+
+
+def _with_ci(mean: float, half_width: float) -> str:
+    if math.isnan(half_width):
+        return _number(mean)
+    return f"{_number(mean)} ± {_number(half_width)}"
+
+
+def _run_blocks(results: Results) -> list[_Block]:
+    blocks: list[_Block] = [_Heading(2, "Run", "run")]
+    run = results.run
+    if run is None:
+        return [*blocks, _Paragraph(f"Run metadata (`{_RUN_FILE}`): {_NOT_IN_RUN}.")]
+    rows = [(key, _show(run[key])) for key in ("seed", "quick", "version")]
+    lengths = sorted(run["road_lengths"].items(), key=lambda item: (item[1], natural_key(item[0])))
+    rows.append(("road_lengths", ", ".join(f"{road}: {rows}" for road, rows in lengths)))
+    rows += [(key, _show(value)) for key, value in run.items() if key not in _RUN_KEYS]
+    blocks.append(
+        _Table(pd.DataFrame(rows, columns=["key", "value"]), f"The run's metadata (`{_RUN_FILE}`).")
+    )
+    stages = pd.DataFrame(
+        [(str(name), float(seconds)) for name, seconds in run["stages"].items()],
+        columns=["stage", "seconds"],
+    )
+    if not stages.empty:
+        total = pd.DataFrame([("total", stages["seconds"].sum())], columns=stages.columns)
+        stages = pd.concat([stages, total], ignore_index=True)
+        stages["seconds"] = stages["seconds"].map(lambda seconds: f"{seconds:.1f}")
+        blocks.append(_Table(stages, "Time taken by each stage of the run, in seconds."))
+    return blocks
+
+
+def _show(value: object) -> str:
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+
+
+def _primitives_blocks(results: Results) -> list[_Block]:
+    blocks: list[_Block] = [_Heading(2, "Primitives (figure 3)", "primitives")]
+    table = results.primitives
+    if table is None:
+        return [*blocks, _Paragraph(f"Primitives (`primitives.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, _Paragraph("`primitives.parquet` has no rows.")]
+    blocks.append(
+        _figure(
+            "fig3_lane_use",
+            "After the paper's figure 3(c): the share of steps spent in each lane (lanes "
+            "numbered from 0, left to right) by the expert and by the apprentice, the "
+            "primitive MWAL learned from the expert, on each basis road R1 .. R8. Each "
+            "panel's title gives each driver's collisions per step.",
+            lambda: lane_use_plot(table),
+        )
+    )
+    wide = table.pivot_table(
+        index=["primitive", "driver"], columns="lane", values="lane_use", aggfunc="first"
+    )
+    wide.columns = [f"lane {lane}" for lane in wide.columns]
+    wide["collisions/step"] = table.groupby(["primitive", "driver"])["collisions_per_step"].first()
+    wide = wide.reset_index()
+    wide = wide.sort_values(
+        ["primitive", "driver"],
+        key=lambda column: column.map(natural_key if column.name == "primitive" else _driver_rank),
+    )
+    blocks.append(
+        _Table(
+            _format_floats(wide),
+            "Lane use (share of steps per lane) and collisions per step of the expert and the "
+            "apprentice, per primitive.",
+        )
+    )
+    return blocks
+
+
+def _driver_rank(driver: str) -> tuple[int, str]:
+    return ({"expert": 0, "apprentice": 1}.get(driver, 2), driver)
+
+
+def _format_floats(frame: pd.DataFrame, digits: int = 4) -> pd.DataFrame:
+    shown = frame.copy()
+    for column in shown.columns:
+        if pd.api.types.is_float_dtype(shown[column].dtype):
+            shown[column] = shown[column].map(lambda value: _number(value, digits))
+    return shown
+
+
+def _composition_blocks(results: Results) -> list[_Block]:
+    blocks: list[_Block] = [_Heading(2, "Composition (figures 4 and 5)", "composition")]
+    table = results.composition
+    if table is None:
+        return [*blocks, _Paragraph(f"Composition (`composition.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, _Paragraph("`composition.parquet` has no rows.")]
+    roads = set(table["road"])
+    for road, number in _FIGURE_ROADS.items():
+        blocks.append(_Heading(3, f"Road {road} (figure {number})", f"road-{road}"))
+        if road not in roads:
+            blocks.append(_Paragraph(f"Road {road}: {_NOT_IN_RUN}."))
+            continue
+        blocks.append(
+            _figure(
+                f"fig{number}b_game_value_{road}",
+                f"After the paper's figure {number}(b): the game value of the composite "
+                f"strategy in each region of road {road} over the iterations of the game "
+                "against nature.",
+                lambda road=road: game_value_plot(table, road),
+            )
+        )
+        blocks.append(
+            _figure(
+                f"fig{number}d_weights_{road}",
+                f"After the paper's figure {number}(d): the weight of each primitive in the "
+                f"composite strategy of each region of road {road}, at the final iteration.",
+                lambda road=road: weights_plot(table, road),
+            )
+        )
+    blocks.append(_Heading(3, "Final weights on every composed road", "final-weights"))
+    blocks.append(
+        _Table(
+            _format_floats(_final_weights(table), 3),
+            "Per road and region: the number of iterations, the game value at the first and at "
+            "the final iteration, the final weight of each primitive, and the primitive of "
+            "largest weight.",
+        )
+    )
+    return blocks
+
+
+def _final_weights(table: pd.DataFrame) -> pd.DataFrame:
+    last = table.groupby(["road", "region"])["iteration"].transform("max")
+    first = table.groupby(["road", "region"])["iteration"].transform("min")
+    final = table[table["iteration"] == last]
+    weights = final.pivot_table(
+        index=["road", "region"], columns="primitive", values="weight", aggfunc="first"
+    )
+    primitives = sorted(weights.columns, key=natural_key)
+    weights = weights[primitives]
+    summary = pd.DataFrame(
+        {
+            "iterations": final.groupby(["road", "region"])["iteration"].first(),
+            "game value (first)": table[table["iteration"] == first]
+            .groupby(["road", "region"])["game_value"]
+            .first(),
+            "game value (final)": final.groupby(["road", "region"])["game_value"].first(),
+        }
+    )
+    summary = summary.join(weights)
+    summary["largest weight"] = weights.idxmax(axis=1)
+    summary = summary.reset_index()
+    return summary.sort_values(
+        ["road", "region"],
+        key=lambda column: column.map(natural_key) if column.name == "road" else column,
+    ).reset_index(drop=True)
+
+
+def _assessment_blocks(results: Results) -> list[_Block]:
+    blocks: list[_Block] = [_Heading(2, "Assessment (figures 7 and 8)", "assessment")]
+    table = results.assessment
+    if table is None:
+        return [*blocks, _Paragraph(f"Assessment (`assessment.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, _Paragraph("`assessment.parquet` has no rows.")]
+    lengths = results.road_lengths()
+    seeds = table["seed"].nunique()
+    steps = ", ".join(str(value) for value in sorted(set(table["steps"])))
+    for metric, (number, name) in {
+        "deviations_per_step": ("7", "deviations from the paved road"),
+        "collisions_per_step": ("8", "collisions"),
+    }.items():
+        blocks.append(
+            _figure(
+                f"fig{number}_{metric.removesuffix('_per_step')}",
+                f"After the paper's figure {number}: {name} per step ({steps} steps per "
+                "road, policy and seed) of the eight primitives, the composite (thick black) "
+                "and the primitive average (dashed grey) on the assessment roads, sorted by "
+                f"increasing length. Points are means over {seeds} seed(s); error bars are "
+                "95% Student t confidence intervals over seeds (none with one seed).",
+                lambda metric=metric: assessment_plot(table, metric, lengths),
+            )
+        )
+    for metric in METRICS:
+        summary = assessment_summary(table, metric)
+        blocks.append(_Paragraph(_composite_verdict(summary, metric)))
+        blocks.append(
+            _Table(
+                _assessment_table(summary, table, lengths),
+                f"Mean {METRICS[metric]} over seeds ± the half-width of its 95% Student t "
+                "confidence interval (no half-width with one seed), per road (sorted by "
+                "length) and policy; 'primitive average' is the mean of the primitives per road "
+                "and seed.",
+            )
+        )
+    return blocks
+
+
+def _assessment_table(
+    summary: pd.DataFrame, table: pd.DataFrame, lengths: Mapping[str, int]
+) -> pd.DataFrame:
+    cells = summary.assign(
+        cell=[
+            _with_ci(mean, half)
+            for mean, half in zip(summary["mean"], summary["half_width"], strict=True)
+        ]
+    ).pivot(index="road", columns="series", values="cell")
+    policies = sorted(set(cells.columns) - {COMPOSITE, PRIMITIVE_AVERAGE}, key=natural_key)
+    columns = policies + [name for name in (COMPOSITE, PRIMITIVE_AVERAGE) if name in cells]
+    roads = sorted(cells.index, key=lambda road: (road not in lengths, lengths.get(road, 0), road))
+    cells = cells.loc[roads, columns]
+    cells.insert(0, "length", [str(lengths[road]) if road in lengths else "?" for road in roads])
+    cells.insert(1, "seeds", table.groupby("road")["seed"].nunique().loc[roads].astype(str))
+    cells.columns.name = None
+    return cells.reset_index()
+
+
+def _composite_verdict(summary: pd.DataFrame, metric: str) -> str:
+    means = summary.pivot(index="road", columns="series", values="mean")
+    if COMPOSITE not in means or PRIMITIVE_AVERAGE not in means:
+        return f"{METRICS[metric].capitalize()}: the composite or the primitives are missing."
+    below = means[COMPOSITE] < means[PRIMITIVE_AVERAGE]
+    roads = sorted(means.index, key=natural_key)
+    others = [road for road in roads if not below[road]]
+    text = (
+        f"{METRICS[metric].capitalize()}: the composite's mean is below the primitive "
+        f"average's on {int(below.sum())} of {len(roads)} road(s)"
+    )
+    return text + (f" (not on {', '.join(others)})." if others else ".")
+
+
+def _mwal_blocks(results: Results) -> list[_Block]:
+    blocks: list[_Block] = [_Heading(2, "MWAL convergence", "mwal")]
+    table = results.mwal
+    if table is None:
+        return [*blocks, _Paragraph(f"MWAL's log (`mwal.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, _Paragraph("`mwal.parquet` has no rows.")]
+    blocks.append(
+        _figure(
+            "mwal_convergence",
+            "MWAL's game value over its iterations, one line per primitive.",
+            lambda: mwal_plot(table),
+        )
+    )
+    rows = []
+    for primitive, log in table.groupby("primitive"):
+        first, last = log["iteration"].min(), log["iteration"].max()
+        final = log[log["iteration"] == last]
+        gap = (final["mu"] - final["mu_expert"]).abs()
+        rows.append(
+            (
+                primitive,
+                int(last),
+                float(log.loc[log["iteration"] == first, "value"].iloc[0]),
+                float(final["value"].iloc[0]),
+                float(gap.max()),
+                str(final.loc[gap.idxmax(), "feature"]),
+            )
+        )
+    summary = pd.DataFrame(
+        rows,
+        columns=[
+            "primitive",
+            "iterations",
+            "value (first)",
+            "value (final)",
+            "max |mu - mu_expert| (final)",
+            "at feature",
+        ],
+    )
+    summary = summary.sort_values("primitive", key=lambda column: column.map(natural_key))
+    blocks.append(
+        _Table(
+            _format_floats(summary),
+            "Per primitive: MWAL's iterations, the game value at the first and the final "
+            "iteration, and the largest gap between the apprentice's and the expert's feature "
+            "expectations at the final iteration.",
+        )
+    )
+    return blocks
+
+
+def _blocks(results: Results) -> list[_Block]:
+    return [
+        _Heading(1, "nature-game: reproduction report"),
+        _Paragraph(
+            "Rosman & Ramamoorthy (ICRA 2010), A Game-Theoretic Procedure for Learning "
+            f"Hierarchically Structured Strategies: the results in `{results.directory.name}`."
+        ),
+        *_run_blocks(results),
+        *_primitives_blocks(results),
+        *_composition_blocks(results),
+        *_assessment_blocks(results),
+        *_mwal_blocks(results),
+    ]
+
+
+# --- rendering --------------------------------------------------------------------------------
+
+_CSS = """
+body { font-family: sans-serif; max-width: 70em; margin: 2em auto; padding: 0 1em;
+       color: #222; line-height: 1.4; }
+h1 { border-bottom: 2px solid #444; }
+h2 { border-bottom: 1px solid #aaa; margin-top: 2em; }
+figure { margin: 1.5em 0; }
+figure img { max-width: 100%; height: auto; }
+figcaption, .caption { font-size: 0.9em; color: #444; }
+table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
+th { background: #f0f0f0; }
+code { background: #f4f4f4; padding: 0 0.2em; }
+nav ul { columns: 2; }
+"""
+
+
+def _inline_html(text: str) -> str:
+    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+
+
+def _render_html(blocks: Iterable[_Block]) -> str:
+    blocks = list(blocks)
+    title = next(block.text for block in blocks if isinstance(block, _Heading))
+    sections = [block for block in blocks if isinstance(block, _Heading) and block.level == 2]
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en">',
+        "<head>",
+        '<meta charset="utf-8">',
+        f"<title>{html.escape(title)}</title>",
+        f"<style>{_CSS}</style>",
+        "</head>",
+        "<body>",
+    ]
+    contents = "".join(
+        f'<li><a href="#{block.anchor}">{html.escape(block.text)}</a></li>' for block in sections
+    )
+    for block in blocks:
+        if isinstance(block, _Heading):
+            anchor = f' id="{block.anchor}"' if block.anchor else ""
+            parts.append(f"<h{block.level}{anchor}>{html.escape(block.text)}</h{block.level}>")
+            if block.level == 1:
+                parts.append(f"<nav><ul>{contents}</ul></nav>")
+        elif isinstance(block, _Paragraph):
+            parts.append(f"<p>{_inline_html(block.text)}</p>")
+        elif isinstance(block, _Table):
+            parts.append(f'<p class="caption">{_inline_html(block.caption)}</p>')
+            parts.append(block.frame.to_html(index=False, escape=True, border=0, na_rep="—"))
+        else:
+            data = base64.b64encode(block.png).decode("ascii")
+            alt = html.escape(block.name, quote=True)
+            parts.append(
+                f'<figure><img src="data:image/png;base64,{data}" alt="{alt}">'
+                f"<figcaption>{_inline_html(block.caption)}</figcaption></figure>"
+            )
+    parts += ["</body>", "</html>", ""]
+    return "\n".join(parts)
+
+
+def _markdown_cell(value: object) -> str:
+    text = "—" if value is None or (isinstance(value, float) and math.isnan(value)) else str(value)
+    return text.replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
+
+
+def _markdown_table(frame: pd.DataFrame) -> str:
+    header = "| " + " | ".join(_markdown_cell(column) for column in frame.columns) + " |"
+    rule = "|" + "|".join("---" for _ in frame.columns) + "|"
+    rows = [
+        "| " + " | ".join(_markdown_cell(value) for value in row) + " |"
+        for row in frame.itertuples(index=False, name=None)
+    ]
+    return "\n".join([header, rule, *rows])
+
+
+def _render_markdown(blocks: Iterable[_Block]) -> str:
+    parts = []
+    for block in blocks:
+        if isinstance(block, _Heading):
+            parts.append(f"{'#' * block.level} {block.text}")
+        elif isinstance(block, _Paragraph):
+            parts.append(block.text)
+        elif isinstance(block, _Table):
+            parts.append(f"{block.caption}\n\n{_markdown_table(block.frame)}")
+        else:
+            alt = block.name.replace("[", "(").replace("]", ")")
+            parts.append(f"![{alt}]({_FIGURES}/{block.name}.png)\n\n*{block.caption}*")
+    return "\n\n".join(parts) + "\n"
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file next to ``path`` and rename it into place."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as file:
+            file.write(data)
+        os.chmod(temporary, 0o644)  # mkstemp makes it private; the report is for reading
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_report(results_dir: str | PathLike[str]) -> Path:
+    """Write ``report.html`` (and ``report.md``, ``figures/*.png``) for a results directory.
+
+    Reads whichever tables of the run exist (see the module docstring), draws every figure it
+    can (after the paper's figures 3, 4, 5, 7 and 8, and MWAL's convergence) and writes one
+    self-contained HTML page, every figure embedded as a base64 PNG, with sections: run
+    metadata; primitives; composition on ``fig4`` and ``fig5`` with a table of the final weights
+    on every composed road; assessment; MWAL convergence. A section whose table is missing says
+    so in one line. The same content goes to ``report.md``, with the figures in ``figures/``.
+    Every figure is closed once encoded. Each file is written to a temporary file in its
+    directory and renamed into place, ``report.html`` last.
+
+    Args:
+        results_dir: the directory ``nature-game reproduce --out`` wrote the tables to.
+
+    Returns:
+        The path of ``report.html``.
+
+    Raises:
+        ReportError: when the directory does not exist or a table is unreadable or malformed
+            (the message names the file and the problem).
+    """
+    results = load_results(results_dir)
+    blocks = _blocks(results)
+    figures = [block for block in blocks if isinstance(block, _Figure)]
+    if figures:
+        folder = results.directory / _FIGURES
+        folder.mkdir(exist_ok=True)
+        for block in figures:
+            _write_atomic(folder / f"{block.name}.png", block.png)
+    _write_atomic(results.directory / _MARKDOWN_FILE, _render_markdown(blocks).encode("utf-8"))
+    target = results.directory / _HTML_FILE
+    _write_atomic(target, _render_html(blocks).encode("utf-8"))
+    return target

@@ -1,0 +1,118 @@
+"""Assessment (the paper's section III.C, figures 7 and 8): policies on roads, per step.
+
+"When running a policy on a road, two averages were generated: the average
+number of times the policy deviated from paved road per time step (the
+accuracy), and the average number of collisions per time step." Every policy
+drives each road for ``steps`` time steps (4,500 in the paper) in each of
+``seeds`` independent games against nature (by default the paper's), all of
+them at once on the batched engine.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from nature_game.engine import Engine
+from nature_game.errors import ParameterError
+from nature_game.policy import DRIVER, Policy, SeedLike
+from nature_game.rules import Rules
+
+__all__ = ["ASSESSMENT_COLUMNS", "StackedDriver", "assess"]
+
+#: The columns of the assessment table (SPEC section 7).
+ASSESSMENT_COLUMNS = (
+    "road",
+    "policy",
+    "seed",
+    "steps",
+    "deviations_per_step",
+    "collisions_per_step",
+)
+
+
+class StackedDriver(Policy):
+    """Several driver policies side by side: policy ``j`` drives ``counts[j]`` consecutive games."""
+
+    agent = DRIVER
+
+    def __init__(self, policies: Sequence[Policy], counts: Sequence[int]) -> None:
+        super().__init__()
+        if len(policies) != len(counts) or not policies:
+            raise ParameterError("give one count of games per policy")
+        for policy in policies:
+            if policy.agent != DRIVER:
+                raise ParameterError(f"{policy!r} is not a driver policy")
+        self.policies = list(policies)
+        self.bounds = np.concatenate(([0], np.cumsum(counts)))
+
+    def _bind(self, rules: Rules) -> None:
+        for policy in self.policies:
+            policy.bind(rules)
+
+    def reset(self, seed: SeedLike = None) -> StackedDriver:
+        """Re-seed every policy from its own child of ``seed``."""
+        super().reset(seed)
+        root = (
+            self.seed
+            if isinstance(self.seed, np.random.SeedSequence)
+            else np.random.SeedSequence(self.seed)
+        )
+        for policy, child in zip(self.policies, root.spawn(len(self.policies)), strict=True):
+            policy.reset(child)
+        return self
+
+    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Each policy acts in its own games."""
+        out = np.empty(len(observation), dtype=np.int64)
+        for policy, lo, hi in zip(self.policies, self.bounds[:-1], self.bounds[1:], strict=True):
+            out[lo:hi] = policy.act_batch(
+                observation[lo:hi], {k: v[lo:hi] for k, v in info.items()}
+            )
+        return out
+
+
+def assess(
+    policies: Mapping[str, Policy],
+    rules: Rules,
+    nature: Callable[[], Policy],
+    *,
+    road: str,
+    steps: int = 4500,
+    seeds: int = 10,
+    seed: np.random.SeedSequence,
+) -> pd.DataFrame:
+    """Every policy on the road of ``rules`` for ``steps`` steps, in ``seeds`` games each.
+
+    Returns:
+        One row per policy and seed (the columns of :data:`ASSESSMENT_COLUMNS`).
+    """
+    if steps < 1 or seeds < 1:
+        raise ParameterError(f"steps and seeds must be positive, not {steps}, {seeds}")
+    names = list(policies)
+    driver = StackedDriver([policies[name] for name in names], [seeds] * len(names))
+    games = seeds * len(names)
+    engine = Engine(rules, batch_size=games)
+    start, nature_seed, driver_seed = seed.spawn(3)
+    engine.reset(start)
+    opponent = nature().bind(rules).reset(nature_seed)
+    driver.bind(rules).reset(driver_seed)
+    deviations = np.zeros(games, dtype=np.int64)
+    collisions = np.zeros(games, dtype=np.int64)
+    for _ in range(steps):
+        action = driver.act(engine.driver_observation(), engine.driver_info())
+        step = engine.step(opponent.act(engine.nature_view()), action)
+        deviations += step.deviation
+        collisions += step.collision
+    return pd.DataFrame(
+        {
+            "road": road,
+            "policy": np.repeat(names, seeds),
+            "seed": np.tile(np.arange(seeds), len(names)),
+            "steps": steps,
+            "deviations_per_step": deviations / steps,
+            "collisions_per_step": collisions / steps,
+        }
+    )

@@ -1,0 +1,389 @@
+"""Composite strategies: the paper's Algorithm 2, region by region, and the composite policy.
+
+Rosman & Ramamoorthy's Strategy Composition Algorithm (section II.B), for one
+region of a new road, with primitives ``Psi = {psi_1 .. psi_N}``::
+
+    beta <- (1 + sqrt(2 ln N / T))^-1
+    w(1)(i) <- 1 / N
+    for t = 1..T:
+        psi~ = w(t) . Psi
+        G(psi_i, psi~, Q) <- ((E[R(psi~, Q)] - E[R(psi_i, Q)]) + 1) / 2
+        W(t)(i) <- w(t)(i) beta^G(psi_i, psi~, Q)
+        w(t+1)(i) <- W(t)(i) / sum_j W(t)(j)
+    return psi~ = w(T+1) . Psi
+
+``E[R(P, Q)]`` is the expected per-step reward of policy ``P`` against
+nature's policy ``Q``, the rewards scaled to ``[0, 1]`` so that ``G`` lies in
+``[0, 1]``. Each iteration estimates it afresh: every primitive drives the
+region (as a road of its own, which repeats) for ``steps`` steps in ``games``
+games against ``Q``, by default the paper's nature (a uniformly random built-in
+car strategy at every step). ``psi~`` plays primitive ``i`` with probability
+``w(i)``, so ``E[R(psi~, Q)] = sum_i w(i) E[R(psi_i, Q)]``. The weights are an
+:class:`agents.mw.MultiplicativeWeights` learner, whose loss is ``G``.
+
+The composite policy drives a whole road in one of two modes:
+
+* ``"switch"`` (the default): at each region's entry, draw a primitive from that
+  region's weights and follow it through the region;
+* ``"mixture"``: the paper's state-weighted action mixture,
+  ``p~_kj = sum_i w_i p^i_kj p^i_k`` normalised over the actions ``j``, where
+  ``p^i_kj`` is primitive ``i``'s probability of action ``j`` in state ``k``
+  and ``p^i_k`` its probability of being in state ``k`` on the region.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from agents.mw import MultiplicativeWeights
+from nature_game.engine import Engine
+from nature_game.errors import ParameterError
+from nature_game.policy import DRIVER, NATURE, Policy, SeedLike
+from nature_game.road import Road
+from nature_game.rules import Rules
+from nature_game.tabular import StateSpace, TabularPolicy, sample_actions
+
+__all__ = [
+    "MODES",
+    "CompositePolicy",
+    "Composition",
+    "Payoffs",
+    "compose",
+    "compose_road",
+    "mixture_table",
+    "region_rules",
+    "reward_scale",
+    "sample_payoffs",
+]
+
+#: The composite policy's modes.
+MODES = ("switch", "mixture")
+
+
+def reward_scale(rules: Rules) -> tuple[float, float]:
+    """The lowest and highest per-step reward of the game, to scale rewards to ``[0, 1]``."""
+    cells = (rules.paved_reward, rules.unpaved_reward)
+    low = min(cells) + min(0.0, rules.collision_reward)
+    high = max(cells) + max(0.0, rules.collision_reward)
+    if high <= low:
+        raise ParameterError("every step has the same reward: there is nothing to compose")
+    return low, high
+
+
+def region_rules(rules: Rules, index: int) -> Rules:
+    """The game on region ``index`` of ``rules.road``, as a road of its own (which repeats)."""
+    region = rules.road.region(index)
+    return Rules(
+        Road(region.navigability, rules.road.region_length),
+        horizon=rules.horizon,
+        max_spawn=rules.max_spawn,
+        paved_reward=rules.paved_reward,
+        unpaved_reward=rules.unpaved_reward,
+        collision_reward=rules.collision_reward,
+    )
+
+
+def _stack(primitives: Sequence[TabularPolicy]) -> np.ndarray:
+    spaces = {p.space for p in primitives}
+    if len(spaces) != 1:
+        raise ParameterError("the primitives must share one state space")
+    return np.stack([p.table for p in primitives])
+
+
+@dataclass(frozen=True)
+class Payoffs:
+    """Sampled payoffs of the primitives on one region.
+
+    Attributes:
+        rewards: ``E[R(psi_i, Q)]`` estimated afresh at each iteration, float ``(T, N)``.
+        occupancy: how often each primitive was in each state, float ``(N, n_states)``.
+    """
+
+    rewards: np.ndarray
+    occupancy: np.ndarray
+
+
+def sample_payoffs(
+    primitives: Sequence[TabularPolicy],
+    rules: Rules,
+    nature: Policy,
+    *,
+    iterations: int,
+    games: int,
+    steps: int,
+    seed: np.random.SeedSequence,
+) -> Payoffs:
+    """Estimate every primitive's scaled per-step reward on ``rules.road``, once per iteration.
+
+    All ``iterations * N * games`` games are played at once on the batched
+    engine; nature's policy does not depend on the weights, so the estimates of
+    every iteration can be drawn before the weights are updated.
+    """
+    if nature.agent != NATURE:
+        raise ParameterError(f"{nature!r} is not a nature policy")
+    tables = _stack(primitives)
+    space = primitives[0].space
+    space.check(rules, what="the primitives")
+    n = len(primitives)
+    total = iterations * n * games
+    which = np.repeat(np.tile(np.arange(n), iterations), games)  # game -> primitive
+    engine = Engine(rules, batch_size=total)
+    start, nature_seed, driver_seed = seed.spawn(3)
+    engine.reset(start)
+    nature.bind(rules).reset(nature_seed)
+    rng = np.random.default_rng(driver_seed)
+    low, high = reward_scale(rules)
+    reward = np.zeros(total)
+    visits = np.zeros(n * space.n_states)
+    for _ in range(steps):
+        state = space.index(engine.driver_observation())
+        visits += np.bincount(which * space.n_states + state, minlength=visits.size)
+        action = sample_actions(tables[which, state], rng)
+        reward += engine.step(nature.act(engine.nature_view()), action).reward
+    scaled = (reward / steps - low) / (high - low)
+    rewards = scaled.reshape(iterations, n, games).mean(axis=2)
+    return Payoffs(rewards, visits.reshape(n, space.n_states))
+
+
+def compose(rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Algorithm 2's weights, given each iteration's payoffs.
+
+    Args:
+        rewards: ``E[R(psi_i, Q)]`` at each iteration, scaled to ``[0, 1]``, float ``(T, N)``.
+
+    Returns:
+        ``w(1) .. w(T+1)``, float ``(T + 1, N)``, and the game's value
+        ``E[R(psi~(t), Q)]`` at each iteration, float ``(T,)``.
+    """
+    rewards = np.asarray(rewards, dtype=np.float64)
+    if rewards.ndim != 2 or rewards.size == 0:
+        raise ParameterError(f"rewards must be a (T, N) array, not shape {rewards.shape}")
+    if rewards.min() < 0 or rewards.max() > 1:
+        raise ParameterError("rewards must be scaled to [0, 1]")
+    iterations, n = rewards.shape
+    learner = MultiplicativeWeights(n, rounds=iterations)  # w(1) uniform, the paper's beta
+    weights = np.empty((iterations + 1, n))
+    values = np.empty(iterations)
+    for t in range(iterations):
+        w = weights[t] = learner.strategy()
+        values[t] = w @ rewards[t]  # E[R(psi~, Q)]
+        learner.update(((values[t] - rewards[t]) + 1) / 2)  # G(psi_i, psi~, Q)
+    weights[iterations] = learner.strategy()
+    return weights, values
+
+
+def mixture_table(tables: np.ndarray, weights: np.ndarray, occupancy: np.ndarray) -> np.ndarray:
+    """The paper's action mixture ``p~_kj = sum_i w_i p^i_kj p^i_k``, normalised over ``j``.
+
+    Args:
+        tables: ``p^i_kj``, float ``(N, n_states, 3)``.
+        weights: ``w``, float ``(N,)``.
+        occupancy: visit counts (or probabilities) of each state under each
+            primitive, float ``(N, n_states)``; normalised here to ``p^i_k``.
+
+    Returns:
+        float ``(n_states, 3)``. In a state no primitive visits, the mixture
+        falls back to ``sum_i w_i p^i_kj``.
+    """
+    occupancy = np.asarray(occupancy, dtype=np.float64)
+    totals = occupancy.sum(axis=1, keepdims=True)
+    p_state = np.divide(occupancy, totals, out=np.zeros_like(occupancy), where=totals > 0)
+    mass = np.einsum("i,ik,ikj->kj", weights, p_state, tables)
+    plain = np.einsum("i,ikj->kj", weights, tables)
+    norm = mass.sum(axis=1, keepdims=True)
+    return np.where(norm > 0, mass / np.where(norm > 0, norm, 1), plain)
+
+
+class CompositePolicy(Policy):
+    """A driver that mixes primitives region by region (see the module docstring).
+
+    Args:
+        primitives: the primitives, in the order of the weights' columns.
+        weights: each region's final weights, float ``(n_regions, N)``.
+        mode: ``"switch"`` or ``"mixture"``.
+        occupancy: for ``"mixture"``, each region's state visits per
+            primitive, float ``(n_regions, N, n_states)``.
+        names: the primitives' names (for display).
+        seed: seeds the policy's generator.
+
+    The composite needs to know which region it is in: it reads its row from
+    the driver's ``info["row"]``, as the expert does.
+    """
+
+    agent = DRIVER
+
+    def __init__(
+        self,
+        primitives: Sequence[TabularPolicy],
+        weights: np.ndarray,
+        *,
+        mode: str = "switch",
+        occupancy: np.ndarray | None = None,
+        names: Sequence[str] | None = None,
+        seed: SeedLike = None,
+    ) -> None:
+        super().__init__(seed=seed)
+        if mode not in MODES:
+            raise ParameterError(f"mode must be one of {MODES}, not {mode!r}")
+        self.tables = _stack(primitives)
+        self.space: StateSpace = primitives[0].space
+        self.weights = np.asarray(weights, dtype=np.float64)
+        if self.weights.ndim != 2 or self.weights.shape[1] != len(primitives):
+            raise ParameterError(
+                f"weights must be (n_regions, {len(primitives)}), not {self.weights.shape}"
+            )
+        if not np.allclose(self.weights.sum(axis=1), 1) or self.weights.min() < 0:
+            raise ParameterError("each region's weights must be a probability distribution")
+        self.mode = mode
+        self.names = (
+            list(names) if names is not None else [f"psi_{i}" for i in range(len(primitives))]
+        )
+        if mode == "mixture":
+            if occupancy is None or np.shape(occupancy) != (
+                len(self.weights),
+                len(primitives),
+                self.space.n_states,
+            ):
+                raise ParameterError(
+                    "the mixture mode needs each region's state occupancy per primitive, "
+                    f"shape ({len(self.weights)}, {len(primitives)}, {self.space.n_states})"
+                )
+            self._mixtures = np.stack(
+                [
+                    mixture_table(self.tables, w, occ)
+                    for w, occ in zip(self.weights, occupancy, strict=True)
+                ]
+            )
+        self._current: np.ndarray | None = None
+
+    def _bind(self, rules: Rules) -> None:
+        self.space.check(rules, what="the composite policy's primitives")
+        if rules.road.n_regions != len(self.weights):
+            raise ParameterError(
+                f"the composite was made for a road of {len(self.weights)} regions; this road "
+                f"has {rules.road.n_regions}"
+            )
+
+    def reset(self, seed: SeedLike = None) -> CompositePolicy:
+        """Restart the generator and forget the primitives being followed."""
+        super().reset(seed)
+        self._current = None
+        return self
+
+    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Each game's action: from its region's primitive, or from the region's mixture."""
+        if "row" not in info:
+            raise ParameterError("the composite policy needs the driver's info, with the row")
+        row = np.asarray(info["row"], dtype=np.int64)
+        region = row // self.space.region_length
+        state = self.space.index(observation)
+        if self.mode == "mixture":
+            return sample_actions(self._mixtures[region, state], self.rng)
+        if self._current is None or len(self._current) != len(row):
+            self._current = np.full(len(row), -1)
+        entering = (row % self.space.region_length == 0) | (self._current < 0)
+        if entering.any():
+            w = self.weights[region[entering]]
+            u = self.rng.random(int(entering.sum()))
+            self._current[entering] = (
+                (u[:, None] >= np.cumsum(w, axis=1)).sum(axis=1).clip(max=len(self.names) - 1)
+            )
+        return sample_actions(self.tables[self._current, state], self.rng)
+
+
+@dataclass
+class Composition:
+    """Algorithm 2 on every region of a road.
+
+    Attributes:
+        road: the road's label.
+        names: the primitives' names.
+        weights: each region's final weights ``w(T+1)``, float ``(n_regions, N)``.
+        occupancy: each region's state visits per primitive, float ``(n_regions, N, n_states)``.
+        log: one row per region, iteration and primitive: ``road``, ``region``,
+            ``iteration``, ``primitive``, ``weight`` (``w(t)``) and
+            ``game_value`` (``E[R(psi~(t), Q)]``).
+    """
+
+    road: str
+    names: list[str]
+    weights: np.ndarray
+    occupancy: np.ndarray
+    log: pd.DataFrame
+
+    def policy(
+        self,
+        primitives: Mapping[str, TabularPolicy],
+        *,
+        mode: str = "switch",
+        seed: SeedLike = None,
+    ) -> CompositePolicy:
+        """The composite policy ``psi~ = w(T+1) . Psi`` on the whole road."""
+        return CompositePolicy(
+            [primitives[name] for name in self.names],
+            self.weights,
+            mode=mode,
+            occupancy=self.occupancy if mode == "mixture" else None,
+            names=self.names,
+            seed=seed,
+        )
+
+
+def compose_road(
+    primitives: Mapping[str, TabularPolicy],
+    rules: Rules,
+    nature: Callable[[], Policy],
+    *,
+    road: str,
+    iterations: int = 1000,
+    games: int = 8,
+    steps: int = 25,
+    seed: np.random.SeedSequence,
+) -> Composition:
+    """Run Algorithm 2 on every region of ``rules.road``.
+
+    Args:
+        primitives: name -> primitive.
+        rules: the game on the new road.
+        nature: makes nature's policy (a fresh one per region).
+        road: the road's label, for the log.
+        iterations: ``T``.
+        games: games per primitive per iteration, for ``E[R(psi_i, Q)]``.
+        steps: steps per game.
+        seed: seeds every region's games.
+    """
+    names = list(primitives)
+    policies = [primitives[name] for name in names]
+    weights, occupancy, frames = [], [], []
+    for region, region_seed in enumerate(seed.spawn(rules.road.n_regions)):
+        payoffs = sample_payoffs(
+            policies,
+            region_rules(rules, region),
+            nature(),
+            iterations=iterations,
+            games=games,
+            steps=steps,
+            seed=region_seed,
+        )
+        history, values = compose(payoffs.rewards)
+        weights.append(history[-1])
+        occupancy.append(payoffs.occupancy)
+        frames.append(
+            pd.DataFrame(
+                {
+                    "road": road,
+                    "region": region,
+                    "iteration": np.repeat(np.arange(1, iterations + 1), len(names)),
+                    "primitive": np.tile(names, iterations),
+                    "weight": history[:-1].ravel(),
+                    "game_value": np.repeat(values, len(names)),
+                }
+            )
+        )
+    return Composition(
+        road, names, np.array(weights), np.array(occupancy), pd.concat(frames, ignore_index=True)
+    )

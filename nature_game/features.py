@@ -1,0 +1,199 @@
+r"""Feature maps and discounted feature expectations (SPEC section 4; the paper's section II.A).
+
+A feature map gives each state a vector ``phi(s)`` in ``[-1, 1]^k``; the true
+reward is assumed to be ``w* . phi(s)``. The feature expectations of a policy
+are ``mu(pi) = E[sum_t gamma^t phi(s_t)]`` (Rosman & Ramamoorthy, section II.A;
+Syed & Schapire 2007), from the start state ``s_0`` (row 0, a uniformly drawn
+lane, no cars). A state's features depend on the driver's lane, whether its
+cell is paved and whether the step into it was a collision:
+
+* ``lanes`` (the paper's six, for five lanes): ``lane_0 .. lane_{W-1}``, one
+  indicator per lane, then ``no_collision``;
+* ``terrain``: ``on_paved``, ``no_collision``;
+* ``lanes+terrain``: ``lane_0 .. lane_{W-1}``, ``on_paved``, ``no_collision``.
+
+:func:`feature_expectations` estimates ``mu`` by batched rollouts, with the
+standard error of each component over the independent games; the rollouts
+are truncated after :func:`truncation_steps` steps, where the discounted tail
+is below ``tolerance``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from nature_game.engine import Engine
+from nature_game.errors import ParameterError, UnknownNameError
+from nature_game.policy import DRIVER, NATURE, Policy
+from nature_game.rules import Rules
+
+__all__ = [
+    "FEATURES",
+    "FeatureExpectations",
+    "FeatureMap",
+    "feature_expectations",
+    "feature_map",
+    "truncation_steps",
+]
+
+
+@dataclass(frozen=True)
+class FeatureMap:
+    """A named feature map: which of the three kinds of features it includes."""
+
+    name: str
+    lanes: bool
+    paved: bool
+
+    def names(self, lanes: int) -> tuple[str, ...]:
+        """The features' names for a road of ``lanes`` lanes."""
+        out = [f"lane_{lane}" for lane in range(lanes)] if self.lanes else []
+        if self.paved:
+            out.append("on_paved")
+        out.append("no_collision")
+        return tuple(out)
+
+    def values(
+        self, lane: np.ndarray, on_paved: np.ndarray, collision: np.ndarray, lanes: int
+    ) -> np.ndarray:
+        """``phi`` of ``B`` states, float ``(B, k)``.
+
+        Args:
+            lane: the driver's lane, int ``(B,)``.
+            on_paved: whether its cell is paved, bool ``(B,)``.
+            collision: whether the step into it was a collision, bool ``(B,)``.
+            lanes: ``W``.
+        """
+        columns = []
+        if self.lanes:
+            columns.append(np.asarray(lane)[:, None] == np.arange(lanes)[None, :])
+        if self.paved:
+            columns.append(np.asarray(on_paved, dtype=bool)[:, None])
+        columns.append(~np.asarray(collision, dtype=bool)[:, None])
+        return np.concatenate(columns, axis=1).astype(np.float64)
+
+
+#: The built-in feature maps by name.
+FEATURES: dict[str, FeatureMap] = {
+    "lanes": FeatureMap("lanes", lanes=True, paved=False),
+    "terrain": FeatureMap("terrain", lanes=False, paved=True),
+    "lanes+terrain": FeatureMap("lanes+terrain", lanes=True, paved=True),
+}
+
+
+def feature_map(name: str | FeatureMap) -> FeatureMap:
+    """A feature map as given, or the built-in one of that name."""
+    if isinstance(name, FeatureMap):
+        return name
+    if name not in FEATURES:
+        raise UnknownNameError("feature map", str(name), FEATURES)
+    return FEATURES[name]
+
+
+def truncation_steps(gamma: float, tolerance: float = 1e-3) -> int:
+    """The steps ``n`` after which ``sum_{t >= n} gamma^t`` is below ``tolerance``."""
+    if not 0 <= gamma < 1:
+        raise ParameterError(f"the discount gamma must be in [0, 1), not {gamma}")
+    if gamma == 0:
+        return 1
+    return max(1, math.ceil(math.log(tolerance * (1 - gamma)) / math.log(gamma)))
+
+
+@dataclass(frozen=True)
+class FeatureExpectations:
+    """Estimated discounted feature expectations of a policy.
+
+    Attributes:
+        names: the features' names.
+        mean: ``mu``, float ``(k,)``.
+        se: the standard error of each component over the games, float ``(k,)``.
+        games: how many independent games the estimate averages.
+        gamma: the discount.
+    """
+
+    names: tuple[str, ...]
+    mean: np.ndarray
+    se: np.ndarray
+    games: int
+    gamma: float
+
+
+def discounted_rollout(
+    driver: Policy,
+    nature: Policy,
+    rules: Rules,
+    features: FeatureMap,
+    *,
+    gamma: float,
+    games: int,
+    steps: int,
+    seed: np.random.SeedSequence,
+    on_state: Callable[[np.ndarray, np.ndarray], None] | None = None,
+) -> np.ndarray:
+    """Per game, ``sum_t gamma^t phi(s_t)`` over ``steps`` steps: float ``(games, k)``.
+
+    ``on_state(observation, discount)`` is called with the driver's
+    observation and ``gamma^t`` at every state the driver acts in.
+    """
+    engine = Engine(rules, batch_size=games)
+    start, nature_seed, driver_seed = seed.spawn(3)
+    engine.reset(start)
+    nature.bind(rules).reset(nature_seed)
+    driver.bind(rules).reset(driver_seed)
+    lane = engine.lane
+    on_paved = rules.road.paved[engine.row, lane]
+    total = features.values(lane, on_paved, np.zeros(games, dtype=bool), rules.lanes)
+    discount = 1.0
+    for _ in range(steps):
+        observation = engine.driver_observation()
+        if on_state is not None:
+            on_state(observation, discount)
+        step = engine.step(
+            nature.act(engine.nature_view()), driver.act(observation, engine.driver_info())
+        )
+        discount *= gamma
+        total += discount * features.values(step.lane, ~step.deviation, step.collision, rules.lanes)
+    return total
+
+
+def feature_expectations(
+    driver: Policy,
+    nature: Policy,
+    rules: Rules,
+    features: str | FeatureMap = "lanes",
+    *,
+    gamma: float = 0.9,
+    games: int = 1024,
+    steps: int | None = None,
+    seed: int | np.random.SeedSequence = 0,
+) -> FeatureExpectations:
+    """Estimate ``mu(driver)`` against ``nature`` by ``games`` batched rollouts.
+
+    Args:
+        driver: the driver's policy (bound and re-seeded here).
+        nature: nature's policy (bound and re-seeded here).
+        rules: the game.
+        features: a feature map or its name.
+        gamma: the discount.
+        games: independent games to average.
+        steps: rollout length; by default :func:`truncation_steps` of ``gamma``.
+        seed: the master seed.
+    """
+    if driver.agent != DRIVER or nature.agent != NATURE:
+        raise ParameterError("feature_expectations needs a driver policy and a nature policy")
+    fmap = feature_map(features)
+    steps = truncation_steps(gamma) if steps is None else steps
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    totals = discounted_rollout(
+        driver, nature, rules, fmap, gamma=gamma, games=games, steps=steps, seed=seq
+    )
+    se = (
+        totals.std(axis=0, ddof=1) / math.sqrt(games)
+        if games > 1
+        else np.full(totals.shape[1], np.nan)
+    )
+    return FeatureExpectations(fmap.names(rules.lanes), totals.mean(axis=0), se, games, gamma)

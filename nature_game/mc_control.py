@@ -1,0 +1,231 @@
+"""The inner solver of MWAL: on-policy first-visit Monte Carlo control, batched.
+
+Rosman & Ramamoorthy find each MWAL iteration's policy "using an on-policy
+Monte Carlo control algorithm" (section II.A). This is Sutton & Barto's
+*on-policy first-visit MC control (for epsilon-soft policies)* (Reinforcement
+Learning: An Introduction, 2nd ed., section 5.4), with its episodes played
+``games`` at a time on the batched engine:
+
+1. play ``games`` episodes with the current epsilon-soft policy;
+2. for the first visit of each state-action pair in each episode, take the
+   discounted return that follows it, and average it into ``Q(s, a)``;
+3. make the policy epsilon-greedy in ``Q`` (uniform where a state was never
+   seen); repeat for ``sweeps`` rounds.
+
+The road repeats and episodes never end, so each episode is played for
+``credit + tail`` steps: returns are credited to the first ``credit`` steps
+only, and the ``tail`` steps after them bring the discounted rest of every
+return below 1% of its largest value.
+
+Rewards are ``w . phi(s)`` for a feature map ``phi``. The solver keeps the
+returns of every feature apart, so that ``Q_w = (sum of feature returns) . w / n``
+for any ``w``: a solve for new weights starts from what earlier solves saw
+(``warm`` start), their statistics scaled by ``carry`` so that the current
+policy's own returns soon dominate.
+
+Any object with a ``solve(weights) -> TabularPolicy`` method is a
+:class:`Solver` and plugs into MWAL in place of this one.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from nature_game.engine import Engine
+from nature_game.errors import ParameterError
+from nature_game.features import FeatureMap, feature_map
+from nature_game.policy import NATURE, Policy
+from nature_game.rules import Rules
+from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy, sample_actions
+
+__all__ = ["MonteCarloControl", "Solver"]
+
+
+class Solver(Protocol):
+    """What MWAL needs of its inner solver: a good policy for the reward ``w . phi``."""
+
+    def solve(self, weights: np.ndarray) -> TabularPolicy:
+        """A policy (near-)optimal for the reward ``weights . phi(s)``."""
+        ...
+
+
+class _Aggregation:
+    """Observations grouped by near traffic: distances above ``resolution`` are one class.
+
+    The learner estimates ``Q`` per group (state aggregation, Sutton & Barto section
+    9.3) and the policy it returns repeats each group's row for every observation in it.
+    """
+
+    def __init__(self, space: StateSpace, resolution: int) -> None:
+        self.space = space
+        self.classes = min(resolution, space.horizon) + 1
+        self.n_groups = space.lanes * space.region_length * self.classes**space.lanes
+        self._cap = self.classes  # a distance above resolution (or no car) is the last class
+        self._strides = np.concatenate(
+            (
+                [space.region_length * self.classes**space.lanes, self.classes**space.lanes],
+                self.classes ** np.arange(space.lanes, dtype=np.int64),
+            )
+        )
+        self._of_state: np.ndarray | None = None
+
+    def index(self, observation: np.ndarray) -> np.ndarray:
+        obs = np.asarray(observation, dtype=np.int64)
+        grouped = obs.copy()
+        np.minimum(grouped[:, 2:], self._cap, out=grouped[:, 2:])
+        grouped[:, 2:] -= 1
+        return grouped @ self._strides
+
+    def expand(self, table: np.ndarray) -> np.ndarray:
+        if self._of_state is None:
+            self._of_state = self.index(self.space.observation(np.arange(self.space.n_states)))
+        return table[self._of_state]
+
+
+class MonteCarloControl:
+    """On-policy first-visit MC control with epsilon-soft policies (see the module docstring).
+
+    Args:
+        rules: the game to learn in.
+        nature: nature's policy during learning.
+        features: the feature map of the reward ``w . phi``.
+        gamma: the discount.
+        epsilon: the policies' exploration, kept in the result (epsilon-soft).
+        games: episodes played at once per sweep.
+        credit: the steps of each episode whose returns are credited.
+        sweeps: rounds of play and improvement in the first solve.
+        warm_sweeps: rounds in each later solve (warm-started).
+        carry: the weight kept on earlier solves' statistics, in ``[0, 1]``.
+        resolution: car distances up to this are told apart when learning;
+            farther cars (and no car) are one class. ``H`` learns on the full
+            observation.
+        seed: the master seed.
+    """
+
+    def __init__(
+        self,
+        rules: Rules,
+        nature: Policy,
+        features: str | FeatureMap = "lanes",
+        *,
+        gamma: float = 0.9,
+        epsilon: float = 0.1,
+        games: int = 2048,
+        credit: int = 20,
+        sweeps: int = 8,
+        warm_sweeps: int = 3,
+        carry: float = 0.5,
+        resolution: int = 2,
+        seed: int | np.random.SeedSequence = 0,
+    ) -> None:
+        if nature.agent != NATURE:
+            raise ParameterError(f"{nature!r} is not a nature policy")
+        if not 0 <= gamma < 1:
+            raise ParameterError(f"gamma must be in [0, 1), not {gamma}")
+        if not 0 <= epsilon <= 1:
+            raise ParameterError(f"epsilon must be in [0, 1], not {epsilon}")
+        if not 0 <= carry <= 1:
+            raise ParameterError(f"carry must be in [0, 1], not {carry}")
+        for name, value in (("games", games), ("credit", credit), ("sweeps", sweeps)):
+            if value < 1:
+                raise ParameterError(f"{name} must be at least 1, not {value}")
+        self.rules = rules
+        self.nature = nature.bind(rules)
+        self.features = feature_map(features)
+        self.gamma, self.epsilon = float(gamma), float(epsilon)
+        self.games, self.credit = int(games), int(credit)
+        self.sweeps, self.warm_sweeps, self.carry = int(sweeps), int(warm_sweeps), float(carry)
+        self.tail = 0 if gamma == 0 else math.ceil(math.log(0.01) / math.log(gamma))
+        if resolution < 1:
+            raise ParameterError(f"resolution must be at least 1, not {resolution}")
+        self.space = StateSpace.of(rules)
+        self.groups = _Aggregation(self.space, resolution)
+        self.n_features = len(self.features.names(rules.lanes))
+        n_pairs = self.groups.n_groups * N_ACTIONS
+        self.return_sums_ = np.zeros((n_pairs, self.n_features))
+        self.visits_ = np.zeros(n_pairs)
+        self.solves_ = 0
+        self._seeds = (
+            seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        )
+
+    def policy(self, weights: np.ndarray) -> TabularPolicy:
+        """The epsilon-soft policy greedy in ``Q_w`` from the statistics so far."""
+        weights = self._check(weights)
+        seen = self.visits_ > 0
+        q = np.where(
+            seen, (self.return_sums_ @ weights) / np.maximum(self.visits_, 1e-300), -np.inf
+        )
+        q = q.reshape(-1, N_ACTIONS)
+        known = seen.reshape(-1, N_ACTIONS).any(axis=1)
+        # an action never tried in a state that was seen: as good as the state's best
+        q = np.where(np.isneginf(q), np.max(q, axis=1, keepdims=True), q)
+        q[~known] = 0.0
+        best = q == q.max(axis=1, keepdims=True)
+        table = (1 - self.epsilon) * best / best.sum(
+            axis=1, keepdims=True
+        ) + self.epsilon / N_ACTIONS
+        table[~known] = 1 / N_ACTIONS
+        return TabularPolicy(self.groups.expand(table), self.space)
+
+    def _check(self, weights: np.ndarray) -> np.ndarray:
+        weights = np.asarray(weights, dtype=np.float64)
+        if weights.shape != (self.n_features,):
+            raise ParameterError(
+                f"need {self.n_features} reward weights, got shape {weights.shape}"
+            )
+        return weights
+
+    def solve(self, weights: np.ndarray) -> TabularPolicy:
+        """An epsilon-soft policy for the reward ``weights . phi`` (Sutton & Barto, section 5.4)."""
+        weights = self._check(weights)
+        if self.solves_:
+            self.return_sums_ *= self.carry
+            self.visits_ *= self.carry
+        sweeps = self.sweeps if self.solves_ == 0 else self.warm_sweeps
+        policy = self.policy(weights)
+        for seed in self._seeds.spawn(sweeps):
+            self._sweep(policy, seed)
+            policy = self.policy(weights)
+        self.solves_ += 1
+        return policy
+
+    def _sweep(self, policy: TabularPolicy, seed: np.random.SeedSequence) -> None:
+        """Play one round of episodes with ``policy`` and average their first-visit returns."""
+        rules, games = self.rules, self.games
+        steps = self.credit + self.tail
+        engine = Engine(rules, batch_size=games)
+        start, nature_seed, driver_seed = seed.spawn(3)
+        engine.reset(start)
+        self.nature.reset(nature_seed)
+        rng = np.random.default_rng(driver_seed)
+        pairs = np.empty((games, self.credit), dtype=np.int64)
+        phi = np.empty((steps, games, self.n_features))
+        for t in range(steps):
+            observation = engine.driver_observation()
+            action = sample_actions(policy.table[self.space.index(observation)], rng)
+            if t < self.credit:
+                pairs[:, t] = self.groups.index(observation) * N_ACTIONS + action
+            step = engine.step(self.nature.act(engine.nature_view()), action)
+            phi[t] = self.features.values(step.lane, ~step.deviation, step.collision, rules.lanes)
+        # discounted returns of every feature, from each credited step on
+        returns = np.zeros((games, self.n_features))
+        for t in range(steps - 1, self.credit - 1, -1):
+            returns = phi[t] + self.gamma * returns
+        credited = np.empty((self.credit, games, self.n_features))
+        for t in range(self.credit - 1, -1, -1):
+            returns = phi[t] + self.gamma * returns
+            credited[t] = returns
+        # the first visit of each pair in each episode, episode by episode in time order
+        n_pairs = self.visits_.size
+        keys = (np.arange(games)[:, None] * n_pairs + pairs).ravel()
+        _, first = np.unique(keys, return_index=True)
+        pair = pairs.ravel()[first]
+        game, t = np.divmod(first, self.credit)
+        gains = credited[t, game]
+        self.visits_ += np.bincount(pair, minlength=n_pairs)
+        for k in range(self.n_features):
+            self.return_sums_[:, k] += np.bincount(pair, weights=gains[:, k], minlength=n_pairs)

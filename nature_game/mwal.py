@@ -1,0 +1,180 @@
+"""MWAL, the paper's Algorithm 1.
+
+Syed & Schapire, "A Game-Theoretic Approach to Apprenticeship Learning" (NIPS 2007).
+
+Line for line, as Rosman & Ramamoorthy give it::
+
+    beta <- (1 + sqrt(2 ln k / T))^-1
+    W(1)(i) <- 1                                   for i = 1..k
+    G(i, mu) <- ((1 - gamma)(mu(i) - mu_E(i)) + 2) / 4
+    for t = 1..T:
+        w(t)(i) <- W(t)(i) / sum_j W(t)(j)
+        pi(t) <- a policy for the reward R(s) = w(t) . phi(s)      (the inner solver)
+        mu(t) <- an estimate of mu(pi(t))
+        W(t+1)(i) <- W(t)(i) beta^G(i, mu(t))
+    return psi = {pi(t)}, each with probability 1/T
+
+The weights are a :class:`agents.mw.MultiplicativeWeights` learner whose loss
+is ``G``: where the apprentice is ahead of the expert, that feature's weight
+shrinks, so the reward keeps pointing at what the apprentice does worse.
+
+``psi`` is a mixture of ``T`` policies: play one of them, drawn uniformly, for
+a whole episode. Its feature expectations are the mean of the ``mu(t)``.
+:attr:`MWALResult.policy` is the stationary policy with the same state-action
+occupancy (Syed & Schapire, section 6: in each state, the policies' action
+distributions averaged with weights their discounted state occupancies), which
+composition needs, since it mixes primitives state by state. In a state that
+none of the ``pi(t)`` visits, any action distribution gives the same feature
+expectations; there it is the plain average of the ``pi(t)``, so that what the
+solver learned for similar states carries over to new roads.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from agents.mw import MultiplicativeWeights, paper_beta
+from nature_game.errors import ParameterError
+from nature_game.features import (
+    FeatureExpectations,
+    FeatureMap,
+    discounted_rollout,
+    feature_map,
+    truncation_steps,
+)
+from nature_game.mc_control import Solver
+from nature_game.policy import Policy
+from nature_game.rules import Rules
+from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
+
+__all__ = ["MWALResult", "game_matrix_entry", "mwal"]
+
+
+def game_matrix_entry(mu: np.ndarray, mu_expert: np.ndarray, gamma: float) -> np.ndarray:
+    """``G(i, mu) = ((1 - gamma)(mu(i) - mu_E(i)) + 2) / 4``, in [0, 1] for ``phi`` in [-1, 1]."""
+    return ((1 - gamma) * (np.asarray(mu) - np.asarray(mu_expert)) + 2) / 4
+
+
+@dataclass
+class MWALResult:
+    """What MWAL returns.
+
+    Attributes:
+        policy: the stationary policy equivalent to the mixture ``psi``.
+        policies: ``pi(1) .. pi(T)`` when kept (``keep_policies=True``), else empty.
+        mu: ``mu(t)`` of each iteration, float ``(T, k)``.
+        mu_expert: ``mu_E``.
+        weights: ``w(t)`` of each iteration, float ``(T, k)``.
+        log: one row per iteration and feature (the module's tidy log).
+    """
+
+    policy: TabularPolicy
+    policies: list[TabularPolicy]
+    mu: np.ndarray
+    mu_expert: FeatureExpectations
+    weights: np.ndarray
+    log: pd.DataFrame
+
+    @property
+    def mixture_mu(self) -> np.ndarray:
+        """The feature expectations of ``psi``: the mean of the ``mu(t)``."""
+        return self.mu.mean(axis=0)
+
+
+def mwal(
+    solver: Solver,
+    expert: FeatureExpectations,
+    rules: Rules,
+    nature: Policy,
+    features: str | FeatureMap,
+    *,
+    iterations: int,
+    gamma: float,
+    games: int = 1024,
+    seed: np.random.SeedSequence,
+    keep_policies: bool = False,
+    on_iteration: Callable[[int], None] | None = None,
+) -> MWALResult:
+    """Run Algorithm 1 for ``iterations`` (``T``) rounds.
+
+    Args:
+        solver: the inner solver (e.g. :class:`~nature_game.mc_control.MonteCarloControl`).
+        expert: ``mu_E``, the expert's feature expectations.
+        rules: the game (for estimating each ``mu(t)``).
+        nature: nature's policy while estimating ``mu(t)``.
+        features: the feature map (as the solver's).
+        iterations: ``T``.
+        gamma: the discount (as the solver's and the expert's).
+        games: rollouts per estimate of ``mu(t)``.
+        seed: seeds the estimates.
+        keep_policies: keep every ``pi(t)`` (they take memory) as well as the stationary one.
+        on_iteration: called with ``t`` after each iteration (for progress bars).
+    """
+    fmap = feature_map(features)
+    names = fmap.names(rules.lanes)
+    k = len(names)
+    if tuple(expert.names) != names:
+        raise ParameterError(f"the expert's features {expert.names} are not the solver's {names}")
+    if not math.isclose(expert.gamma, gamma):
+        raise ParameterError(f"the expert's mu was discounted with {expert.gamma}, not {gamma}")
+    if iterations < 1:
+        raise ParameterError(f"MWAL needs at least one iteration, not {iterations}")
+    beta = paper_beta(k, iterations)
+    learner = MultiplicativeWeights(k, beta=beta)  # W(1)(i) = 1
+    space = StateSpace.of(rules)
+    action_mass = np.zeros((space.n_states, N_ACTIONS))
+    state_mass = np.zeros(space.n_states)
+    average = np.zeros((space.n_states, N_ACTIONS))
+    steps = truncation_steps(gamma)
+    mus, weights, kept, rows = [], [], [], []
+    for t, estimate_seed in enumerate(seed.spawn(iterations), start=1):
+        w = learner.strategy()
+        policy = solver.solve(w)
+        occupancy = np.zeros(space.n_states)
+
+        def visit(observation: np.ndarray, discount: float, occupancy=occupancy) -> None:
+            occupancy[:] += (
+                np.bincount(space.index(observation), minlength=space.n_states) * discount
+            )
+
+        totals = discounted_rollout(
+            policy,
+            nature,
+            rules,
+            fmap,
+            gamma=gamma,
+            games=games,
+            steps=steps,
+            seed=estimate_seed,
+            on_state=visit,
+        )
+        mu = totals.mean(axis=0)
+        game = game_matrix_entry(mu, expert.mean, gamma)
+        learner.update(game)  # W(t+1)(i) = W(t)(i) * beta ** G(i, mu(t))
+        action_mass += occupancy[:, None] * policy.table
+        state_mass += occupancy
+        average += policy.table / iterations
+        mus.append(mu)
+        weights.append(w)
+        if keep_policies:
+            kept.append(policy)
+        value = float(w @ game)
+        for i, name in enumerate(names):
+            rows.append((t, name, w[i], mu[i], expert.mean[i], game[i], value))
+        if on_iteration is not None:
+            on_iteration(t)
+    seen = state_mass > 0
+    table = average
+    table[seen] = action_mass[seen] / state_mass[seen, None]
+    table /= table.sum(axis=1, keepdims=True)
+    log = pd.DataFrame(
+        rows, columns=["iteration", "feature", "weight", "mu", "mu_expert", "game", "value"]
+    )
+    return MWALResult(
+        TabularPolicy(table, space), kept, np.array(mus), expert, np.array(weights), log
+    )

@@ -1,0 +1,564 @@
+"""The paper's whole procedure, stage by stage: ``nature-game reproduce`` and its parts.
+
+1. **demonstrate**: the expert drives each basis road ``R1`` .. ``R8`` against the
+   paper's nature; its trajectories are recorded (``demonstrations.parquet``).
+2. **train**: MWAL (Algorithm 1) learns a primitive per basis road from the
+   expert's feature expectations, with MC control as its inner solver; the
+   primitives and what was measured of them form a library (``primitives/``).
+3. **compose**: Algorithm 2 mixes the primitives region by region on ``fig4``,
+   ``fig5`` and the assessment roads ``a`` .. ``k`` (``composition.parquet``).
+4. **assess**: the eight primitives and each road's composite drive the
+   assessment roads (``assessment.parquet``).
+5. **report**: figures after the paper's 3, 4, 5, 7 and 8 in ``report.html``.
+
+Every random draw comes from one master seed: stage ``s`` of task ``i`` (a road)
+draws from ``SeedSequence(seed, spawn_key=(s, i))``, so results do not depend on
+how many processes run the tasks (``jobs``) or in which order they finish.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import scenarios
+from nature_game import demonstrations as demos
+from nature_game.assessment import assess
+from nature_game.composition import Composition, compose_road
+from nature_game.errors import NatureGameError, ParameterError
+from nature_game.expert import Expert
+from nature_game.features import feature_expectations, feature_map
+from nature_game.mc_control import MonteCarloControl
+from nature_game.mwal import mwal
+from nature_game.nature import nature_policy
+from nature_game.primitives import Library, lane_use_table, load_library, rules_signature
+from nature_game.rollout import rollout
+from nature_game.rules import Rules
+
+__all__ = [
+    "COMPOSED_ROADS",
+    "QUICK",
+    "RunDirectoryError",
+    "Settings",
+    "assess_roads",
+    "compose_roads",
+    "demonstrate",
+    "reproduce",
+    "train",
+]
+
+#: The roads the composition stage runs on: the paper's two scenarios and the assessment set.
+COMPOSED_ROADS: tuple[str, ...] = ("fig4", "fig5", *scenarios.ASSESSMENT)
+_STAGES = {"demonstrate": 0, "train": 1, "compose": 2, "assess": 3}
+_RUN_FILE = "run.json"
+
+Progress = Callable[[str, int, int], None]
+
+
+class RunDirectoryError(NatureGameError, ValueError):
+    """An output directory that already holds something the run must not overwrite."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything that decides a run's results, besides the roads.
+
+    The defaults are the full run; :data:`QUICK` is a smaller run of the same
+    pipeline. ``nature`` is nature's car strategy in every stage (the paper's
+    ``mixture`` by default) and ``mode`` the composite's.
+    """
+
+    seed: int = 0
+    features: str = "lanes"
+    gamma: float = 0.9
+    nature: str = "mixture"
+    expert_epsilon: float = 0.1
+    demo_games: int = 256
+    demo_steps: int = 90
+    mwal_iterations: int = 30
+    epsilon: float = 0.1
+    mc_games: int = 2048
+    mc_credit: int = 60
+    mc_sweeps: int = 8
+    mc_warm_sweeps: int = 3
+    mc_resolution: int = 2
+    mu_games: int = 512
+    eval_games: int = 256
+    eval_steps: int = 100
+    compose_iterations: int = 1000
+    compose_games: int = 8
+    compose_steps: int = 25
+    mode: str = "switch"
+    assess_steps: int = 4500
+    assess_seeds: int = 10
+
+    def __post_init__(self) -> None:
+        feature_map(self.features)
+        nature_policy(self.nature)
+        if self.demo_steps < 1 or self.mwal_iterations < 1 or self.compose_iterations < 1:
+            raise ParameterError("steps and iterations must be positive")
+
+    def replace(self, **changes: Any) -> Settings:
+        """A copy with ``changes``."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The settings as a plain dict (for ``run.json`` and the library manifest)."""
+        return dataclasses.asdict(self)
+
+
+#: The quick run: the same pipeline, small (for tests and a first look).
+QUICK = Settings(
+    demo_games=64,
+    mwal_iterations=4,
+    mc_games=512,
+    mc_credit=20,
+    mc_sweeps=3,
+    mc_warm_sweeps=1,
+    mu_games=128,
+    eval_games=64,
+    compose_iterations=100,
+    compose_games=4,
+    compose_steps=10,
+    assess_steps=1000,
+    assess_seeds=3,
+)
+
+
+def _seed(settings: Settings, stage: str, index: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence(settings.seed, spawn_key=(_STAGES[stage], index))
+
+
+def _rules(road: str | Any) -> Rules:
+    return Rules(scenarios.resolve(road))
+
+
+# -- running tasks, here or in processes ----------------------------------------------
+
+_SHARED: dict[str, Any] = {}
+
+
+def _share(shared: dict[str, Any]) -> None:
+    _SHARED.clear()
+    _SHARED.update(shared)
+
+
+def _call(task: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
+    function, args = task
+    return function(_SHARED, *args)
+
+
+def _run(
+    function: Callable[..., Any],
+    arguments: Sequence[tuple[Any, ...]],
+    *,
+    shared: dict[str, Any],
+    jobs: int,
+    stage: str,
+    progress: Progress | None,
+) -> list[Any]:
+    """``function(shared, *args)`` for every ``args``, in order, on ``jobs`` processes."""
+    total = len(arguments)
+    if progress:
+        progress(stage, 0, total)
+    if jobs <= 1 or total <= 1:
+        _share(shared)
+        results = []
+        for done, args in enumerate(arguments, start=1):
+            results.append(function(shared, *args))
+            if progress:
+                progress(stage, done, total)
+        return results
+    with ProcessPoolExecutor(
+        max_workers=min(jobs, total), initializer=_share, initargs=(shared,)
+    ) as pool:
+        futures = [pool.submit(_call, (function, args)) for args in arguments]
+        results = []
+        for done, future in enumerate(futures, start=1):
+            results.append(future.result())
+            if progress:
+                progress(stage, done, total)
+        return results
+
+
+# -- the stages -----------------------------------------------------------------------
+
+
+def _demonstrate_one(shared: dict[str, Any], index: int, road: str) -> pd.DataFrame:
+    settings: Settings = shared["settings"]
+    return demos.record(
+        Expert(epsilon=settings.expert_epsilon),
+        nature_policy(settings.nature),
+        _rules(road),
+        road=road,
+        games=settings.demo_games,
+        steps=settings.demo_steps,
+        seed=_seed(settings, "demonstrate", index),
+    )
+
+
+def demonstrate(
+    settings: Settings,
+    roads: Sequence[str] = scenarios.BASIS,
+    *,
+    jobs: int = 1,
+    progress: Progress | None = None,
+) -> pd.DataFrame:
+    """The expert's demonstrations on ``roads`` (stage 1)."""
+    frames = _run(
+        _demonstrate_one,
+        list(enumerate(roads)),
+        shared={"settings": settings},
+        jobs=jobs,
+        stage="demonstrate",
+        progress=progress,
+    )
+    frame = pd.concat(frames, ignore_index=True)
+    frame["road"] = frame["road"].astype(str)
+    return frame
+
+
+def _train_one(shared: dict[str, Any], index: int, road: str) -> dict[str, Any]:
+    settings: Settings = shared["settings"]
+    frame: pd.DataFrame = shared["demonstrations"]
+    rules = _rules(road)
+    seed = _seed(settings, "train", index)
+    solver_seed, mwal_seed, eval_seed = seed.spawn(3)
+    expert_mu = demos.expert_feature_expectations(
+        frame, road, rules, settings.features, gamma=settings.gamma, source=shared["source"]
+    )
+    solver = MonteCarloControl(
+        rules,
+        nature_policy(settings.nature),
+        settings.features,
+        gamma=settings.gamma,
+        epsilon=settings.epsilon,
+        games=settings.mc_games,
+        credit=settings.mc_credit,
+        sweeps=settings.mc_sweeps,
+        warm_sweeps=settings.mc_warm_sweeps,
+        resolution=settings.mc_resolution,
+        seed=solver_seed,
+    )
+    result = mwal(
+        solver,
+        expert_mu,
+        rules,
+        nature_policy(settings.nature),
+        settings.features,
+        iterations=settings.mwal_iterations,
+        gamma=settings.gamma,
+        games=settings.mu_games,
+        seed=mwal_seed,
+    )
+    policy = result.policy
+    policy.metadata.update({"road": road, "learned_by": "MWAL (Algorithm 1), MC control"})
+    apprentice_mu = feature_expectations(
+        policy,
+        nature_policy(settings.nature),
+        rules,
+        settings.features,
+        gamma=settings.gamma,
+        games=settings.mu_games,
+        seed=eval_seed.spawn(1)[0],
+    )
+    # lane use and collisions "when being executed for 100 iterations on that road" (figure 3)
+    usage = {}
+    for driver, player, child in zip(
+        ("expert", "apprentice"),
+        (Expert(epsilon=settings.expert_epsilon), policy),
+        eval_seed.spawn(2),
+        strict=True,
+    ):
+        games = rollout(
+            player,
+            settings.nature,
+            rules,
+            games=settings.eval_games,
+            steps=settings.eval_steps,
+            seed=int(child.generate_state(1)[0]),
+        )
+        lane_use = games.filter(like="lane_use_").mean().to_numpy()
+        usage[driver] = (lane_use, float(games["collisions"].sum() / games["steps"].sum()))
+    log = result.log.assign(primitive=road)
+    names = expert_mu.names
+    features = pd.DataFrame(
+        [
+            (road, driver, name, float(m), float(s))
+            for driver, fe in (("expert", expert_mu), ("apprentice", apprentice_mu))
+            for name, m, s in zip(names, fe.mean, fe.se, strict=True)
+        ],
+        columns=["primitive", "driver", "feature", "mu", "se"],
+    )
+    return {"road": road, "policy": policy, "usage": usage, "log": log, "features": features}
+
+
+def train(
+    settings: Settings,
+    demonstrations: pd.DataFrame,
+    roads: Sequence[str] = scenarios.BASIS,
+    *,
+    source: str = "demonstrations",
+    jobs: int = 1,
+    progress: Progress | None = None,
+) -> Library:
+    """Learn a primitive per road from the demonstrations (stage 2)."""
+    demos.check(demonstrations, source=source)
+    results = _run(
+        _train_one,
+        list(enumerate(roads)),
+        shared={"settings": settings, "demonstrations": demonstrations, "source": source},
+        jobs=jobs,
+        stage="train",
+        progress=progress,
+    )
+    primitives = {r["road"]: r["policy"] for r in results}
+    usage = lane_use_table(
+        [
+            (r["road"], driver, *r["usage"][driver])
+            for r in results
+            for driver in ("expert", "apprentice")
+        ]
+    )
+    mwal_log = pd.concat([r["log"] for r in results], ignore_index=True)
+    mwal_log = mwal_log[
+        ["primitive", "iteration", "feature", "weight", "mu", "mu_expert", "game", "value"]
+    ]
+    features = pd.concat([r["features"] for r in results], ignore_index=True)
+    tables = {"primitives.parquet": usage, "mwal.parquet": mwal_log, "features.parquet": features}
+    return Library(primitives, settings.as_dict(), rules_signature(_rules(roads[0])), tables)
+
+
+def _compose_one(shared: dict[str, Any], index: int, road: str) -> Composition:
+    settings: Settings = shared["settings"]
+    library: Library = shared["library"]
+    rules = _rules(road)
+    library.check_fits(rules, str(road))
+    return compose_road(
+        library.primitives,
+        rules,
+        lambda: nature_policy(settings.nature),
+        road=str(road),
+        iterations=settings.compose_iterations,
+        games=settings.compose_games,
+        steps=settings.compose_steps,
+        seed=_seed(settings, "compose", index),
+    )
+
+
+def compose_roads(
+    settings: Settings,
+    library: Library,
+    roads: Sequence[str] = COMPOSED_ROADS,
+    *,
+    jobs: int = 1,
+    progress: Progress | None = None,
+) -> dict[str, Composition]:
+    """Algorithm 2 on every region of each road (stage 3)."""
+    results = _run(
+        _compose_one,
+        list(enumerate(roads)),
+        shared={"settings": settings, "library": library},
+        jobs=jobs,
+        stage="compose",
+        progress=progress,
+    )
+    return {str(road): result for road, result in zip(roads, results, strict=True)}
+
+
+def _assess_one(shared: dict[str, Any], index: int, road: str) -> pd.DataFrame:
+    settings: Settings = shared["settings"]
+    library: Library = shared["library"]
+    composition: Composition = shared["compositions"][road]
+    policies = dict(library.primitives)
+    policies["composite"] = composition.policy(library.primitives, mode=settings.mode)
+    return assess(
+        policies,
+        _rules(road),
+        lambda: nature_policy(settings.nature),
+        road=road,
+        steps=settings.assess_steps,
+        seeds=settings.assess_seeds,
+        seed=_seed(settings, "assess", index),
+    )
+
+
+def assess_roads(
+    settings: Settings,
+    library: Library,
+    compositions: dict[str, Composition],
+    roads: Sequence[str] = scenarios.ASSESSMENT,
+    *,
+    jobs: int = 1,
+    progress: Progress | None = None,
+) -> pd.DataFrame:
+    """The primitives and each road's composite on the roads (stage 4)."""
+    missing = [r for r in roads if r not in compositions]
+    if missing:
+        raise ParameterError(f"no composition for road(s) {', '.join(missing)}: compose them first")
+    frames = _run(
+        _assess_one,
+        list(enumerate(roads)),
+        shared={"settings": settings, "library": library, "compositions": compositions},
+        jobs=jobs,
+        stage="assess",
+        progress=progress,
+    )
+    return pd.concat(frames, ignore_index=True)
+
+
+# -- the output directory ---------------------------------------------------------------
+
+
+def prepare_output(out: Path, *, force: bool, marker: str = _RUN_FILE, what: str = "run") -> Path:
+    """Check ``out`` and return a fresh temporary directory beside it to build the results in.
+
+    ``out`` may not exist yet, or be empty; with ``force`` it may hold earlier
+    results of the same kind (it has a ``marker`` file), which are replaced at
+    the end. Anything else is refused.
+    """
+    out = Path(out)
+    if out.exists():
+        if not out.is_dir():
+            raise RunDirectoryError(f"{out} is a file, not a directory")
+        if any(out.iterdir()):
+            if not (out / marker).is_file():
+                raise RunDirectoryError(
+                    f"{out} is not empty and holds no nature-game {what}: choose another "
+                    f"--out (--force only replaces an earlier {what})"
+                )
+            if not force:
+                raise RunDirectoryError(
+                    f"{out} already holds a {what} ({marker}); use --force to replace it"
+                )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    return tmp
+
+
+def commit_output(tmp: Path, out: Path) -> Path:
+    """Move the finished run from ``tmp`` into ``out`` (replacing an earlier run there)."""
+    if out.exists():
+        shutil.rmtree(out)
+    tmp.rename(out)
+    return out
+
+
+def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
+    frame.to_parquet(path, index=False)
+
+
+def final_weights(compositions: Iterable[Composition]) -> pd.DataFrame:
+    """Each road's final weights ``w(T+1)``: one row per road, region and primitive."""
+    rows = [
+        (c.road, region, name, float(w))
+        for c in compositions
+        for region, weights in enumerate(c.weights)
+        for name, w in zip(c.names, weights, strict=True)
+    ]
+    return pd.DataFrame(rows, columns=["road", "region", "primitive", "weight"])
+
+
+def reproduce(
+    out: str | os.PathLike[str],
+    settings: Settings,
+    *,
+    jobs: int = 1,
+    primitives: str | os.PathLike[str] | None = None,
+    demonstrations: str | os.PathLike[str] | None = None,
+    force: bool = False,
+    progress: Progress | None = None,
+    report: bool = True,
+) -> Path:
+    """Run the whole procedure and write its results to ``out`` (see the module docstring).
+
+    Args:
+        out: the results directory.
+        settings: the run's settings (:class:`Settings`, or :data:`QUICK`).
+        jobs: processes for the parallel stages; results do not depend on it.
+        primitives: reuse the library in this directory instead of learning one.
+        demonstrations: learn from these demonstrations instead of recording the expert's.
+        force: replace an earlier run in ``out``.
+        progress: called as ``progress(stage, done, total)``.
+        report: write ``report.html`` at the end.
+
+    Returns:
+        ``out``. Nothing is written to ``out`` until the run has finished.
+    """
+    out = Path(out)
+    library = load_library(primitives, expect=scenarios.BASIS) if primitives is not None else None
+    if library is not None:
+        library.check_fits(_rules("R1"), "R1")
+    given = demos.load(demonstrations) if demonstrations is not None else None
+    tmp = prepare_output(out, force=force)
+    try:
+        timings: dict[str, float] = {}
+        started = time.perf_counter()
+        frame = given if given is not None else demonstrate(settings, jobs=jobs, progress=progress)
+        timings["demonstrate"] = time.perf_counter() - started
+        demos.save(frame, tmp / "demonstrations.parquet")
+        started = time.perf_counter()
+        if library is None:
+            library = train(
+                settings,
+                frame,
+                source=str(demonstrations or "the expert's demonstrations"),
+                jobs=jobs,
+                progress=progress,
+            )
+        timings["train"] = time.perf_counter() - started
+        library.save(tmp / "primitives")
+        for name in ("primitives.parquet", "mwal.parquet", "features.parquet"):
+            if name in library.tables:
+                _write_parquet(library.tables[name], tmp / name)
+        started = time.perf_counter()
+        compositions = compose_roads(settings, library, jobs=jobs, progress=progress)
+        timings["compose"] = time.perf_counter() - started
+        _write_parquet(
+            pd.concat([c.log for c in compositions.values()], ignore_index=True),
+            tmp / "composition.parquet",
+        )
+        _write_parquet(final_weights(compositions.values()), tmp / "composites.parquet")
+        started = time.perf_counter()
+        assessment = assess_roads(settings, library, compositions, jobs=jobs, progress=progress)
+        timings["assess"] = time.perf_counter() - started
+        _write_parquet(assessment, tmp / "assessment.parquet")
+        from nature_game import __version__
+
+        run = {
+            "seed": settings.seed,
+            "quick": settings == QUICK.replace(seed=settings.seed),
+            "version": __version__,
+            "settings": settings.as_dict(),
+            "jobs": jobs,
+            "primitives_from": str(primitives) if primitives is not None else None,
+            "demonstrations_from": str(demonstrations) if demonstrations is not None else None,
+            "road_lengths": {name: scenarios.get(name).length for name in COMPOSED_ROADS},
+            "stages": timings,
+        }
+        if report:
+            started = time.perf_counter()
+            (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
+            from analysis.report import write_report
+
+            write_report(tmp)
+            timings["report"] = time.perf_counter() - started
+        (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
+        return commit_output(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

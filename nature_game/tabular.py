@@ -1,0 +1,248 @@
+"""Tabular driver policies: an action distribution for every driver observation.
+
+The driver observes its lane, its row within the region and, per lane, the
+distance to the car ahead (``1..H``, or ``H + 1`` for none): SPEC section 2.
+:class:`StateSpace` numbers these observations ``0 .. n_states - 1``, and a
+:class:`TabularPolicy` holds a row of three action probabilities (left, stay,
+right) per state. Policies are saved to and loaded from ``.npz`` files with
+their metadata.
+
+Example:
+    >>> import scenarios
+    >>> from nature_game import Rules
+    >>> space = StateSpace.of(Rules(scenarios.get("R3")))
+    >>> space.n_states
+    194400
+    >>> policy = TabularPolicy.uniform(space)
+    >>> policy.probabilities(np.array([[2, 0, 6, 6, 6, 6, 6]])).tolist()
+    [[0.3333333333333333, 0.3333333333333333, 0.3333333333333333]]
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nature_game.errors import NatureGameError, ParameterError
+from nature_game.policy import DRIVER, Policy, SeedLike
+from nature_game.rules import Rules
+
+__all__ = ["MAX_STATES", "PolicyFileError", "StateSpace", "TabularPolicy"]
+
+#: The most states a tabular policy may have (a table of 3 float64 per state).
+MAX_STATES = 20_000_000
+_FORMAT = "nature-game tabular policy"
+_FORMAT_VERSION = 1
+N_ACTIONS = 3
+
+
+class PolicyFileError(NatureGameError, ValueError):
+    """A policy file that cannot be read, or that does not fit the game."""
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """The driver's observations, numbered: ``lanes * region_length * (H + 1) ** lanes`` states.
+
+    The index of an observation ``[lane, row_in_region, d_0, .., d_{W-1}]`` is
+    ``(lane * region_length + row_in_region) * (H + 1) ** W + sum_l (d_l - 1) * (H + 1) ** l``.
+    """
+
+    lanes: int
+    region_length: int
+    horizon: int
+
+    def __post_init__(self) -> None:
+        if self.n_states > MAX_STATES:
+            raise ParameterError(
+                f"a tabular policy for {self.lanes} lanes, regions of {self.region_length} rows "
+                f"and horizon {self.horizon} needs {self.n_states:,} states "
+                f"(about {self.n_states * N_ACTIONS * 8 / 2**30:.1f} GiB); "
+                f"the most is {MAX_STATES:,}"
+            )
+
+    @classmethod
+    def of(cls, rules: Rules) -> StateSpace:
+        """The state space of the driver in the game of ``rules``."""
+        return cls(rules.lanes, rules.road.region_length, rules.horizon)
+
+    @property
+    def n_states(self) -> int:
+        """How many observations there are."""
+        return self.lanes * self.region_length * (self.horizon + 1) ** self.lanes
+
+    def _strides(self) -> tuple[np.ndarray, int]:
+        base = self.horizon + 1
+        car = base ** np.arange(self.lanes, dtype=np.int64)
+        block = base**self.lanes
+        strides = np.concatenate(([self.region_length * block, block], car))
+        return strides, int(car.sum())
+
+    def index(self, observation: np.ndarray) -> np.ndarray:
+        """The state index of each observation, int ``(B,)`` from int ``(B, 2 + W)``."""
+        strides, offset = self._strides()
+        return np.asarray(observation, dtype=np.int64) @ strides - offset
+
+    def observation(self, index: np.ndarray) -> np.ndarray:
+        """The observations of state indices (the inverse of :meth:`index`), int ``(B, 2 + W)``."""
+        index = np.asarray(index, dtype=np.int64)
+        base = self.horizon + 1
+        block = base**self.lanes
+        out = np.empty((len(index), 2 + self.lanes), dtype=np.int64)
+        cell, cars = np.divmod(index, block)
+        out[:, 0], out[:, 1] = np.divmod(cell, self.region_length)
+        for lane in range(self.lanes):
+            cars, digit = np.divmod(cars, base)
+            out[:, 2 + lane] = digit + 1
+        return out
+
+    def check(self, rules: Rules, what: str = "this policy") -> None:
+        """Refuse the game of ``rules`` if it has other lanes, region length or horizon."""
+        other = StateSpace.of(rules)
+        if other != self:
+            raise ParameterError(
+                f"{what} was made for {self.lanes} lanes, regions of {self.region_length} rows and "
+                f"horizon {self.horizon}; this game has {other.lanes} lanes, regions of "
+                f"{other.region_length} rows and horizon {other.horizon}"
+            )
+
+
+def sample_actions(probabilities: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One action per row of ``probabilities`` (float ``(B, 3)``), drawn with ``rng``."""
+    u = rng.random(len(probabilities))
+    cumulative = np.cumsum(probabilities, axis=1)
+    return (u >= cumulative[:, 0]).astype(np.int64) + (u >= cumulative[:, 1])
+
+
+class TabularPolicy(Policy):
+    """A stochastic driver policy: three action probabilities per observation.
+
+    Args:
+        table: float ``(n_states, 3)``, each row a distribution over left, stay, right.
+        space: the state space the table indexes.
+        metadata: anything worth keeping with the policy (JSON-serialisable).
+        seed: seeds the policy's generator.
+    """
+
+    agent = DRIVER
+
+    def __init__(
+        self,
+        table: np.ndarray,
+        space: StateSpace,
+        *,
+        metadata: Mapping[str, Any] | None = None,
+        seed: SeedLike = None,
+    ) -> None:
+        super().__init__(seed=seed)
+        table = np.asarray(table, dtype=np.float64)
+        if table.shape != (space.n_states, N_ACTIONS):
+            raise ParameterError(
+                f"the table must have shape ({space.n_states}, {N_ACTIONS}), not {table.shape}"
+            )
+        if not np.all(np.isfinite(table)) or table.min() < 0:
+            raise ParameterError("a policy's probabilities must be finite and non-negative")
+        if not np.allclose(table.sum(axis=1), 1.0, atol=1e-6):
+            raise ParameterError("each row of a policy's table must sum to 1")
+        self.table = table
+        self.space = space
+        self.metadata = dict(metadata or {})
+
+    @classmethod
+    def uniform(cls, space: StateSpace, **kwargs: Any) -> TabularPolicy:
+        """The policy that moves left, stays or moves right with probability 1/3 everywhere."""
+        return cls(np.full((space.n_states, N_ACTIONS), 1 / N_ACTIONS), space, **kwargs)
+
+    @classmethod
+    def epsilon_greedy(
+        cls,
+        q: np.ndarray,
+        space: StateSpace,
+        epsilon: float,
+        *,
+        known: np.ndarray | None = None,
+        **kwargs: Any,
+    ) -> TabularPolicy:
+        """The epsilon-soft policy greedy in ``q`` (Sutton & Barto, section 5.4).
+
+        The greedy action gets ``1 - epsilon + epsilon / 3``, the others
+        ``epsilon / 3``; ties share the greedy mass. States where ``known`` is
+        false (never visited) get the uniform distribution.
+        """
+        if not 0 <= epsilon <= 1:
+            raise ParameterError(f"epsilon must be in [0, 1], not {epsilon}")
+        q = np.asarray(q, dtype=np.float64)
+        best = q == q.max(axis=1, keepdims=True)
+        greedy = best / best.sum(axis=1, keepdims=True)
+        table = (1 - epsilon) * greedy + epsilon / N_ACTIONS
+        if known is not None:
+            table[~np.asarray(known, dtype=bool)] = 1 / N_ACTIONS
+        return cls(table, space, **kwargs)
+
+    def _bind(self, rules: Rules) -> None:
+        self.space.check(rules)
+
+    def probabilities(self, observation: np.ndarray) -> np.ndarray:
+        """The action distribution for each observation, float ``(B, 3)``."""
+        return self.table[self.space.index(np.atleast_2d(observation))]
+
+    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Draw each game's action from its state's distribution."""
+        return sample_actions(self.table[self.space.index(observation)], self.rng)
+
+    # -- files ---------------------------------------------------------------
+
+    def save(self, path: str | PathLike[str]) -> Path:
+        """Write the policy and its metadata to ``path`` (an ``.npz`` file); return the path."""
+        path = Path(path)
+        header = {
+            "format": _FORMAT,
+            "version": _FORMAT_VERSION,
+            "space": {
+                "lanes": self.space.lanes,
+                "region_length": self.space.region_length,
+                "horizon": self.space.horizon,
+            },
+            "metadata": self.metadata,
+        }
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as handle:
+            np.savez_compressed(handle, table=self.table, header=np.array(json.dumps(header)))
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | PathLike[str], *, seed: SeedLike = None) -> TabularPolicy:
+        """Read a policy written by :meth:`save`.
+
+        Raises:
+            PolicyFileError: for a file that is missing, not a policy, of
+                another format version, or whose table is malformed.
+        """
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                header = json.loads(str(data["header"]))
+                table = data["table"]
+        except FileNotFoundError:
+            raise PolicyFileError(f"{path}: no such policy file") from None
+        except (OSError, ValueError, KeyError, json.JSONDecodeError) as err:
+            raise PolicyFileError(f"{path}: not a nature-game policy file ({err})") from None
+        if header.get("format") != _FORMAT:
+            raise PolicyFileError(f"{path}: not a nature-game policy file")
+        if header.get("version") != _FORMAT_VERSION:
+            raise PolicyFileError(
+                f"{path}: policy file version {header.get('version')}; this nature-game reads "
+                f"version {_FORMAT_VERSION}"
+            )
+        try:
+            space = StateSpace(**header["space"])
+            return cls(table, space, metadata=header.get("metadata"), seed=seed)
+        except (ParameterError, TypeError, KeyError) as err:
+            raise PolicyFileError(f"{path}: {err}") from None

@@ -1,0 +1,509 @@
+"""The learning parts: multiplicative weights, tabular policies, MC control, MWAL, composition."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import nature_game
+import scenarios
+from agents.mw import MultiplicativeWeights, paper_beta
+from nature_game import Engine, ParameterError, Road, Rules, nature_policy
+from nature_game import demonstrations as demos
+from nature_game.composition import (
+    CompositePolicy,
+    compose,
+    compose_road,
+    mixture_table,
+    sample_payoffs,
+)
+from nature_game.expert import Expert
+from nature_game.features import feature_expectations, truncation_steps
+from nature_game.mc_control import MonteCarloControl
+from nature_game.mwal import game_matrix_entry, mwal
+from nature_game.tabular import PolicyFileError, StateSpace, TabularPolicy
+
+# -- multiplicative weights --------------------------------------------------------------
+
+
+def test_paper_beta():
+    # the paper's beta = 1 / (1 + sqrt(2 ln N / T)): 8 primitives, 1000 iterations
+    assert paper_beta(8, 1000) == pytest.approx(1 / (1 + math.sqrt(2 * math.log(8) / 1000)))
+    assert paper_beta(8, 1000) == pytest.approx(0.93942, abs=1e-5)  # sqrt(2 ln 8 / 1000) = 0.06449
+    assert paper_beta(1, 10) == 1.0
+
+
+def test_weights_shrink_by_beta_to_the_loss():
+    mw = MultiplicativeWeights(3, beta=0.5)
+    mw.update([1.0, 0.0, 0.5])
+    # W = (0.5, 1, 0.5 ** 0.5), normalised
+    expected = np.array([0.5, 1.0, 0.5**0.5])
+    np.testing.assert_allclose(mw.strategy(), expected / expected.sum())
+
+
+@given(st.lists(st.lists(st.floats(0, 1), min_size=4, max_size=4), min_size=1, max_size=30))
+def test_property_strategy_on_the_simplex(losses):
+    mw = MultiplicativeWeights(4, rounds=len(losses))
+    for loss in losses:
+        mw.update(loss)
+        w = mw.strategy()
+        assert (w >= 0).all() and w.sum() == pytest.approx(1)
+
+
+def test_a_dominated_strategy_loses_its_weight_without_underflow():
+    mw = MultiplicativeWeights(2, rounds=100_000)
+    for _ in range(100_000):
+        mw.update([1.0, 0.0])
+    w = mw.strategy()
+    assert w[0] < 1e-100 and w[1] == pytest.approx(1)
+
+
+def test_bad_losses_are_refused():
+    mw = MultiplicativeWeights(2, beta=0.9)
+    with pytest.raises(ParameterError, match=r"losses must lie in \[0, 1\]"):
+        mw.update([1.5, 0.0])
+    with pytest.raises(ParameterError, match="need 2 losses"):
+        mw.update([0.5])
+
+
+# -- tabular policies --------------------------------------------------------------------
+
+
+@given(st.integers(1, 4), st.integers(1, 3), st.integers(1, 3), st.data())
+def test_property_state_index_round_trip(lanes, region_length, horizon, data):
+    space = StateSpace(lanes, region_length, horizon)
+    index = np.array(
+        data.draw(st.lists(st.integers(0, space.n_states - 1), min_size=1, max_size=20))
+    )
+    observation = space.observation(index)
+    assert ((observation[:, 2:] >= 1) & (observation[:, 2:] <= horizon + 1)).all()
+    np.testing.assert_array_equal(space.index(observation), index)
+
+
+def test_state_index_of_the_engines_observations():
+    rules = Rules(scenarios.get("fig4"))
+    engine = Engine(rules, batch_size=200)
+    engine.reset(seed=0)
+    space = StateSpace.of(rules)
+    for _ in range(30):
+        observation = engine.driver_observation()
+        index = space.index(observation)
+        assert ((index >= 0) & (index < space.n_states)).all()
+        np.testing.assert_array_equal(space.observation(index), observation)
+        engine.step(
+            nature_policy("mixture", seed=0).bind(rules).act(engine.nature_view()),
+            np.ones(200, dtype=np.int64),
+        )
+
+
+def test_too_many_states_are_refused_with_their_count():
+    with pytest.raises(ParameterError, match="needs 671,088,640 states"):
+        StateSpace(8, 5, 7)  # 8 lanes * 5 rows * 8 ** 8 car patterns
+
+
+def test_policy_files_round_trip_with_metadata(tmp_path):
+    space = StateSpace(3, 2, 2)
+    rng = np.random.default_rng(0)
+    table = rng.dirichlet(np.ones(3), size=space.n_states)
+    policy = TabularPolicy(table, space, metadata={"road": "R9", "note": "test"})
+    path = policy.save(tmp_path / "p.npz")
+    again = TabularPolicy.load(path)
+    np.testing.assert_array_equal(again.table, table)
+    assert again.space == space and again.metadata == {"road": "R9", "note": "test"}
+
+
+def test_bad_policy_files_are_refused(tmp_path):
+    with pytest.raises(PolicyFileError, match="no such policy file"):
+        TabularPolicy.load(tmp_path / "none.npz")
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip")
+    with pytest.raises(PolicyFileError, match="not a nature-game policy file"):
+        TabularPolicy.load(garbage)
+    space = StateSpace(2, 1, 1)
+    header = {
+        "format": "nature-game tabular policy",
+        "version": 99,
+        "space": {"lanes": 2, "region_length": 1, "horizon": 1},
+        "metadata": {},
+    }
+    with open(tmp_path / "future.npz", "wb") as handle:
+        np.savez(
+            handle, table=np.full((space.n_states, 3), 1 / 3), header=np.array(json.dumps(header))
+        )
+    with pytest.raises(PolicyFileError, match="version 99"):
+        TabularPolicy.load(tmp_path / "future.npz")
+
+
+def test_epsilon_greedy_rows():
+    space = StateSpace(1, 1, 1)  # 2 states
+    q = np.array([[0.0, 1.0, 0.5], [2.0, 2.0, 0.0]])
+    policy = TabularPolicy.epsilon_greedy(q, space, 0.3, known=np.array([True, False]))
+    np.testing.assert_allclose(policy.table[0], [0.1, 0.8, 0.1])
+    np.testing.assert_allclose(policy.table[1], [1 / 3] * 3)
+
+
+def test_a_policy_refuses_a_road_it_was_not_made_for():
+    policy = TabularPolicy.uniform(StateSpace.of(Rules(scenarios.get("R1"))))
+    six = Rules(Road(np.ones((5, 6))))
+    with pytest.raises(ParameterError, match=r"made for 5 lanes.*this game has 6 lanes"):
+        policy.bind(six)
+
+
+# -- features and demonstrations --------------------------------------------------------------
+
+
+def test_feature_expectations_of_a_known_case():
+    """R2 is all paved; with no cars and a driver that stays, mu is known exactly."""
+
+    class Stay(nature_game.Policy):
+        agent = "driver_0"
+
+        def act_batch(self, observation, info):
+            return np.ones(len(observation), dtype=np.int64)
+
+    rules = Rules(scenarios.get("R2"))
+    gamma = 0.5
+    fe = feature_expectations(
+        Stay(), nature_policy("none"), rules, "lanes+terrain", gamma=gamma, games=400, seed=0
+    )
+    horizon_sum = (1 - gamma ** (truncation_steps(gamma) + 1)) / (1 - gamma)  # t = 0 .. n
+    assert fe.names == (
+        "lane_0",
+        "lane_1",
+        "lane_2",
+        "lane_3",
+        "lane_4",
+        "on_paved",
+        "no_collision",
+    )
+    assert fe.mean[5] == pytest.approx(horizon_sum) and fe.mean[6] == pytest.approx(horizon_sum)
+    # the start lane is uniform and never changes: mu(lane_l) = horizon_sum / 5 within the noise
+    np.testing.assert_allclose(fe.mean[:5], horizon_sum / 5, atol=5 * fe.se[:5].max())
+    assert fe.mean[:5].sum() == pytest.approx(horizon_sum)
+
+
+def test_demonstrations_give_the_rollouts_feature_expectations(tmp_path):
+    rules = Rules(scenarios.get("R3"))
+    frame = demos.record(
+        Expert(),
+        nature_policy("mixture"),
+        rules,
+        road="R3",
+        games=300,
+        steps=truncation_steps(0.9),
+        seed=np.random.SeedSequence(4),
+    )
+    demos.save(frame, tmp_path / "d.parquet")
+    frame = demos.load(tmp_path / "d.parquet")
+    from_demos = demos.expert_feature_expectations(frame, "R3", rules, "lanes", gamma=0.9)
+    direct = feature_expectations(
+        Expert(),
+        nature_policy("mixture"),
+        rules,
+        "lanes",
+        gamma=0.9,
+        games=300,
+        seed=np.random.SeedSequence(4),
+    )
+    # the same seeds, the same games: the same numbers
+    np.testing.assert_allclose(from_demos.mean, direct.mean)
+    np.testing.assert_allclose(from_demos.se, direct.se)
+    # the expert on R3 keeps to lanes 1 and 3 (figure 3)
+    assert from_demos.mean[[1, 3]].sum() > 0.7 * from_demos.mean[:5].sum()
+
+
+@pytest.mark.parametrize(
+    ("damage", "words"),
+    [
+        (lambda f: f.drop(columns=["collision"]), "missing column"),
+        (lambda f: f.assign(deviation=f["deviation"] * 3), "'deviation' must be 0 or 1"),
+        (lambda f: f[f["t"] != 5], "do not run 0, 1, 2"),
+        (lambda f: f.assign(lane=f["lane"].astype(float)), "'lane' must hold integers"),
+    ],
+)
+def test_malformed_demonstrations_are_refused(tmp_path, damage, words):
+    rules = Rules(scenarios.get("R1"))
+    frame = demos.record(
+        Expert(),
+        nature_policy("none"),
+        rules,
+        road="R1",
+        games=3,
+        steps=10,
+        seed=np.random.SeedSequence(0),
+    )
+    path = tmp_path / "bad.parquet"
+    damage(frame).to_parquet(path)
+    with pytest.raises(demos.DemonstrationsError, match=words) as caught:
+        demos.load(path)
+    assert str(caught.value).startswith(str(path))
+
+
+def test_unreadable_demonstrations_name_the_file(tmp_path):
+    path = tmp_path / "junk.parquet"
+    path.write_bytes(b"PAR1 not really")
+    with pytest.raises(demos.DemonstrationsError, match=r"junk\.parquet: not a readable Parquet"):
+        demos.load(path)
+    with pytest.raises(demos.DemonstrationsError, match="no such demonstrations file"):
+        demos.load(tmp_path / "missing.parquet")
+
+
+# -- MC control ------------------------------------------------------------------------------
+
+
+def test_mc_control_finds_the_optimal_policy_of_a_small_deterministic_road():
+    """Three lanes, only the middle one paved, no cars: the optimal policy drives to it and stays.
+
+    Reward: on_paved (weight 1). From lane 0 the only best action is right, from
+    lane 2 left, in lane 1 stay: anything else loses at least one paved step.
+    """
+    rules = Rules(Road.from_text(".#.\n", region_length=1))
+    solver = MonteCarloControl(
+        rules,
+        nature_policy("none"),
+        "terrain",
+        gamma=0.8,
+        epsilon=0.1,
+        games=256,
+        credit=10,
+        sweeps=6,
+        seed=0,
+    )
+    policy = solver.solve(np.array([1.0, 0.0]))
+    greedy = {}
+    for lane in range(3):
+        probs = policy.probabilities(np.array([[lane, 0, 6, 6, 6]]))[0]
+        greedy[lane] = int(probs.argmax())
+        np.testing.assert_allclose(probs.max(), 1 - 0.1 + 0.1 / 3)
+    assert greedy == {0: 2, 1: 1, 2: 0}
+
+
+def test_mc_control_learns_to_dodge():
+    """On an all-paved road with a car about to hit, the greedy action leaves its lane."""
+    rules = Rules(Road.from_text("###\n", region_length=1), horizon=2)
+    solver = MonteCarloControl(
+        rules,
+        nature_policy("random_lane", p=0.8),
+        "terrain",
+        gamma=0.8,
+        games=1024,
+        credit=20,
+        sweeps=6,
+        seed=1,
+        resolution=2,
+    )
+    policy = solver.solve(np.array([0.0, 1.0]))  # reward: no collision
+    # driver in lane 1, a car at distance 1 in lane 1: any move dodges
+    probs = policy.probabilities(np.array([[1, 0, 3, 1, 3]]))[0]
+    assert probs[1] == pytest.approx(0.1 / 3)
+
+
+# -- MWAL ------------------------------------------------------------------------------------------
+
+
+def test_mwal_guarantee_when_the_expert_is_within_reach():
+    """Syed & Schapire's guarantee, on a road where the apprentice can do what the expert does.
+
+    Road "#." (lane 0 paved), no cars; the expert keeps to lane 0 (with random
+    moves). With the w-player's regret Delta_T = sqrt(2 ln k / T) + ln k / T
+    (Freund & Schapire 1999, for the paper's beta) and a policy player within
+    delta of a best response, every feature obeys
+    (1 - gamma)(mu_psi(i) - mu_E(i)) >= -4 (Delta_T + delta); so does V(psi) - V(pi_E)
+    for every reward w . phi with w on the simplex. We allow delta = 0.02 for MC
+    control's and the estimates' errors: eps = 4 (Delta_T + 0.02).
+    """
+    rules = Rules(Road.from_text("#.\n", region_length=1), horizon=1)
+    gamma, iterations, k = 0.8, 60, 3
+    frame = demos.record(
+        Expert(),
+        nature_policy("none"),
+        rules,
+        road="tiny",
+        games=500,
+        steps=truncation_steps(gamma),
+        seed=np.random.SeedSequence(0),
+    )
+    expert = demos.expert_feature_expectations(frame, "tiny", rules, "lanes", gamma=gamma)
+    solver = MonteCarloControl(
+        rules,
+        nature_policy("none"),
+        "lanes",
+        gamma=gamma,
+        games=256,
+        credit=10,
+        sweeps=4,
+        warm_sweeps=2,
+        seed=1,
+    )
+    result = mwal(
+        solver,
+        expert,
+        rules,
+        nature_policy("none"),
+        "lanes",
+        iterations=iterations,
+        gamma=gamma,
+        games=500,
+        seed=np.random.SeedSequence(2),
+    )
+    delta_t = math.sqrt(2 * math.log(k) / iterations) + math.log(k) / iterations
+    eps = 4 * (delta_t + 0.02)
+    margin = (1 - gamma) * (result.mixture_mu - expert.mean)
+    assert (margin >= -eps).all(), (margin, eps)
+    # the stationary policy has the mixture's feature expectations
+    stationary = feature_expectations(
+        result.policy, nature_policy("none"), rules, "lanes", gamma=gamma, games=2000, seed=3
+    )
+    np.testing.assert_allclose(
+        stationary.mean, result.mixture_mu, atol=5 * stationary.se.max() + 0.05
+    )
+    # and the log follows Algorithm 1: w(1) uniform, G from mu(t)
+    log = result.log
+    first = log[log["iteration"] == 1]
+    np.testing.assert_allclose(first["weight"], 1 / 3)
+    np.testing.assert_allclose(log["game"], game_matrix_entry(log["mu"], log["mu_expert"], gamma))
+    np.testing.assert_allclose(result.weights.sum(axis=1), 1)
+
+
+def test_mwal_weights_follow_the_multiplicative_update():
+    """W(t+1)(i) = W(t)(i) beta^G(i, mu(t)), exactly, with a scripted solver."""
+    rules = Rules(Road.from_text("##\n", region_length=1), horizon=1)
+    frame = demos.record(
+        Expert(),
+        nature_policy("none"),
+        rules,
+        road="x",
+        games=20,
+        steps=40,
+        seed=np.random.SeedSequence(0),
+    )
+    expert = demos.expert_feature_expectations(frame, "x", rules, "lanes", gamma=0.5)
+
+    class Uniform:
+        def solve(self, weights):
+            return TabularPolicy.uniform(StateSpace.of(rules))
+
+    result = mwal(
+        Uniform(),
+        expert,
+        rules,
+        nature_policy("none"),
+        "lanes",
+        iterations=5,
+        gamma=0.5,
+        games=50,
+        seed=np.random.SeedSequence(1),
+    )
+    beta = paper_beta(3, 5)
+    log_w = np.zeros(3)
+    for t in range(5):
+        w = np.exp(log_w - log_w.max())
+        np.testing.assert_allclose(result.weights[t], w / w.sum())
+        log_w += game_matrix_entry(result.mu[t], expert.mean, 0.5) * math.log(beta)
+
+
+# -- composition -------------------------------------------------------------------------------
+
+
+def test_composition_puts_its_weight_on_a_dominating_primitive():
+    rng = np.random.default_rng(0)
+    rewards = np.clip(rng.normal([0.7, 0.5, 0.45, 0.5], 0.05, size=(1000, 4)), 0, 1)
+    weights, values = compose(rewards)
+    np.testing.assert_allclose(weights[0], 0.25)
+    assert weights[-1, 0] > 0.98
+    assert values[-100:].mean() > values[:100].mean() + 0.1  # the game's value rises
+
+
+def test_composition_on_a_road_prefers_the_primitive_that_stays_on_it():
+    """R6 (only lane 2 paved): a primitive that keeps to lane 2 beats one that wanders."""
+    rules = Rules(scenarios.get("R6"))
+    space = StateSpace.of(rules)
+    lane = space.observation(np.arange(space.n_states))[:, 0]
+    keep = np.zeros((space.n_states, 3))
+    keep[lane < 2, 2] = 1
+    keep[lane == 2, 1] = 1
+    keep[lane > 2, 0] = 1
+    primitives = {"keep": TabularPolicy(keep, space), "wander": TabularPolicy.uniform(space)}
+    composition = compose_road(
+        primitives,
+        rules,
+        lambda: nature_policy("none"),
+        road="R6",
+        iterations=300,
+        games=4,
+        steps=10,
+        seed=np.random.SeedSequence(0),
+    )
+    assert composition.weights.shape == (1, 2)
+    assert composition.weights[0, 0] > 0.95
+    log = composition.log
+    assert set(log.columns) == {"road", "region", "iteration", "primitive", "weight", "game_value"}
+    assert log["iteration"].min() == 1 and log["iteration"].max() == 300
+
+
+def test_payoffs_are_scaled_per_step_rewards():
+    rules = Rules(scenarios.get("R2"))  # all paved, no cars: every step is worth 1 after scaling
+    primitive = TabularPolicy.uniform(StateSpace.of(rules))
+    payoffs = sample_payoffs(
+        [primitive],
+        rules,
+        nature_policy("none"),
+        iterations=3,
+        games=2,
+        steps=7,
+        seed=np.random.SeedSequence(0),
+    )
+    np.testing.assert_allclose(payoffs.rewards, 1.0)
+    assert payoffs.occupancy.sum() == 3 * 2 * 7
+
+
+def test_the_action_mixture_formula_on_a_hand_worked_case():
+    """Two policies, two states; p~_kj = sum_i w_i p^i_kj p^i_k, normalised over j.
+
+    policy 1: state 0 -> left, state 1 -> stay; occupancy (3, 1) -> p^1 = (3/4, 1/4)
+    policy 2: right in both states;           occupancy (1, 1) -> p^2 = (1/2, 1/2)
+    w = (1/2, 1/2):
+      state 0: 1/2 * 3/4 * (1, 0, 0) + 1/2 * 1/2 * (0, 0, 1) = (3/8, 0, 1/4) -> (0.6, 0, 0.4)
+      state 1: 1/2 * 1/4 * (0, 1, 0) + 1/2 * 1/2 * (0, 0, 1) = (0, 1/8, 1/4) -> (0, 1/3, 2/3)
+    """
+    tables = np.array([[[1, 0, 0], [0, 1, 0]], [[0, 0, 1], [0, 0, 1]]], dtype=float)
+    table = mixture_table(tables, np.array([0.5, 0.5]), np.array([[3, 1], [1, 1]]))
+    np.testing.assert_allclose(table, [[0.6, 0, 0.4], [0, 1 / 3, 2 / 3]])
+    # a state neither policy visits falls back to the weighted average
+    table = mixture_table(tables, np.array([0.25, 0.75]), np.array([[1, 0], [1, 0]]))
+    np.testing.assert_allclose(table[1], [0, 0.25, 0.75])
+
+
+def test_the_composite_follows_one_primitive_through_each_region():
+    rules = Rules(Road(np.ones((10, 5))))  # two regions
+    space = StateSpace.of(rules)
+    left, right = np.zeros((space.n_states, 3)), np.zeros((space.n_states, 3))
+    left[:, 0], right[:, 2] = 1, 1
+    weights = np.array([[0.3, 0.7], [1.0, 0.0]])
+    composite = CompositePolicy(
+        [TabularPolicy(left, space), TabularPolicy(right, space)], weights, seed=0
+    ).bind(rules)
+    engine = Engine(rules, batch_size=4000)
+    engine.reset(seed=0, lane=2)
+    actions = []
+    for _ in range(10):
+        actions.append(composite.act(engine.driver_observation(), engine.driver_info()))
+        engine.step(np.zeros(4000, dtype=np.int64), actions[-1])
+    actions = np.array(actions)  # (10 steps, games)
+    assert (actions[:5] == actions[0]).all()  # one primitive through region 0
+    assert (actions[5:] == 0).all()  # region 1: all weight on "left"
+    share_left = (actions[0] == 0).mean()
+    assert abs(share_left - 0.3) < 5 * math.sqrt(0.3 * 0.7 / 4000)
+
+
+def test_the_composite_refuses_a_road_of_another_size():
+    rules = Rules(scenarios.get("fig4"))
+    space = StateSpace.of(rules)
+    composite = CompositePolicy([TabularPolicy.uniform(space)], np.ones((2, 1)))
+    with pytest.raises(ParameterError, match="made for a road of 2 regions; this road has 3"):
+        composite.bind(rules)

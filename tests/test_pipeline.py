@@ -1,0 +1,366 @@
+"""The whole procedure, quick: its outputs and their schemas, reproducibility, bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import scenarios
+from nature_game import demonstrations as demos
+from nature_game.cli import main
+from nature_game.pipeline import QUICK, reproduce
+from nature_game.primitives import LibraryError, load_library
+
+TABLES = {
+    "assessment.parquet": [
+        "road",
+        "policy",
+        "seed",
+        "steps",
+        "deviations_per_step",
+        "collisions_per_step",
+    ],
+    "composition.parquet": ["road", "region", "iteration", "primitive", "weight", "game_value"],
+    "primitives.parquet": ["primitive", "driver", "lane", "lane_use", "collisions_per_step"],
+    "mwal.parquet": [
+        "primitive",
+        "iteration",
+        "feature",
+        "weight",
+        "mu",
+        "mu_expert",
+        "game",
+        "value",
+    ],
+    "demonstrations.parquet": [
+        "road",
+        "game",
+        "t",
+        "row",
+        "lane",
+        "action",
+        "reward",
+        "deviation",
+        "collision",
+        "distance_0",
+        "distance_1",
+        "distance_2",
+        "distance_3",
+        "distance_4",
+    ],
+}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "quick"
+    assert main(["reproduce", "--out", str(out), "--quick", "--seed", "3", "--no-progress"]) == 0
+    return out
+
+
+def read(run, name):
+    return pd.read_parquet(run / name)
+
+
+def test_the_quick_run_writes_every_table_with_its_schema(quick_run):
+    for name, columns in TABLES.items():
+        assert list(read(quick_run, name).columns) == columns, name
+    assert (quick_run / "report.html").is_file() and (quick_run / "report.md").is_file()
+    run = json.loads((quick_run / "run.json").read_text())
+    assert run["seed"] == 3 and run["quick"] is True
+    assert set(run["stages"]) >= {"demonstrate", "train", "compose", "assess"}
+    assert not list(quick_run.parent.glob(".*partial*"))  # nothing left over
+
+
+def test_the_tables_hold_what_spec_says(quick_run):
+    assessment = read(quick_run, "assessment.parquet")
+    policies = [f"R{k}" for k in range(1, 9)] + ["composite"]
+    assert sorted(assessment["road"].unique()) == list(scenarios.ASSESSMENT)
+    assert sorted(assessment["policy"].unique()) == sorted(policies)
+    assert len(assessment) == 11 * 9 * QUICK.assess_seeds
+    assert (assessment["steps"] == QUICK.assess_steps).all()
+    assert assessment[["deviations_per_step", "collisions_per_step"]].stack().between(0, 1).all()
+
+    composition = read(quick_run, "composition.parquet")
+    assert sorted(composition["road"].unique()) == sorted(["fig4", "fig5", *scenarios.ASSESSMENT])
+    per_step = composition.groupby(["road", "region", "iteration"])
+    np.testing.assert_allclose(per_step["weight"].sum(), 1)
+    assert (per_step["game_value"].nunique() == 1).all()
+    regions = composition.groupby("road")["region"].max() + 1
+    assert regions["fig4"] == 3 and regions["fig5"] == 4 and regions["k"] == 9
+    first = composition[composition["iteration"] == 1]
+    np.testing.assert_allclose(first["weight"], 1 / 8)  # w(1) uniform
+
+    primitives = read(quick_run, "primitives.parquet")
+    assert set(primitives["driver"]) == {"expert", "apprentice"}
+    np.testing.assert_allclose(primitives.groupby(["primitive", "driver"])["lane_use"].sum(), 1)
+
+
+def test_same_seed_same_tables_with_one_or_two_jobs(quick_run, tmp_path):
+    again = tmp_path / "jobs2"
+    assert (
+        main(
+            [
+                "reproduce",
+                "--out",
+                str(again),
+                "--quick",
+                "--seed",
+                "3",
+                "--jobs",
+                "2",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    for name in TABLES:
+        pd.testing.assert_frame_equal(read(quick_run, name), read(again, name), check_exact=True)
+
+
+def test_reusing_the_primitives_gives_the_same_later_stages(quick_run, tmp_path):
+    reused = tmp_path / "reused"
+    reproduce(reused, QUICK.replace(seed=3), primitives=quick_run / "primitives", report=False)
+    for name in ("composition.parquet", "assessment.parquet", "primitives.parquet"):
+        pd.testing.assert_frame_equal(read(quick_run, name), read(reused, name))
+
+
+def test_another_seed_gives_other_results(quick_run, tmp_path):
+    other = tmp_path / "other"
+    reproduce(other, QUICK.replace(seed=4), primitives=quick_run / "primitives", report=False)
+    a, b = read(quick_run, "assessment.parquet"), read(other, "assessment.parquet")
+    assert not a["deviations_per_step"].equals(b["deviations_per_step"])
+
+
+def test_an_out_directory_holding_a_run_is_refused_unless_forced(quick_run, tmp_path, capsys):
+    out = tmp_path / "taken"
+    shutil.copytree(quick_run, out)
+    before = sorted(p.name for p in out.iterdir())
+    assert (
+        main(
+            [
+                "reproduce",
+                "--out",
+                str(out),
+                "--quick",
+                "--no-progress",
+                "--primitives",
+                str(quick_run / "primitives"),
+            ]
+        )
+        == 2
+    )
+    assert "already holds a run" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == before
+    assert (
+        main(
+            [
+                "reproduce",
+                "--out",
+                str(out),
+                "--quick",
+                "--no-progress",
+                "--force",
+                "--primitives",
+                str(quick_run / "primitives"),
+                "--seed",
+                "9",
+            ]
+        )
+        == 0
+    )
+    assert json.loads((out / "run.json").read_text())["seed"] == 9
+
+
+def test_a_foreign_directory_is_refused_even_with_force(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("precious")
+    assert main(["reproduce", "--out", str(out), "--quick", "--force", "--no-progress"]) == 2
+    assert "holds no nature-game run" in capsys.readouterr().err
+    assert (out / "thesis.tex").read_text() == "precious"
+
+
+def test_a_failing_run_writes_nothing(tmp_path, monkeypatch):
+    import nature_game.pipeline as pipeline
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the compose stage broke")
+
+    monkeypatch.setattr(pipeline, "compose_roads", broken)
+    out = tmp_path / "never"
+    with pytest.raises(RuntimeError, match="broke"):
+        reproduce(out, QUICK, report=False)
+    assert not out.exists()
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("damage", "words"),
+    [
+        (lambda d: shutil.rmtree(d), "no such primitives directory"),
+        (lambda d: (d / "R4.npz").unlink(), "R4's file R4.npz is missing"),
+        (lambda d: (d / "library.json").unlink(), "only part of one"),
+        (lambda d: (d / "R2.npz").write_bytes(b"junk"), "does not match the manifest's checksum"),
+        (
+            lambda d: (d / "library.json").write_text(
+                (d / "library.json").read_text().replace('"version": 1', '"version": 7')
+            ),
+            "library format version 7",
+        ),
+    ],
+)
+def test_bad_primitive_directories_are_refused(quick_run, tmp_path, damage, words):
+    library = tmp_path / "library"
+    shutil.copytree(quick_run / "primitives", library)
+    damage(library)
+    with pytest.raises(LibraryError, match=words):
+        load_library(library)
+
+
+def test_a_road_that_does_not_fit_the_primitives(quick_run, tmp_path, capsys):
+    wide = tmp_path / "wide.road"
+    wide.write_text("######\n" * 5)
+    assert (
+        main(
+            [
+                "compose",
+                str(wide),
+                "--primitives",
+                str(quick_run / "primitives"),
+                "--quick",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "made for 5 lanes" in err and "6 lanes" in err
+    short = tmp_path / "short.road"
+    short.write_text("#####\n" * 3)
+    assert (
+        main(
+            [
+                "compose",
+                str(short),
+                "--primitives",
+                str(quick_run / "primitives"),
+                "--quick",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
+    assert "not a multiple of region_length 5" in capsys.readouterr().err
+
+
+def test_compose_and_assess_commands(quick_run, tmp_path, capsys):
+    out = tmp_path / "composed"
+    assert (
+        main(
+            [
+                "compose",
+                "fig5",
+                "--primitives",
+                str(quick_run / "primitives"),
+                "--quick",
+                "--iterations",
+                "50",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    printed = capsys.readouterr().out
+    assert "final weights on fig5" in printed and "game value" in printed
+    composition = pd.read_parquet(out / "composition.parquet")
+    assert composition["iteration"].max() == 50 and composition["region"].nunique() == 4
+    assessed = tmp_path / "assessed"
+    assert (
+        main(
+            [
+                "assess",
+                "--primitives",
+                str(quick_run / "primitives"),
+                "--quick",
+                "--roads",
+                "a,b",
+                "--steps",
+                "200",
+                "--seeds",
+                "2",
+                "--out",
+                str(assessed),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    assessment = pd.read_parquet(assessed / "assessment.parquet")
+    assert sorted(assessment["road"].unique()) == ["a", "b"] and (assessment["steps"] == 200).all()
+
+
+def test_user_demonstrations_and_bad_ones(quick_run, tmp_path, capsys):
+    frame = read(quick_run, "demonstrations.parquet")
+    mine = tmp_path / "mine.parquet"
+    demos.save(frame[frame["road"].isin(["R1", "R3"])], mine)
+    library = tmp_path / "lib"
+    assert (
+        main(
+            [
+                "train",
+                "--out",
+                str(library),
+                "--roads",
+                "R1,R3",
+                "--demonstrations",
+                str(mine),
+                "--quick",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    assert load_library(library).names == ["R1", "R3"]
+    bad = tmp_path / "bad.parquet"
+    frame.drop(columns=["lane"]).to_parquet(bad)
+    assert (
+        main(
+            [
+                "train",
+                "--out",
+                str(tmp_path / "lib2"),
+                "--demonstrations",
+                str(bad),
+                "--quick",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
+    assert f"{bad}: missing column(s) lane" in capsys.readouterr().err
+    assert not (tmp_path / "lib2").exists()
+    # demonstrations for other roads than asked for
+    assert (
+        main(
+            [
+                "train",
+                "--out",
+                str(tmp_path / "lib3"),
+                "--roads",
+                "R5",
+                "--demonstrations",
+                str(mine),
+                "--quick",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
+    assert "no demonstrations on road 'R5'" in capsys.readouterr().err

@@ -1,0 +1,709 @@
+"""The report of a run (analysis.report) and its figures (analysis.plots), on synthetic tables."""
+
+from __future__ import annotations
+
+import base64
+import doctest
+import importlib
+import io
+import json
+import math
+import re
+import subprocess
+import sys
+from html.parser import HTMLParser
+from pathlib import Path
+
+import matplotlib.image
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis import plots, report
+from analysis.plots import (
+    assessment_plot,
+    assessment_summary,
+    confidence_interval,
+    game_value_plot,
+    lane_use_plot,
+    mwal_plot,
+    weights_plot,
+)
+from analysis.report import ReportError, load_results, write_report
+
+PRIMITIVES = [f"R{k}" for k in range(1, 9)]
+ROADS = list("abcdefghijk")
+LENGTHS = dict(zip(ROADS, [10] * 5 + [15] * 4 + [30, 45], strict=True))
+FEATURES = [f"lane_{lane}" for lane in range(5)] + ["no_collision"]
+PNG = b"\x89PNG\r\n\x1a\n"
+SECTIONS = [
+    "Run",
+    "Primitives (figure 3)",
+    "Composition (figures 4 and 5)",
+    "Assessment (figures 7 and 8)",
+    "MWAL convergence",
+]
+#: How many figures each table gives in the report.
+FIGURES = {"primitives": 1, "composition": 4, "assessment": 2, "mwal": 1}
+
+
+# --- synthetic tables, with the exact schemas of the report's contract -------------------------
+
+
+def primitives_table(rng: np.random.Generator) -> pd.DataFrame:
+    rows = []
+    for primitive in PRIMITIVES:
+        for driver in ("expert", "apprentice"):
+            use = rng.dirichlet(np.ones(5))
+            collisions = float(rng.uniform(0.0, 0.1))
+            rows += [(primitive, driver, lane, float(use[lane]), collisions) for lane in range(5)]
+    return pd.DataFrame(
+        rows, columns=["primitive", "driver", "lane", "lane_use", "collisions_per_step"]
+    )
+
+
+def composition_table(rng: np.random.Generator, iterations: int = 20) -> pd.DataFrame:
+    rows = []
+    regions = {"fig4": 3, "fig5": 4, "a": 2, "j": 6}
+    for road, count in regions.items():
+        for region in range(count):
+            for iteration in range(1, iterations + 1):
+                weights = rng.dirichlet(np.ones(8))
+                value = float(np.clip(1 - 0.5 / math.sqrt(iteration) + rng.normal(0, 0.01), 0, 1))
+                rows += [
+                    (road, region, iteration, primitive, float(weights[k]), value)
+                    for k, primitive in enumerate(PRIMITIVES)
+                ]
+    return pd.DataFrame(
+        rows, columns=["road", "region", "iteration", "primitive", "weight", "game_value"]
+    )
+
+
+def assessment_table(rng: np.random.Generator, seeds: int = 3) -> pd.DataFrame:
+    rows = []
+    for road in ROADS:
+        for policy in [*PRIMITIVES, "composite"]:
+            for seed in range(seeds):
+                deviations, collisions = rng.uniform(0.0, 0.3), rng.uniform(0.0, 0.1)
+                rows.append((road, policy, seed, 4500, float(deviations), float(collisions)))
+    return pd.DataFrame(
+        rows,
+        columns=["road", "policy", "seed", "steps", "deviations_per_step", "collisions_per_step"],
+    )
+
+
+def mwal_table(rng: np.random.Generator, iterations: int = 15) -> pd.DataFrame:
+    rows = []
+    for primitive in PRIMITIVES:
+        expert = rng.uniform(-1, 1, len(FEATURES))
+        for iteration in range(1, iterations + 1):
+            weights = rng.dirichlet(np.ones(len(FEATURES)))
+            mu = expert + rng.normal(0, 1 / iteration, len(FEATURES))
+            game = rng.uniform(0, 1, len(FEATURES))
+            value = 1 - 1 / (iteration + 1)
+            rows += [
+                (primitive, iteration, feature, weights[k], mu[k], expert[k], game[k], value)
+                for k, feature in enumerate(FEATURES)
+            ]
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "primitive",
+            "iteration",
+            "feature",
+            "weight",
+            "mu",
+            "mu_expert",
+            "game",
+            "value",
+        ],
+    )
+
+
+def run_metadata() -> dict:
+    return {
+        "seed": 7,
+        "quick": True,
+        "version": "0.1.0",
+        "road_lengths": LENGTHS,
+        "stages": {"primitives": 12.5, "composition": 30.25, "assessment": 4.0},
+    }
+
+
+def write_tables(directory: Path, seed: int = 2010, skip: tuple[str, ...] = ()) -> Path:
+    rng = np.random.default_rng(seed)
+    makers = {
+        "primitives": primitives_table,
+        "composition": composition_table,
+        "assessment": assessment_table,
+        "mwal": mwal_table,
+    }
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, make in makers.items():
+        table = make(rng)
+        if name not in skip:
+            table.to_parquet(directory / f"{name}.parquet", index=False)
+    if "run" not in skip:
+        (directory / "run.json").write_text(json.dumps(run_metadata()), encoding="utf-8")
+    return directory
+
+
+# --- reading the report back ----------------------------------------------------------------
+
+
+class Page(HTMLParser):
+    """The headings, images, tables and every attribute of an HTML page."""
+
+    def __init__(self, text: str):
+        super().__init__(convert_charrefs=True)
+        self.headings: list[tuple[str, str]] = []
+        self.images: list[dict[str, str | None]] = []
+        self.tables = 0
+        self.attributes: list[tuple[str, str | None]] = []
+        self.open: list[str] = []
+        self._heading: list[str] | None = None
+        self.text: list[str] = []
+        self.feed(text)
+        self.close()
+
+    def handle_starttag(self, tag, attrs):
+        self.attributes += attrs
+        if tag != "code":  # inline text stays together, blocks and cells are set apart
+            self.text.append(" ")
+        if tag in {"h1", "h2", "h3"}:
+            self._heading = []
+        elif tag == "img":
+            self.images.append(dict(attrs))
+        elif tag == "table":
+            self.tables += 1
+        if tag not in {"img", "meta"}:
+            self.open.append(tag)
+
+    def handle_endtag(self, tag):
+        assert self.open and self.open[-1] == tag, f"</{tag}> closes {self.open[-1:]}"
+        self.open.pop()
+        if tag != "code":
+            self.text.append(" ")
+        if tag in {"h1", "h2", "h3"}:
+            self.headings.append((tag, "".join(self._heading or [])))
+            self._heading = None
+
+    def handle_data(self, data):
+        self.text.append(data)
+        if self._heading is not None:
+            self._heading.append(data)
+
+    def heading_texts(self, level: str) -> list[str]:
+        return [text for tag, text in self.headings if tag == level]
+
+    def all_text(self) -> str:
+        return " ".join("".join(self.text).split())
+
+
+def read_page(path: Path) -> Page:
+    page = Page(path.read_text(encoding="utf-8"))
+    assert page.open == [], f"unclosed tags: {page.open}"
+    return page
+
+
+def decode_image(source: str) -> np.ndarray:
+    prefix = "data:image/png;base64,"
+    assert source.startswith(prefix), source[:40]
+    data = base64.b64decode(source[len(prefix) :], validate=True)
+    assert data.startswith(PNG)
+    return matplotlib.image.imread(io.BytesIO(data), format="png")
+
+
+def assert_real_image(image: np.ndarray) -> None:
+    height, width = image.shape[:2]
+    assert height >= 100 and width >= 100, image.shape
+    colours = np.round(image[..., :3].reshape(-1, 3) * 255).astype(np.int64)
+    assert np.ptp(colours, axis=0).max() > 50, "a single flat colour"
+    assert len(np.unique(colours @ np.array([1, 256, 65536]))) > 20, "hardly any colours"
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory) -> tuple[Path, Path]:
+    plt.close("all")
+    directory = write_tables(tmp_path_factory.mktemp("run") / "results")
+    return directory, write_report(directory)
+
+
+# --- the full report -------------------------------------------------------------------------
+
+
+def test_write_report_returns_the_html_path(full_run):
+    directory, path = full_run
+    assert path == directory / "report.html"
+    assert path.is_file() and (directory / "report.md").is_file()
+    assert not list(directory.glob(".*.tmp")), "temporary files left behind"
+
+
+def test_html_has_every_section_and_parses(full_run):
+    _, path = full_run
+    page = read_page(path)
+    assert page.heading_texts("h1") == ["nature-game: reproduction report"]
+    assert page.heading_texts("h2") == SECTIONS
+    assert page.heading_texts("h3") == [
+        "Road fig4 (figure 4)",
+        "Road fig5 (figure 5)",
+        "Final weights on every composed road",
+    ]
+    # run metadata (2), lane use (1), final weights (1), assessment (2), MWAL (1)
+    assert page.tables == 7
+    assert "not in this run" not in page.all_text()
+
+
+def test_html_embeds_every_figure_as_a_real_png(full_run):
+    _, path = full_run
+    page = read_page(path)
+    assert len(page.images) == sum(FIGURES.values()) == 8
+    for image in page.images:
+        assert_real_image(decode_image(image["src"]))
+        assert image.get("alt")
+
+
+def test_html_is_self_contained(full_run):
+    _, path = full_run
+    text = path.read_text(encoding="utf-8")
+    assert "http://" not in text and "https://" not in text
+    page = read_page(path)
+    for name, value in page.attributes:
+        if name in {"src", "href"}:
+            assert value.startswith(("data:image/png;base64,", "#")), value[:60]
+    assert "<script" not in text and "<link" not in text and "@import" not in text
+
+
+def test_html_shows_the_run_metadata_and_the_tables(full_run):
+    _, path = full_run
+    text = read_page(path).all_text()
+    for shown in ("seed 7", "quick true", "version 0.1.0", "k: 45", "composition 30.2"):
+        assert shown in text, shown
+    assert "total 46.8" in text  # 12.5 + 30.25 + 4.0, to one decimal
+    assert "R3 apprentice" in text and "R3 expert" in text
+    assert "primitive average" in text and "±" in text
+    assert "max |mu - mu_expert| (final)" in text
+
+
+def test_markdown_links_figures_that_exist(full_run):
+    directory, _ = full_run
+    markdown = (directory / "report.md").read_text(encoding="utf-8")
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", markdown)
+    assert len(links) == 8
+    for link in links:
+        assert not Path(link).is_absolute() and link.startswith("figures/")
+        figure = directory / link
+        assert figure.is_file(), link
+        assert figure.read_bytes().startswith(PNG)
+    for section in SECTIONS:
+        assert f"\n## {section}\n" in markdown
+    assert "| road | region | iterations |" in markdown
+
+
+def test_the_markdown_and_html_figures_are_the_same(full_run):
+    directory, path = full_run
+    embedded = [base64.b64decode(image["src"].split(",", 1)[1]) for image in read_page(path).images]
+    markdown = (directory / "report.md").read_text(encoding="utf-8")
+    files = [(directory / link).read_bytes() for link in re.findall(r"\]\(([^)]+)\)", markdown)]
+    assert embedded == files
+
+
+def test_no_figure_is_left_open(tmp_path):
+    plt.close("all")
+    write_report(write_tables(tmp_path / "results"))
+    assert plt.get_fignums() == []
+
+
+def test_final_weights_table_matches_the_data(full_run):
+    directory, _ = full_run
+    markdown = (directory / "report.md").read_text(encoding="utf-8")
+    composition = pd.read_parquet(directory / "composition.parquet")
+    last = composition[(composition["road"] == "fig5") & (composition["iteration"] == 20)]
+    region = last[last["region"] == 3].set_index("primitive")["weight"]
+    row = next(line for line in markdown.splitlines() if line.startswith("| fig5 | 3 | 20 |"))
+    cells = [cell.strip() for cell in row.strip("|").split("|")]
+    assert cells[5:13] == [f"{region[name]:.3f}" for name in PRIMITIVES]
+    assert cells[13] == region.idxmax()
+
+
+# --- partial runs ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("missing", "line"),
+    [
+        ("primitives", "Primitives (primitives.parquet): not in this run."),
+        ("composition", "Composition (composition.parquet): not in this run."),
+        ("assessment", "Assessment (assessment.parquet): not in this run."),
+        ("mwal", "MWAL's log (mwal.parquet): not in this run."),
+        ("run", "Run metadata (run.json): not in this run."),
+    ],
+)
+def test_a_missing_table_is_said_in_one_line(tmp_path, missing, line):
+    plt.close("all")
+    directory = write_tables(tmp_path / "results", skip=(missing,))
+    page = read_page(write_report(directory))
+    assert page.heading_texts("h2") == SECTIONS
+    assert line in page.all_text()
+    assert page.all_text().count("not in this run") == 1
+    assert len(page.images) == 8 - FIGURES.get(missing, 0)
+    for image in page.images:
+        assert_real_image(decode_image(image["src"]))
+    assert line.replace("(", "(`").replace(")", "`)") in (directory / "report.md").read_text()
+    assert plt.get_fignums() == []
+
+
+def test_a_missing_figure_road_is_said(tmp_path):
+    directory = write_tables(tmp_path / "results")
+    composition = pd.read_parquet(directory / "composition.parquet")
+    composition[composition["road"] != "fig5"].to_parquet(directory / "composition.parquet")
+    page = read_page(write_report(directory))
+    assert "Road fig5: not in this run." in page.all_text()
+    assert len(page.images) == 6
+    assert "Final weights on every composed road" in page.heading_texts("h3")
+
+
+def test_an_empty_directory_gives_a_report_of_missing_sections(tmp_path):
+    page = read_page(write_report(tmp_path))
+    assert page.heading_texts("h2") == SECTIONS
+    assert page.images == []
+    assert page.all_text().count("not in this run") == 5
+    assert not (tmp_path / "figures").exists()
+
+
+def test_road_lengths_fall_back_to_the_built_in_roads(tmp_path):
+    results = load_results(write_tables(tmp_path / "results", skip=("run",)))
+    assert results.run is None
+    assert results.road_lengths() == LENGTHS
+
+
+# --- bad input -------------------------------------------------------------------------------
+
+
+def test_a_directory_that_does_not_exist(tmp_path):
+    missing = tmp_path / "nowhere"
+    with pytest.raises(ReportError, match=r"nowhere.*does not exist"):
+        write_report(missing)
+    assert not missing.exists()
+
+
+@pytest.mark.parametrize("name", ["primitives", "composition", "assessment", "mwal"])
+def test_a_corrupt_parquet_file_names_the_file(tmp_path, name):
+    directory = write_tables(tmp_path / "results")
+    garbage = np.random.default_rng(3).bytes(300)
+    (directory / f"{name}.parquet").write_bytes(b"not parquet " + garbage)
+    with pytest.raises(ReportError, match=rf"{name}\.parquet: not a readable Parquet file"):
+        write_report(directory)
+    assert not (directory / "report.html").exists()
+    assert not list(directory.glob(".*tmp"))
+
+
+@pytest.mark.parametrize(
+    ("name", "column"),
+    [
+        ("primitives", "lane_use"),
+        ("primitives", "collisions_per_step"),
+        ("composition", "game_value"),
+        ("composition", "region"),
+        ("assessment", "deviations_per_step"),
+        ("assessment", "seed"),
+        ("mwal", "value"),
+        ("mwal", "mu_expert"),
+    ],
+)
+def test_a_missing_column_names_the_file_and_the_column(tmp_path, name, column):
+    directory = write_tables(tmp_path / "results")
+    path = directory / f"{name}.parquet"
+    pd.read_parquet(path).drop(columns=column).to_parquet(path)
+    with pytest.raises(ReportError, match=rf"{name}\.parquet: lacks .*'{column}'"):
+        write_report(directory)
+
+
+def test_a_column_of_the_wrong_kind_is_refused(tmp_path):
+    directory = write_tables(tmp_path / "results")
+    path = directory / "primitives.parquet"
+    table = pd.read_parquet(path)
+    table.assign(lane=table["lane"].map(lambda lane: f"lane {lane}")).to_parquet(path)
+    with pytest.raises(ReportError, match=r"primitives\.parquet: column 'lane' should hold int"):
+        write_report(directory)
+
+
+def test_a_repeated_key_is_refused(tmp_path):
+    directory = write_tables(tmp_path / "results")
+    path = directory / "assessment.parquet"
+    table = pd.read_parquet(path)
+    pd.concat([table, table.iloc[:1]]).to_parquet(path)
+    with pytest.raises(ReportError, match=r"assessment\.parquet: 1 row\(s\) repeat a key"):
+        write_report(directory)
+
+
+@pytest.mark.parametrize(
+    ("text", "problem"),
+    [
+        ("{not json", "not a readable JSON file"),
+        ("[1, 2]", "should hold a JSON object"),
+        ('{"seed": 1}', "lacks the key"),
+    ],
+)
+def test_a_bad_run_json_names_the_file(tmp_path, text, problem):
+    directory = write_tables(tmp_path / "results")
+    (directory / "run.json").write_text(text, encoding="utf-8")
+    with pytest.raises(ReportError, match=rf"run\.json: {problem}"):
+        write_report(directory)
+
+
+def test_report_error_is_a_value_error_and_a_nature_game_error():
+    from nature_game.errors import NatureGameError
+
+    assert issubclass(ReportError, ValueError) and issubclass(ReportError, NatureGameError)
+
+
+def test_a_failed_write_keeps_the_previous_report(tmp_path, monkeypatch):
+    directory = write_tables(tmp_path / "results", skip=("assessment", "composition"))
+    previous = "<!DOCTYPE html><p>the previous report</p>"
+    (directory / "report.html").write_text(previous, encoding="utf-8")
+
+    def fail(blocks):
+        raise RuntimeError("rendering failed")
+
+    monkeypatch.setattr(report, "_render_html", fail)
+    with pytest.raises(RuntimeError, match="rendering failed"):
+        write_report(directory)
+    assert (directory / "report.html").read_text(encoding="utf-8") == previous
+    assert not list(directory.glob(".*tmp"))
+    assert plt.get_fignums() == []
+
+
+def test_an_interrupted_write_leaves_no_temporary_file(tmp_path):
+    target = tmp_path / "report.html"
+    target.write_bytes(b"old")
+    with pytest.raises(TypeError):
+        report._write_atomic(target, "text, not bytes")  # the write itself fails
+    assert target.read_bytes() == b"old"
+    assert [path.name for path in tmp_path.iterdir()] == ["report.html"]
+
+
+def test_the_html_escapes_the_data(tmp_path):
+    directory = write_tables(tmp_path / "results", skip=("primitives", "assessment", "mwal"))
+    path = directory / "composition.parquet"
+    table = pd.read_parquet(path)
+    table.assign(road=table["road"].replace({"a": "<b>bold</b>"})).to_parquet(path)
+    text = write_report(directory).read_text(encoding="utf-8")
+    assert "<b>bold</b>" not in text
+    assert "&lt;b&gt;bold&lt;/b&gt;" in text
+
+
+# --- the figures -----------------------------------------------------------------------------
+
+
+def test_assessment_plot_orders_the_roads_by_length(rng):
+    table = assessment_table(rng).query("road in ['a', 'b', 'c', 'd', 'e']")
+    lengths = {"a": 30, "b": 10, "c": 20, "d": 10}  # e has none: it comes last
+    ax = assessment_plot(table, "deviations_per_step", lengths)
+    try:
+        assert [label.get_text() for label in ax.get_xticklabels()] == ["b", "d", "c", "a", "e"]
+        assert list(ax.get_xticks()) == [0, 1, 2, 3, 4]
+        assert ax.get_xlabel() == "road (sorted by increasing length)"
+    finally:
+        plt.close(ax.figure)
+
+
+def test_assessment_plot_draws_every_policy_and_the_primitive_average(rng):
+    table = assessment_table(rng)
+    ax = assessment_plot(table, "collisions_per_step", LENGTHS)
+    try:
+        legend = [text.get_text() for text in ax.get_legend().get_texts()]
+        assert legend == [*PRIMITIVES, "composite", "primitive average"]
+        lines = {container.get_label(): container.lines[0] for container in ax.containers}
+        composite = lines["composite"]
+        assert composite.get_color() == "black"
+        assert composite.get_linewidth() == max(line.get_linewidth() for line in lines.values())
+        # the primitive average: mean over the primitives per road and seed, then over seeds
+        primitives = table[table["policy"] != "composite"]
+        expected = (
+            primitives.groupby(["road", "seed"])["collisions_per_step"]
+            .mean()
+            .groupby("road")
+            .mean()
+        )
+        assert np.allclose(lines["primitive average"].get_ydata(), expected.loc[ROADS])
+        # the composite's x positions follow the road order, dodged by one fixed offset
+        offsets = composite.get_xdata() - np.arange(len(ROADS))
+        assert np.allclose(offsets, offsets[0]) and abs(offsets[0]) < 0.5
+    finally:
+        plt.close(ax.figure)
+
+
+def test_assessment_error_bars_are_t_intervals_over_seeds(rng):
+    table = assessment_table(rng, seeds=4)
+    ax = assessment_plot(table, "deviations_per_step", LENGTHS)
+    try:
+        container = next(c for c in ax.containers if c.get_label() == "composite")
+        segments = container.lines[2][0].get_segments()
+        values = table[(table["policy"] == "composite") & (table["road"] == "a")]
+        mean, half = confidence_interval(values["deviations_per_step"])
+        (x0, low), (x1, high) = segments[0]
+        assert x0 == x1
+        assert low == pytest.approx(mean - half) and high == pytest.approx(mean + half)
+    finally:
+        plt.close(ax.figure)
+
+
+def test_assessment_summary_with_one_seed_has_no_half_width(rng):
+    summary = assessment_summary(assessment_table(rng, seeds=1), "deviations_per_step")
+    assert summary["half_width"].isna().all()
+    assert set(summary["seeds"]) == {1}
+    ax = assessment_plot(assessment_table(rng, seeds=1), "deviations_per_step", LENGTHS)
+    plt.close(ax.figure)
+
+
+def test_assessment_plot_refuses_an_unknown_metric(rng):
+    with pytest.raises(ValueError, match="unknown metric 'reward'"):
+        assessment_plot(assessment_table(rng), "reward", LENGTHS)
+    assert plt.get_fignums() == []
+
+
+def test_lane_use_plot_has_one_panel_per_primitive_in_order(rng):
+    table = primitives_table(rng)
+    grid = lane_use_plot(table)
+    try:
+        titles = [ax.get_title() for ax in grid.axes.flat]
+        assert [title.split(":")[0] for title in titles] == PRIMITIVES
+        r3 = table[(table["primitive"] == "R3")].groupby("driver")["collisions_per_step"].first()
+        assert f"expert {r3['expert']:.3f}" in titles[2]
+        assert f"apprentice {r3['apprentice']:.3f}" in titles[2]
+        bars = [patch for patch in grid.axes.flat[2].patches if patch.get_width() > 0]
+        heights = sorted(patch.get_height() for patch in bars)
+        assert np.allclose(heights, sorted(table.loc[table["primitive"] == "R3", "lane_use"]))
+        labels = [text.get_text() for text in grid.legend.get_texts()]
+        assert labels == ["expert", "apprentice"]
+    finally:
+        plt.close(grid.figure)
+
+
+def test_game_value_plot_draws_one_line_per_region(rng):
+    table = composition_table(rng)
+    ax = game_value_plot(table, "fig5")
+    try:
+        lines = [line for line in ax.get_lines() if len(line.get_xdata()) == 20]
+        assert len(lines) == 4
+        legend = [text.get_text() for text in ax.get_legend().get_texts()]
+        assert legend == ["0", "1", "2", "3"]
+        region0 = table[(table["road"] == "fig5") & (table["region"] == 0)]
+        expected = region0.drop_duplicates("iteration").sort_values("iteration")["game_value"]
+        assert np.allclose(lines[0].get_ydata(), expected)
+    finally:
+        plt.close(ax.figure)
+
+
+def test_game_value_plot_refuses_an_unknown_road(rng):
+    with pytest.raises(ValueError, match=r"road 'fig9' is not in the composition table"):
+        game_value_plot(composition_table(rng), "fig9")
+
+
+def test_weights_plot_shows_the_final_weights(rng):
+    table = composition_table(rng)
+    ax = weights_plot(table, "fig4")
+    try:
+        final = table[(table["road"] == "fig4") & (table["iteration"] == 20)]
+        heights = sorted(patch.get_height() for patch in ax.patches if patch.get_width() > 0)
+        heights = [height for height in heights if height > 0]
+        assert np.allclose(heights, sorted(final["weight"]))
+        assert [label.get_text() for label in ax.get_xticklabels()] == PRIMITIVES
+    finally:
+        plt.close(ax.figure)
+
+
+def test_mwal_plot_draws_one_line_per_primitive(rng):
+    ax = mwal_plot(mwal_table(rng))
+    try:
+        lines = [line for line in ax.get_lines() if len(line.get_xdata()) == 15]
+        assert len(lines) == 8
+        assert np.allclose(lines[0].get_ydata(), [1 - 1 / (t + 1) for t in range(1, 16)])
+    finally:
+        plt.close(ax.figure)
+
+
+def test_plots_refuse_a_missing_column(rng):
+    with pytest.raises(ValueError, match="lacks the column"):
+        mwal_plot(mwal_table(rng).drop(columns="value"))
+    assert plt.get_fignums() == []
+
+
+# --- confidence intervals ---------------------------------------------------------------------
+
+
+def test_confidence_interval_known_answer():
+    mean, half = confidence_interval([1, 2, 3])
+    assert mean == 2.0
+    assert half == pytest.approx(4.302653 / math.sqrt(3), rel=1e-6)
+    assert half == pytest.approx(2.484, abs=5e-4)
+    _, half99 = confidence_interval([1, 2, 3], level=0.99)
+    assert half99 == pytest.approx(9.924843 / math.sqrt(3), rel=1e-6)
+
+
+def test_confidence_interval_of_one_value_has_an_undefined_half_width():
+    mean, half = confidence_interval([0.25])
+    assert mean == 0.25 and math.isnan(half)
+
+
+def test_confidence_interval_of_a_constant_sample_is_zero_wide():
+    assert confidence_interval(np.full(5, 0.5)) == (0.5, 0.0)
+
+
+@pytest.mark.parametrize("level", [0.0, 1.0, 1.5, -0.1])
+def test_confidence_interval_refuses_a_bad_level(level):
+    with pytest.raises(ValueError, match="confidence level"):
+        confidence_interval([1, 2], level=level)
+
+
+def test_confidence_interval_refuses_an_empty_sample():
+    with pytest.raises(ValueError, match="at least one value"):
+        confidence_interval([])
+
+
+@pytest.mark.parametrize(
+    ("p", "df", "expected"),
+    [
+        (0.975, 1, 12.706205),
+        (0.975, 2, 4.302653),
+        (0.975, 10, 2.228139),
+        (0.975, 30, 2.042272),
+        (0.995, 4, 4.604095),
+        (0.95, 5, 2.015048),
+        (0.975, 1e7, 1.959964),
+        (0.025, 10, -2.228139),
+        (0.5, 3, 0.0),
+    ],
+)
+def test_t_quantile_matches_the_tables(p, df, expected):
+    # published tables of Student's t (e.g. NIST/SEMATECH e-Handbook, table 1.4.7.2)
+    assert plots.t_quantile(p, df) == pytest.approx(expected, abs=2e-6)
+
+
+# --- the package -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["analysis.plots", "analysis.report"])
+def test_module_examples(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_the_package_reexports_and_loads_matplotlib_lazily():
+    code = (
+        "import sys, analysis\n"
+        "assert 'matplotlib' not in sys.modules\n"
+        "from analysis import write_report, confidence_interval, ReportError\n"
+        "import matplotlib\n"
+        "assert matplotlib.get_backend().lower() == 'agg'\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    import analysis
+
+    assert analysis.write_report is write_report
+    assert analysis.confidence_interval is confidence_interval
+    with pytest.raises(AttributeError):
+        _ = analysis.no_such_name
