@@ -37,7 +37,6 @@ import numpy as np
 import pandas as pd
 import seaborn as sns
 from matplotlib.axes import Axes
-
 from scipy import stats
 
 __all__ = [
