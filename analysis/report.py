@@ -618,6 +618,42 @@ def _mwal_blocks(results: Results) -> list[_Block]:
     return blocks
 
 
+def _claims_blocks(results: Results) -> list[_Block]:
+    from analysis.claims import check_claims
+
+    claims = check_claims(
+        {
+            "primitives": results.primitives,
+            "composition": results.composition,
+            "assessment": results.assessment,
+        }
+    )
+    blocks: list[_Block] = [_Heading(2, "The paper's claims (SPEC section 6)", "claims")]
+    if claims.empty:
+        return [*blocks, _Paragraph(f"The tables the claims need are {_NOT_IN_RUN}.")]
+    held = int(claims["held"].sum())
+    blocks.append(
+        _Paragraph(
+            f"{held} of {len(claims)} checks held. Each claim of the paper is tested on this "
+            "run's tables with the threshold its statement gives (`analysis/claims.py`); "
+            "nothing is tuned, and a claim that does not hold is shown as it is."
+        )
+    )
+    summary = (
+        claims.groupby(["figure", "claim"], sort=False)["held"]
+        .agg(held="sum", checks="count")
+        .reset_index()
+    )
+    blocks.append(_Table(summary, "How many places each claim held in."))
+    blocks.append(
+        _Table(
+            claims.assign(held=claims["held"].map({True: "yes", False: "no"})),
+            "Every check: where, whether it held, and what was measured.",
+        )
+    )
+    return blocks
+
+
 def _blocks(results: Results) -> list[_Block]:
     return [
         _Heading(1, "nature-game: reproduction report"),
@@ -630,6 +666,7 @@ def _blocks(results: Results) -> list[_Block]:
         *_composition_blocks(results),
         *_assessment_blocks(results),
         *_mwal_blocks(results),
+        *_claims_blocks(results),
     ]
 
 

@@ -16,7 +16,12 @@ The public names:
   :class:`DriverEnv`;
 * policies: :class:`Policy`, nature's built-in strategies
   (:func:`nature_policy`, :mod:`nature_game.nature`), :class:`RandomDriver`,
-  and :func:`rollout`.
+  the :class:`Expert`, learned :class:`TabularPolicy` drivers, and :func:`rollout`;
+* the paper's procedure: :mod:`nature_game.pipeline` (``nature-game reproduce``),
+  from :mod:`~nature_game.demonstrations`, :mod:`~nature_game.features`,
+  :mod:`~nature_game.mc_control`, :mod:`~nature_game.mwal`,
+  :mod:`~nature_game.primitives`, :mod:`~nature_game.composition` and
+  :mod:`~nature_game.assessment`.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from nature_game.errors import (
     RoadFormatError,
     UnknownNameError,
 )
+from nature_game.expert import Expert
 from nature_game.gym_env import DriverEnv
 from nature_game.multilane import env, parallel_env, raw_env
 from nature_game.nature import Nature, nature_policy
@@ -40,6 +46,7 @@ from nature_game.policy import DRIVER, NATURE, Policy, RandomDriver
 from nature_game.road import Road
 from nature_game.rollout import driver_policy, rollout
 from nature_game.rules import Rules
+from nature_game.tabular import StateSpace, TabularPolicy
 
 __version__ = "0.1.0"
 
@@ -50,6 +57,7 @@ __all__ = [
     "NATURE",
     "DriverEnv",
     "Engine",
+    "Expert",
     "IllegalActionError",
     "Nature",
     "NatureGameError",
@@ -59,7 +67,9 @@ __all__ = [
     "Road",
     "RoadFormatError",
     "Rules",
+    "StateSpace",
     "Step",
+    "TabularPolicy",
     "UnknownNameError",
     "__version__",
     "driver_policy",

@@ -363,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--driver",
         default="random",
         metavar="POLICY",
-        help=f"the driver: {', '.join(DRIVERS)} (default: random)",
+        help=f"the driver: {', '.join(DRIVERS)}, or a learned policy's .npz file (default: random)",
     )
     play.add_argument(
         "--steps", type=_positive, default=20, metavar="N", help="steps to play (default: 20)"

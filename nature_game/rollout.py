@@ -18,6 +18,7 @@ Example:
 from __future__ import annotations
 
 from os import PathLike
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,22 +27,29 @@ import pandas as pd
 import scenarios
 from nature_game.engine import Engine
 from nature_game.errors import ParameterError, UnknownNameError
+from nature_game.expert import Expert
 from nature_game.nature import nature_policy
 from nature_game.policy import DRIVER, NATURE, Policy, RandomDriver
 from nature_game.road import Road
 from nature_game.rules import Rules
+from nature_game.tabular import TabularPolicy
 
 __all__ = ["DRIVERS", "driver_policy", "resolve_policy", "rollout"]
 
-#: The built-in driver policies by name (the expert and learned ones join later).
-DRIVERS: dict[str, type[Policy]] = {"random": RandomDriver}
+#: The built-in driver policies by name.
+DRIVERS: dict[str, type[Policy]] = {"random": RandomDriver, "expert": Expert}
 
 
 def driver_policy(name: str, *, seed: int | None = None) -> Policy:
-    """A built-in driver policy by name, e.g. ``driver_policy("random", seed=0)``."""
-    if name not in DRIVERS:
-        raise UnknownNameError("driver policy", name, DRIVERS)
-    return DRIVERS[name](seed=seed)
+    """A built-in driver policy by name, or a learned one from its ``.npz`` file.
+
+    ``driver_policy("expert", seed=0)``, ``driver_policy("results/primitives/R3.npz")``.
+    """
+    if name in DRIVERS:
+        return DRIVERS[name](seed=seed)
+    if name.endswith(".npz") and Path(name).is_file():
+        return TabularPolicy.load(name, seed=seed)
+    raise UnknownNameError("driver policy (or policy file)", name, [*DRIVERS, "PATH.npz"])
 
 
 def resolve_policy(policy: Policy | str, agent: str) -> Policy:

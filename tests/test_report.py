@@ -43,6 +43,7 @@ SECTIONS = [
     "Composition (figures 4 and 5)",
     "Assessment (figures 7 and 8)",
     "MWAL convergence",
+    "The paper's claims (SPEC section 6)",
 ]
 #: How many figures each table gives in the report.
 FIGURES = {"primitives": 1, "composition": 4, "assessment": 2, "mwal": 1}
@@ -250,8 +251,8 @@ def test_html_has_every_section_and_parses(full_run):
         "Road fig5 (figure 5)",
         "Final weights on every composed road",
     ]
-    # run metadata (2), lane use (1), final weights (1), assessment (2), MWAL (1)
-    assert page.tables == 7
+    # run metadata (2), lane use (1), final weights (1), assessment (2), MWAL (1), claims (2)
+    assert page.tables == 9
     assert "not in this run" not in page.all_text()
 
 
@@ -368,7 +369,8 @@ def test_an_empty_directory_gives_a_report_of_missing_sections(tmp_path):
     page = read_page(write_report(tmp_path))
     assert page.heading_texts("h2") == SECTIONS
     assert page.images == []
-    assert page.all_text().count("not in this run") == 5
+    # five tables, and the claims that need them
+    assert page.all_text().count("not in this run") == 6
     assert not (tmp_path / "figures").exists()
 
 
@@ -707,3 +709,34 @@ def test_the_package_reexports_and_loads_matplotlib_lazily():
     assert analysis.confidence_interval is confidence_interval
     with pytest.raises(AttributeError):
         _ = analysis.no_such_name
+
+
+# --- the paper's claims --------------------------------------------------------------------------
+
+
+def test_claims_on_tables_built_to_hold_or_fail(tmp_path):
+    from analysis.claims import check_claims
+
+    directory = write_tables(tmp_path / "results")
+    results = load_results(directory)
+    claims = check_claims(
+        {
+            "primitives": results.primitives,
+            "composition": results.composition,
+            "assessment": results.assessment,
+        }
+    )
+    assert list(claims.columns) == ["figure", "claim", "where", "held", "measured"]
+    assert set(claims["figure"]) >= {"3", "7", "8"}
+    # make the composite the worst policy on every road: figure 7's claim must fail everywhere
+    assessment = results.assessment.copy()
+    worst = assessment["deviations_per_step"].max() + 0.1
+    assessment.loc[assessment["policy"] == "composite", "deviations_per_step"] = worst
+    failing = check_claims({"assessment": assessment})
+    below = failing[failing["claim"].str.startswith("the composite deviates less")]
+    assert len(below) == assessment["road"].nunique() and not below["held"].any()
+    # and the best on every road: it must hold everywhere
+    assessment.loc[assessment["policy"] == "composite", "deviations_per_step"] = 0.0
+    holding = check_claims({"assessment": assessment})
+    below = holding[holding["claim"].str.startswith("the composite deviates less")]
+    assert below["held"].all()

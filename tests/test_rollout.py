@@ -105,8 +105,8 @@ def test_the_frame_round_trips_through_parquet(tmp_path):
 
 
 def test_bad_arguments_are_refused():
-    with pytest.raises(UnknownNameError, match=r"unknown driver policy 'expert'.*random"):
-        rollout("expert", "mixture", "R1")
+    with pytest.raises(UnknownNameError, match=r"unknown driver policy \(or policy file\) 'pilot'"):
+        rollout("pilot", "mixture", "R1")
     with pytest.raises(UnknownNameError, match="unknown nature strategy"):
         rollout("random", "hail", "R1")
     with pytest.raises(ParameterError, match="acts for nature_0, not for driver_0"):
