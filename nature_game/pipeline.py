@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import multiprocessing
 import os
 import shutil
 import time
@@ -180,8 +181,10 @@ def _run(
             if progress:
                 progress(stage, done, total)
         return results
+    # "spawn": fresh interpreters, the same on every platform, and no fork of a threaded process
+    context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(
-        max_workers=min(jobs, total), initializer=_share, initargs=(shared,)
+        max_workers=min(jobs, total), mp_context=context, initializer=_share, initargs=(shared,)
     ) as pool:
         futures = [pool.submit(_call, (function, args)) for args in arguments]
         results = []
