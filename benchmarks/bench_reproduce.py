@@ -24,7 +24,6 @@ import time
 from pathlib import Path
 
 import nature_game.composition
-import nature_game.mc_control
 import nature_game.tabular
 from nature_game import Engine, Policy
 from nature_game.pipeline import QUICK, Settings, reproduce
@@ -61,7 +60,7 @@ def instrument() -> None:
     ]:
         setattr(cls, name, timed(getattr(cls, name)))
     sample = timed(nature_game.tabular.sample_actions)
-    for module in (nature_game.tabular, nature_game.mc_control, nature_game.composition):
+    for module in (nature_game.tabular, nature_game.composition):
         module.sample_actions = sample
 
 

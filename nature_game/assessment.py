@@ -15,7 +15,7 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from nature_game.engine import Engine
+from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
 from nature_game.policy import DRIVER, Policy, SeedLike
 from nature_game.rules import Rules
@@ -94,16 +94,10 @@ def assess(
     names = list(policies)
     driver = StackedDriver([policies[name] for name in names], [seeds] * len(names))
     games = seeds * len(names)
-    engine = Engine(rules, batch_size=games)
-    start, nature_seed, driver_seed = seed.spawn(3)
-    engine.reset(start)
-    opponent = nature().bind(rules).reset(nature_seed)
-    driver.bind(rules).reset(driver_seed)
+    episodes = Episodes(rules, nature(), driver, games=games, seed=seed)
     deviations = np.zeros(games, dtype=np.int64)
     collisions = np.zeros(games, dtype=np.int64)
-    for _ in range(steps):
-        action = driver.act(engine.driver_observation(), engine.driver_info())
-        step = engine.step(opponent.act(engine.nature_view()), action)
+    for _, _, step in episodes.play(steps):
         deviations += step.deviation
         collisions += step.collision
     return pd.DataFrame(

@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 from agents.mw import MultiplicativeWeights
-from nature_game.engine import Engine
+from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
 from nature_game.policy import DRIVER, NATURE, Policy, SeedLike
 from nature_game.road import Road
@@ -107,6 +107,20 @@ class Payoffs:
     occupancy: np.ndarray
 
 
+class _Assigned(Policy):
+    """Several tabular policies side by side: game ``b`` follows table ``which[b]``."""
+
+    agent = DRIVER
+
+    def __init__(self, tables: np.ndarray, space: StateSpace, which: np.ndarray) -> None:
+        super().__init__()
+        self.tables, self.space, self.which = tables, space, which
+
+    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Each game's action from its own table."""
+        return sample_actions(self.tables[self.which, self.space.index(observation)], self.rng)
+
+
 def sample_payoffs(
     primitives: Sequence[TabularPolicy],
     rules: Rules,
@@ -131,19 +145,14 @@ def sample_payoffs(
     n = len(primitives)
     total = iterations * n * games
     which = np.repeat(np.tile(np.arange(n), iterations), games)  # game -> primitive
-    engine = Engine(rules, batch_size=total)
-    start, nature_seed, driver_seed = seed.spawn(3)
-    engine.reset(start)
-    nature.bind(rules).reset(nature_seed)
-    rng = np.random.default_rng(driver_seed)
+    episodes = Episodes(rules, nature, _Assigned(tables, space, which), games=total, seed=seed)
     low, high = reward_scale(rules)
     reward = np.zeros(total)
     visits = np.zeros(n * space.n_states)
-    for _ in range(steps):
-        state = space.index(engine.driver_observation())
+    for observation, _, step in episodes.play(steps):
+        state = space.index(observation)
         visits += np.bincount(which * space.n_states + state, minlength=visits.size)
-        action = sample_actions(tables[which, state], rng)
-        reward += engine.step(nature.act(engine.nature_view()), action).reward
+        reward += step.reward
     scaled = (reward / steps - low) / (high - low)
     rewards = scaled.reshape(iterations, n, games).mean(axis=2)
     return Payoffs(rewards, visits.reshape(n, space.n_states))

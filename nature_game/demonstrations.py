@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from nature_game.engine import Engine
+from nature_game.episodes import Episodes
 from nature_game.errors import NatureGameError
 from nature_game.features import FeatureExpectations, FeatureMap, feature_map
 from nature_game.policy import Policy
@@ -67,11 +67,8 @@ def record(
     seed: np.random.SeedSequence,
 ) -> pd.DataFrame:
     """Play ``games`` games of ``steps`` steps; return their trajectories (the module's frame)."""
-    engine = Engine(rules, batch_size=games)
-    start, nature_seed, driver_seed = seed.spawn(3)
-    engine.reset(start)
-    nature.bind(rules).reset(nature_seed)
-    driver.bind(rules).reset(driver_seed)
+    episodes = Episodes(rules, nature, driver, games=games, seed=seed)
+    engine = episodes.engine
     shape = (steps + 1, games)
     row, lane = np.empty(shape, np.int64), np.empty(shape, np.int64)
     action, reward = np.full(shape, -1, np.int64), np.zeros(shape)
@@ -79,10 +76,7 @@ def record(
     distance = np.empty((steps + 1, games, rules.lanes), np.int64)
     row[0], lane[0], distance[0] = engine.row, engine.lane, engine.distance
     deviation[0] = ~rules.road.paved[engine.row, engine.lane]
-    for t in range(1, steps + 1):
-        observation = engine.driver_observation()
-        chosen = driver.act(observation, engine.driver_info())
-        step = engine.step(nature.act(engine.nature_view()), chosen)
+    for t, (_, chosen, step) in enumerate(episodes.play(steps), start=1):
         row[t], lane[t], action[t], reward[t] = step.row, step.lane, chosen, step.reward
         deviation[t], collision[t] = step.deviation, step.collision
         distance[t] = engine.distance

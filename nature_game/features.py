@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nature_game.engine import Engine
+from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.policy import DRIVER, NATURE, Policy
 from nature_game.rules import Rules
@@ -139,22 +139,14 @@ def discounted_rollout(
     ``on_state(observation, discount)`` is called with the driver's
     observation and ``gamma^t`` at every state the driver acts in.
     """
-    engine = Engine(rules, batch_size=games)
-    start, nature_seed, driver_seed = seed.spawn(3)
-    engine.reset(start)
-    nature.bind(rules).reset(nature_seed)
-    driver.bind(rules).reset(driver_seed)
-    lane = engine.lane
-    on_paved = rules.road.paved[engine.row, lane]
+    episodes = Episodes(rules, nature, driver, games=games, seed=seed)
+    lane = episodes.engine.lane
+    on_paved = rules.road.paved[episodes.engine.row, lane]
     total = features.values(lane, on_paved, np.zeros(games, dtype=bool), rules.lanes)
     discount = 1.0
-    for _ in range(steps):
-        observation = engine.driver_observation()
+    for observation, _, step in episodes.play(steps):
         if on_state is not None:
             on_state(observation, discount)
-        step = engine.step(
-            nature.act(engine.nature_view()), driver.act(observation, engine.driver_info())
-        )
         discount *= gamma
         total += discount * features.values(step.lane, ~step.deviation, step.collision, rules.lanes)
     return total

@@ -34,12 +34,12 @@ from typing import Protocol
 
 import numpy as np
 
-from nature_game.engine import Engine
+from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
 from nature_game.features import FeatureMap, feature_map
 from nature_game.policy import NATURE, Policy
 from nature_game.rules import Rules
-from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy, sample_actions
+from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
 
 __all__ = ["MonteCarloControl", "Solver"]
 
@@ -197,19 +197,12 @@ class MonteCarloControl:
         """Play one round of episodes with ``policy`` and average their first-visit returns."""
         rules, games = self.rules, self.games
         steps = self.credit + self.tail
-        engine = Engine(rules, batch_size=games)
-        start, nature_seed, driver_seed = seed.spawn(3)
-        engine.reset(start)
-        self.nature.reset(nature_seed)
-        rng = np.random.default_rng(driver_seed)
+        episodes = Episodes(rules, self.nature, policy, games=games, seed=seed)
         pairs = np.empty((games, self.credit), dtype=np.int64)
         phi = np.empty((steps, games, self.n_features))
-        for t in range(steps):
-            observation = engine.driver_observation()
-            action = sample_actions(policy.table[self.space.index(observation)], rng)
+        for t, (observation, action, step) in enumerate(episodes.play(steps)):
             if t < self.credit:
                 pairs[:, t] = self.groups.index(observation) * N_ACTIONS + action
-            step = engine.step(self.nature.act(engine.nature_view()), action)
             phi[t] = self.features.values(step.lane, ~step.deviation, step.collision, rules.lanes)
         # discounted returns of every feature, from each credited step on
         returns = np.zeros((games, self.n_features))

@@ -3,8 +3,9 @@
 :func:`rollout` plays ``games`` independent games of ``steps`` steps each on
 the batched engine and summarises each game in one row of a tidy
 ``pandas.DataFrame``. All its randomness comes from one master ``seed``:
-``numpy.random.SeedSequence(seed).spawn(3)`` seeds the start lanes, nature
-and the driver, so the same seed gives the same frame.
+the start lanes, nature and the driver are seeded from it as
+:class:`~nature_game.episodes.Episodes` seeds every game, so the same seed
+gives the same frame.
 
 Example:
     >>> from nature_game import rollout
@@ -25,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 import scenarios
-from nature_game.engine import Engine
+from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.expert import Expert
 from nature_game.nature import nature_policy
@@ -104,21 +105,20 @@ def rollout(
         rules = Rules(scenarios.resolve(road), **rules_options)
     if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
         raise ParameterError(f"steps must be a positive integer, not {steps!r}")
-    engine = Engine(rules, batch_size=games)
-    start, nature_seed, driver_seed = np.random.SeedSequence(seed).spawn(3)
-    engine.reset(start, row=start_row)
-    nature = resolve_policy(nature, NATURE).bind(rules).reset(nature_seed)
-    driver = resolve_policy(driver, DRIVER).bind(rules).reset(driver_seed)
-
+    episodes = Episodes(
+        rules,
+        resolve_policy(nature, NATURE),
+        resolve_policy(driver, DRIVER),
+        games=games,
+        seed=seed,
+        row=start_row,
+    )
     deviations = np.zeros(games, dtype=np.int64)
     collisions = np.zeros(games, dtype=np.int64)
     reward = np.zeros(games, dtype=np.float64)
     lane_steps = np.zeros((games, rules.lanes), dtype=np.int64)
     game_index = np.arange(games)
-    for _ in range(steps):
-        nature_actions = nature.act(engine.nature_view())
-        driver_actions = driver.act(engine.driver_observation(), engine.driver_info())
-        step = engine.step(nature_actions, driver_actions)
+    for _, _, step in episodes.play(steps):
         deviations += step.deviation
         collisions += step.collision
         reward += step.reward
