@@ -10,17 +10,18 @@ them at once on the batched engine.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import pandas as pd
 
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
-from nature_game.policy import DRIVER, Policy, SeedLike
+from nature_game.policy import Policy
 from nature_game.rules import Rules
+from nature_game.stacked import Assigned
 
-__all__ = ["ASSESSMENT_COLUMNS", "StackedDriver", "assess"]
+__all__ = ["ASSESSMENT_COLUMNS", "assess"]
 
 #: The columns of the assessment table (SPEC section 7).
 ASSESSMENT_COLUMNS = (
@@ -31,47 +32,6 @@ ASSESSMENT_COLUMNS = (
     "deviations_per_step",
     "collisions_per_step",
 )
-
-
-class StackedDriver(Policy):
-    """Several driver policies side by side: policy ``j`` drives ``counts[j]`` consecutive games."""
-
-    agent = DRIVER
-
-    def __init__(self, policies: Sequence[Policy], counts: Sequence[int]) -> None:
-        super().__init__()
-        if len(policies) != len(counts) or not policies:
-            raise ParameterError("give one count of games per policy")
-        for policy in policies:
-            if policy.agent != DRIVER:
-                raise ParameterError(f"{policy!r} is not a driver policy")
-        self.policies = list(policies)
-        self.bounds = np.concatenate(([0], np.cumsum(counts)))
-
-    def _bind(self, rules: Rules) -> None:
-        for policy in self.policies:
-            policy.bind(rules)
-
-    def reset(self, seed: SeedLike = None) -> StackedDriver:
-        """Re-seed every policy from its own child of ``seed``."""
-        super().reset(seed)
-        root = (
-            self.seed
-            if isinstance(self.seed, np.random.SeedSequence)
-            else np.random.SeedSequence(self.seed)
-        )
-        for policy, child in zip(self.policies, root.spawn(len(self.policies)), strict=True):
-            policy.reset(child)
-        return self
-
-    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Each policy acts in its own games."""
-        out = np.empty(len(observation), dtype=np.int64)
-        for policy, lo, hi in zip(self.policies, self.bounds[:-1], self.bounds[1:], strict=True):
-            out[lo:hi] = policy.act_batch(
-                observation[lo:hi], {k: v[lo:hi] for k, v in info.items()}
-            )
-        return out
 
 
 def assess(
@@ -92,7 +52,7 @@ def assess(
     if steps < 1 or seeds < 1:
         raise ParameterError(f"steps and seeds must be positive, not {steps}, {seeds}")
     names = list(policies)
-    driver = StackedDriver([policies[name] for name in names], [seeds] * len(names))
+    driver = Assigned([policies[name] for name in names], np.repeat(np.arange(len(names)), seeds))
     games = seeds * len(names)
     episodes = Episodes(rules, nature(), driver, games=games, seed=seed)
     deviations = np.zeros(games, dtype=np.int64)

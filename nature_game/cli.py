@@ -116,6 +116,9 @@ def _settings(args: argparse.Namespace):
 
     base = QUICK if args.quick else Settings()
     changes = {"seed": args.seed, "features": args.features, "nature": args.nature_strategy}
+    for option in ("driver_learner", "nature_learner"):
+        if getattr(args, option, None) is not None:
+            changes[option] = getattr(args, option)
     if getattr(args, "mode", None):
         if args.mode not in MODES:
             raise NatureGameError(f"--mode must be one of {', '.join(MODES)}, not {args.mode!r}")
@@ -285,12 +288,15 @@ def _cmd_compose(args: argparse.Namespace) -> int:
         .round(4)
         .to_string()
     )
-    _write_tables(
-        args.out,
-        {"composition.parquet": composition.log, "composites.parquet": weights},
-        args.force,
-        "composition",
-    )
+    tables = {"composition.parquet": composition.log, "composites.parquet": weights}
+    if composition.nature_log is not None:
+        last = composition.nature_log[
+            composition.nature_log["iteration"] == composition.nature_log["iteration"].max()
+        ]
+        print("nature's strategy at the last iteration (rows: regions):")
+        print(last.pivot(index="region", columns="strategy", values="weight").round(3).to_string())
+        tables["composition_nature.parquet"] = composition.nature_log
+    _write_tables(args.out, tables, args.force, "composition")
     return 0
 
 
@@ -312,6 +318,94 @@ def _cmd_assess(args: argparse.Namespace) -> int:
     print("deviations per step (mean over seeds):")
     print(table.round(3).to_string())
     _write_tables(args.out, {"assessment.parquet": assessment}, args.force, "assessment")
+    return 0
+
+
+def _cmd_equilibrium(args: argparse.Namespace) -> int:
+    import json
+
+    from analysis.equilibrium import nash_equilibria, solve_zero_sum
+    from nature_game.metagame import read_payoffs
+
+    game = read_payoffs(args.payoffs)
+    if args.method == "lp":
+        if not game.is_zero_sum:
+            raise NatureGameError(
+                f"{args.payoffs} holds a general-sum game: use --method support_enumeration, "
+                "vertex_enumeration or lemke_howson"
+            )
+        print(json.dumps(solve_zero_sum(game).as_dict()))
+    else:
+        print(json.dumps([e.as_dict() for e in nash_equilibria(game, args.method)]))
+    return 0
+
+
+def _metagame_drivers(args: argparse.Namespace, road: Road) -> dict:
+    names = args.drivers.split(",") if args.drivers else None
+    library = _library(args) if args.primitives else None
+    if names is None:
+        names = ["random", "expert", *(library.names if library else [])]
+    drivers = {}
+    for name in names:
+        if library is not None and name in library.primitives:
+            drivers[name] = library.primitives[name]
+        elif name == "composite":
+            if library is None:
+                raise NatureGameError("the composite needs --primitives DIR to compose on the road")
+            from nature_game.pipeline import compose_roads
+
+            settings = _settings(args)
+            composition = next(iter(compose_roads(settings, library, [args.road]).values()))
+            drivers[name] = composition.policy(library.primitives, mode=settings.mode)
+        else:
+            drivers[name] = driver_policy(name, seed=0)
+    return drivers
+
+
+def _cmd_metagame(args: argparse.Namespace) -> int:
+    from analysis.equilibrium import solve_zero_sum
+    from nature_game.composition import region_rules
+    from nature_game.metagame import estimate
+
+    road = scenarios.resolve(args.road)
+    rules = Rules(road)
+    if args.region is not None:
+        if not 0 <= args.region < road.n_regions:
+            raise NatureGameError(f"--region must be in 0..{road.n_regions - 1} for this road")
+        rules = region_rules(rules, args.region)
+    natures = args.natures.split(",") if args.natures else [*CAR_STRATEGIES]
+    drivers = _metagame_drivers(args, road)
+    game = estimate(
+        drivers,
+        {name: nature_policy(name) for name in natures},
+        rules,
+        games=args.games,
+        steps=args.steps,
+        seed=args.seed,
+    )
+    where = f"{road.name or args.road}" + (
+        f", region {args.region}" if args.region is not None else ""
+    )
+    print(f"the driver's expected reward per step on {where} (standard errors below):")
+    print(game.frame().round(4).to_string())
+    print(game.frame("standard_errors").round(4).to_string())
+    equilibrium = solve_zero_sum(game)
+    print(f"equilibrium value {equilibrium.value:.4f}")
+    print(
+        "driver: "
+        + ", ".join(
+            f"{n} {p:.3f}" for n, p in zip(game.row_names, equilibrium.row, strict=True) if p > 5e-4
+        )
+    )
+    print(
+        "nature: "
+        + ", ".join(
+            f"{n} {p:.3f}" for n, p in zip(game.col_names, equilibrium.col, strict=True) if p > 5e-4
+        )
+    )
+    if args.out:
+        written = game.write(args.out)
+        print("wrote " + " and ".join(str(p) for p in written))
     return 0
 
 
@@ -408,6 +502,20 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_argument("--force", action="store_true", help="replace earlier results in --out")
         sub.add_argument("--no-progress", action="store_true", help="no progress bars")
 
+    def learners(sub: argparse.ArgumentParser) -> None:
+        sub.add_argument(
+            "--driver-learner",
+            metavar="LEARNER",
+            help="composition's learner: a name (see agents.names()) or module:Class "
+            "(default: mw, the paper's)",
+        )
+        sub.add_argument(
+            "--nature-learner",
+            metavar="LEARNER",
+            help="let nature learn too, over the paper's three car strategies "
+            "(default: none, nature plays --nature at every step)",
+        )
+
     reproduce = commands.add_parser("reproduce", help="run the paper's whole procedure")
     reproduce.add_argument(
         "--out", type=Path, required=True, metavar="DIR", help="the results directory"
@@ -422,6 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="learn from these demonstrations (Parquet) instead of the expert's",
     )
     reproduce.add_argument("--mode", metavar="MODE", help="the composite's mode: switch or mixture")
+    learners(reproduce)
     common(reproduce)
     reproduce.set_defaults(run=_cmd_reproduce)
 
@@ -446,6 +555,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     compose.add_argument("--out", type=Path, metavar="DIR", help="write the tables here")
     compose.add_argument("--iterations", type=_positive, metavar="T", help="T (default: 1000)")
+    learners(compose)
     common(compose, jobs=False)
     compose.set_defaults(run=_cmd_compose)
 
@@ -458,6 +568,59 @@ def build_parser() -> argparse.ArgumentParser:
     assess.add_argument("--mode", metavar="MODE", help="the composite's mode: switch or mixture")
     common(assess)
     assess.set_defaults(run=_cmd_assess)
+
+    equilibrium = commands.add_parser("equilibrium", help="the equilibrium of a matrix game")
+    equilibrium.add_argument(
+        "--payoffs",
+        type=Path,
+        required=True,
+        metavar="FILE",
+        help="a payoff file (CSV: one line per driver strategy; or .npy/.npz)",
+    )
+    equilibrium.add_argument(
+        "--method",
+        default="lp",
+        choices=["lp", "support_enumeration", "vertex_enumeration", "lemke_howson"],
+        help="lp: the exact zero-sum equilibrium (default); the others through nashpy",
+    )
+    equilibrium.set_defaults(run=_cmd_equilibrium)
+
+    metagame = commands.add_parser("metagame", help="estimate a road's meta-game")
+    metagame.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
+    metagame.add_argument(
+        "--drivers",
+        metavar="D,...",
+        help="driver policies: random, expert, R1..R8 and composite (with "
+        "--primitives), a .npz policy or module:Name (default: random, expert "
+        "and the primitives)",
+    )
+    metagame.add_argument(
+        "--natures",
+        metavar="N,...",
+        help=f"nature strategies: {', '.join(CAR_STRATEGIES)} or module:Name "
+        "(default: the built-in ones)",
+    )
+    metagame.add_argument("--primitives", type=Path, metavar="DIR", help="a primitive library")
+    metagame.add_argument("--region", type=int, metavar="K", help="only region K of the road")
+    metagame.add_argument(
+        "--games", type=_positive, default=256, metavar="N", help="games per pair (default: 256)"
+    )
+    metagame.add_argument(
+        "--steps", type=_positive, default=200, metavar="N", help="steps per game (default: 200)"
+    )
+    metagame.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE",
+        help="write the payoffs (CSV) and their standard errors (FILE.se.csv)",
+    )
+    metagame.add_argument("--seed", type=int, default=0, metavar="N", help="the master seed")
+    metagame.add_argument("--quick", action="store_true", help="a quick composition (composite)")
+    metagame.add_argument("--features", default="lanes", help=argparse.SUPPRESS)
+    metagame.add_argument(
+        "--nature", dest="nature_strategy", default="mixture", help=argparse.SUPPRESS
+    )
+    metagame.set_defaults(run=_cmd_metagame)
     return parser
 
 

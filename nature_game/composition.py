@@ -18,8 +18,16 @@ nature's policy ``Q``, the rewards scaled to ``[0, 1]`` so that ``G`` lies in
 region (as a road of its own, which repeats) for ``steps`` steps in ``games``
 games against ``Q``, by default the paper's nature (a uniformly random built-in
 car strategy at every step). ``psi~`` plays primitive ``i`` with probability
-``w(i)``, so ``E[R(psi~, Q)] = sum_i w(i) E[R(psi_i, Q)]``. The weights are an
-:class:`agents.mw.MultiplicativeWeights` learner, whose loss is ``G``.
+``w(i)``, so ``E[R(psi~, Q)] = sum_i w(i) E[R(psi_i, Q)]``.
+
+The weights are a learner of :mod:`agents` (by default ``mw``, the paper's
+multiplicative weights), whose payoff for primitive ``i`` is its advantage over
+the composite, ``E[R(psi_i, Q)] - E[R(psi~, Q)]`` in ``[-1, 1]``: ``mw``'s loss
+``1 - g(i)`` is then exactly ``G(psi_i, psi~, Q)``. Nature may learn too: given
+a nature learner, it mixes a set of pure strategies (by default the paper's
+three car strategies), each iteration's payoffs are a matrix ``A(t)[i, j]``,
+and nature's payoff for strategy ``j`` is ``1 - (w . A(t))_j``. Any driver
+learner plays against any nature learner this way.
 
 The composite policy drives a whole road in one of two modes:
 
@@ -39,12 +47,14 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from agents.mw import MultiplicativeWeights
+from agents import Learner, learn_from
+from agents import learner as make_learner
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
 from nature_game.policy import DRIVER, NATURE, Policy, SeedLike
 from nature_game.road import Road
 from nature_game.rules import Rules
+from nature_game.stacked import Assigned, AssignedTables
 from nature_game.tabular import StateSpace, TabularPolicy, sample_actions
 
 __all__ = [
@@ -107,24 +117,10 @@ class Payoffs:
     occupancy: np.ndarray
 
 
-class _Assigned(Policy):
-    """Several tabular policies side by side: game ``b`` follows table ``which[b]``."""
-
-    agent = DRIVER
-
-    def __init__(self, tables: np.ndarray, space: StateSpace, which: np.ndarray) -> None:
-        super().__init__()
-        self.tables, self.space, self.which = tables, space, which
-
-    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Each game's action from its own table."""
-        return sample_actions(self.tables[self.which, self.space.index(observation)], self.rng)
-
-
 def sample_payoffs(
     primitives: Sequence[TabularPolicy],
     rules: Rules,
-    nature: Policy,
+    nature: Policy | Sequence[Policy],
     *,
     iterations: int,
     games: int,
@@ -133,56 +129,138 @@ def sample_payoffs(
 ) -> Payoffs:
     """Estimate every primitive's scaled per-step reward on ``rules.road``, once per iteration.
 
-    All ``iterations * N * games`` games are played at once on the batched
-    engine; nature's policy does not depend on the weights, so the estimates of
+    All ``iterations * N * M * games`` games are played at once on the batched
+    engine: nature's policies do not depend on the weights, so the estimates of
     every iteration can be drawn before the weights are updated.
+
+    Args:
+        primitives: the ``N`` primitives.
+        rules: the game on the region.
+        nature: nature's policy, or ``M`` policies (its pure strategies).
+        iterations: ``T``.
+        games: games per primitive (and nature strategy) per iteration.
+        steps: steps per game.
+        seed: seeds the games.
+
+    Returns:
+        rewards ``(T, N)`` for one nature policy, ``(T, N, M)`` for several.
     """
-    if nature.agent != NATURE:
-        raise ParameterError(f"{nature!r} is not a nature policy")
+    single = isinstance(nature, Policy)
+    natures = [nature] if single else list(nature)
+    if not natures or any(p.agent != NATURE for p in natures):
+        raise ParameterError("nature must be a nature policy or a list of them")
     tables = _stack(primitives)
     space = primitives[0].space
     space.check(rules, what="the primitives")
-    n = len(primitives)
-    total = iterations * n * games
-    which = np.repeat(np.tile(np.arange(n), iterations), games)  # game -> primitive
-    episodes = Episodes(rules, nature, _Assigned(tables, space, which), games=total, seed=seed)
+    n, m = len(primitives), len(natures)
+    total = iterations * n * m * games
+    block = np.arange(total) // games  # (t * N + i) * M + j
+    driver = AssignedTables(tables, space, (block // m) % n)
+    opponent = natures[0] if m == 1 else Assigned(natures, block % m)
+    episodes = Episodes(rules, opponent, driver, games=total, seed=seed)
     low, high = reward_scale(rules)
     reward = np.zeros(total)
     visits = np.zeros(n * space.n_states)
+    which = driver.which
     for observation, _, step in episodes.play(steps):
         state = space.index(observation)
         visits += np.bincount(which * space.n_states + state, minlength=visits.size)
         reward += step.reward
     scaled = (reward / steps - low) / (high - low)
-    rewards = scaled.reshape(iterations, n, games).mean(axis=2)
-    return Payoffs(rewards, visits.reshape(n, space.n_states))
+    rewards = scaled.reshape(iterations, n, m, games).mean(axis=3)
+    return Payoffs(rewards[:, :, 0] if single else rewards, visits.reshape(n, space.n_states))
 
 
-def compose(rewards: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _player(
+    spec: str | Learner,
+    n: int,
+    rounds: int,
+    seed: np.random.SeedSequence,
+    *,
+    full: tuple[float, float],
+    bandit: tuple[float, float],
+) -> Learner:
+    """A fresh learner for ``n`` strategies, its payoffs in ``full`` or (bandit) ``bandit``."""
+    if isinstance(spec, Learner):
+        player = spec.clone()
+    else:
+        player = make_learner(spec, rounds=rounds) if spec == "mw" else make_learner(spec)
+    return player.reset(n, payoff_range=full if player.feedback == "full" else bandit, seed=seed)
+
+
+@dataclass(frozen=True)
+class Run:
+    """Algorithm 2 on one region.
+
+    Attributes:
+        weights: the driver's ``w(1) .. w(T+1)``, float ``(T + 1, N)``.
+        values: the game's value ``E[R(psi~(t), Q(t))]``, float ``(T,)``.
+        nature_weights: nature's strategies ``(T + 1, M)`` when it learns, else ``None``.
+    """
+
+    weights: np.ndarray
+    values: np.ndarray
+    nature_weights: np.ndarray | None = None
+
+
+def compose(
+    rewards: np.ndarray,
+    *,
+    driver: str | Learner = "mw",
+    nature: str | Learner | None = None,
+    seed: np.random.SeedSequence | None = None,
+) -> Run:
     """Algorithm 2's weights, given each iteration's payoffs.
 
     Args:
-        rewards: ``E[R(psi_i, Q)]`` at each iteration, scaled to ``[0, 1]``, float ``(T, N)``.
-
-    Returns:
-        ``w(1) .. w(T+1)``, float ``(T + 1, N)``, and the game's value
-        ``E[R(psi~(t), Q)]`` at each iteration, float ``(T,)``.
+        rewards: ``E[R(psi_i, Q)]`` at each iteration, scaled to ``[0, 1]``:
+            float ``(T, N)`` against one nature policy, or ``(T, N, M)`` against
+            ``M`` pure strategies of nature.
+        driver: the driver's learner (``"mw"``, the paper's, by default).
+        nature: nature's learner over its ``M`` strategies (``(T, N, M)`` only;
+            ``None``: nature mixes them uniformly).
+        seed: seeds the learners (those that draw).
     """
     rewards = np.asarray(rewards, dtype=np.float64)
-    if rewards.ndim != 2 or rewards.size == 0:
-        raise ParameterError(f"rewards must be a (T, N) array, not shape {rewards.shape}")
+    if rewards.ndim == 2:
+        if nature is not None:
+            raise ParameterError(
+                "a nature learner needs payoffs against several strategies (T, N, M)"
+            )
+        rewards = rewards[:, :, None]
+    if rewards.ndim != 3 or rewards.size == 0:
+        raise ParameterError(
+            f"rewards must be a (T, N) or (T, N, M) array, not shape {rewards.shape}"
+        )
     if rewards.min() < 0 or rewards.max() > 1:
         raise ParameterError("rewards must be scaled to [0, 1]")
-    iterations, n = rewards.shape
-    learner = MultiplicativeWeights(n, rounds=iterations)  # w(1) uniform, the paper's beta
+    iterations, n, m = rewards.shape
+    seeds = (seed or np.random.SeedSequence()).spawn(2)
+    # a full-information driver learns each primitive's advantage over the composite;
+    # a bandit one sees only the reward of the primitive it draws
+    player = _player(driver, n, iterations, seeds[0], full=(-1.0, 1.0), bandit=(0.0, 1.0))
+    opponent = _player(
+        nature if nature is not None else "uniform",
+        m,
+        iterations,
+        seeds[1],
+        full=(0.0, 1.0),
+        bandit=(0.0, 1.0),
+    )
     weights = np.empty((iterations + 1, n))
+    nature_weights = np.empty((iterations + 1, m))
     values = np.empty(iterations)
     for t in range(iterations):
-        w = weights[t] = learner.strategy()
-        values[t] = w @ rewards[t]  # E[R(psi~, Q)]
-        learner.update(((values[t] - rewards[t]) + 1) / 2)  # G(psi_i, psi~, Q)
-    weights[iterations] = learner.strategy()
-    return weights, values
+        w = weights[t] = player.strategy()
+        y = nature_weights[t] = opponent.strategy()
+        reward = rewards[t] @ y  # E[R(psi_i, Q)] against nature's mix
+        values[t] = w @ reward  # E[R(psi~, Q)]
+        advantage = reward - values[t] if player.feedback == "full" else reward
+        learn_from(player, advantage)  # mw: W(t)(i) = w(t)(i) beta^G(psi_i, psi~, Q)
+        learn_from(opponent, 1.0 - w @ rewards[t])
+    weights[iterations] = player.strategy()
+    nature_weights[iterations] = opponent.strategy()
+    return Run(weights, values, nature_weights if nature is not None else None)
 
 
 def mixture_table(tables: np.ndarray, weights: np.ndarray, occupancy: np.ndarray) -> np.ndarray:
@@ -316,6 +394,8 @@ class Composition:
         log: one row per region, iteration and primitive: ``road``, ``region``,
             ``iteration``, ``primitive``, ``weight`` (``w(t)``) and
             ``game_value`` (``E[R(psi~(t), Q)]``).
+        nature_log: when nature learns, the same for its strategies (a
+            ``strategy`` column in place of ``primitive``), else ``None``.
     """
 
     road: str
@@ -323,6 +403,7 @@ class Composition:
     weights: np.ndarray
     occupancy: np.ndarray
     log: pd.DataFrame
+    nature_log: pd.DataFrame | None = None
 
     def policy(
         self,
@@ -352,47 +433,86 @@ def compose_road(
     games: int = 8,
     steps: int = 25,
     seed: np.random.SeedSequence,
+    driver_learner: str | Learner = "mw",
+    nature_learner: str | Learner | None = None,
+    nature_strategies: Mapping[str, Callable[[], Policy]] | None = None,
 ) -> Composition:
     """Run Algorithm 2 on every region of ``rules.road``.
 
     Args:
         primitives: name -> primitive.
         rules: the game on the new road.
-        nature: makes nature's policy (a fresh one per region).
+        nature: makes nature's per-step policy (the paper's by default), when
+            nature does not learn.
         road: the road's label, for the log.
         iterations: ``T``.
-        games: games per primitive per iteration, for ``E[R(psi_i, Q)]``.
+        games: games per primitive (and nature strategy) per iteration.
         steps: steps per game.
-        seed: seeds every region's games.
+        seed: seeds every region's games and learners.
+        driver_learner: the driver's learner (``"mw"``: the paper's).
+        nature_learner: nature's learner, over ``nature_strategies``; ``None``:
+            nature plays ``nature()`` and does not learn.
+        nature_strategies: name -> a maker of nature's pure strategies (needed
+            with a nature learner).
     """
     names = list(primitives)
     policies = [primitives[name] for name in names]
-    weights, occupancy, frames = [], [], []
+    if nature_learner is not None and not nature_strategies:
+        raise ParameterError("a nature learner needs the nature strategies it mixes")
+    strategy_names = list(nature_strategies or {})
+    weights, occupancy, frames, nature_frames = [], [], [], []
     for region, region_seed in enumerate(seed.spawn(rules.road.n_regions)):
+        opponent = (
+            nature()
+            if nature_learner is None
+            else [nature_strategies[name]() for name in strategy_names]
+        )
         payoffs = sample_payoffs(
             policies,
             region_rules(rules, region),
-            nature(),
+            opponent,
             iterations=iterations,
             games=games,
             steps=steps,
             seed=region_seed,
         )
-        history, values = compose(payoffs.rewards)
-        weights.append(history[-1])
-        occupancy.append(payoffs.occupancy)
-        frames.append(
-            pd.DataFrame(
-                {
-                    "road": road,
-                    "region": region,
-                    "iteration": np.repeat(np.arange(1, iterations + 1), len(names)),
-                    "primitive": np.tile(names, iterations),
-                    "weight": history[:-1].ravel(),
-                    "game_value": np.repeat(values, len(names)),
-                }
-            )
+        run = compose(
+            payoffs.rewards, driver=driver_learner, nature=nature_learner, seed=region_seed
         )
+        weights.append(run.weights[-1])
+        occupancy.append(payoffs.occupancy)
+        frames.append(_log(road, region, names, run.weights[:-1], run.values, "primitive"))
+        if run.nature_weights is not None:
+            nature_frames.append(
+                _log(road, region, strategy_names, run.nature_weights[:-1], run.values, "strategy")
+            )
+    nature_log = pd.concat(nature_frames, ignore_index=True) if nature_frames else None
     return Composition(
-        road, names, np.array(weights), np.array(occupancy), pd.concat(frames, ignore_index=True)
+        road,
+        names,
+        np.array(weights),
+        np.array(occupancy),
+        pd.concat(frames, ignore_index=True),
+        nature_log,
+    )
+
+
+def _log(
+    road: str,
+    region: int,
+    names: Sequence[str],
+    weights: np.ndarray,
+    values: np.ndarray,
+    column: str,
+) -> pd.DataFrame:
+    iterations = len(values)
+    return pd.DataFrame(
+        {
+            "road": road,
+            "region": region,
+            "iteration": np.repeat(np.arange(1, iterations + 1), len(names)),
+            column: np.tile(list(names), iterations),
+            "weight": weights.ravel(),
+            "game_value": np.repeat(values, len(names)),
+        }
     )

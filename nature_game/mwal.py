@@ -14,9 +14,13 @@ Line for line, as Rosman & Ramamoorthy give it::
         W(t+1)(i) <- W(t)(i) beta^G(i, mu(t))
     return psi = {pi(t)}, each with probability 1/T
 
-The weights are a :class:`agents.mw.MultiplicativeWeights` learner whose loss
-is ``G``: where the apprentice is ahead of the expert, that feature's weight
-shrinks, so the reward keeps pointing at what the apprentice does worse.
+The weights are a learner of :mod:`agents` (by default ``mw``, the paper's
+multiplicative weights) playing the reward's side: its payoff for feature ``i``
+is the apprentice's shortfall ``-(1 - gamma)(mu(i) - mu_E(i))``, in ``[-2, 2]``,
+so that ``mw``'s loss ``1 - g(i)`` is exactly ``G(i, mu)``. Where the apprentice
+is ahead of the expert, that feature's weight shrinks, so the reward keeps
+pointing at what the apprentice does worse. Any other learner plays instead
+with ``learner=``.
 
 ``psi`` is a mixture of ``T`` policies: play one of them, drawn uniformly, for
 a whole episode. Its feature expectations are the mean of the ``mu(t)``.
@@ -38,7 +42,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from agents.mw import MultiplicativeWeights, paper_beta
+from agents import Learner, learn_from
+from agents import learner as make_learner
 from nature_game.errors import ParameterError
 from nature_game.features import (
     FeatureExpectations,
@@ -97,6 +102,7 @@ def mwal(
     gamma: float,
     games: int = 1024,
     seed: np.random.SeedSequence,
+    learner: str | Learner = "mw",
     keep_policies: bool = False,
     on_iteration: Callable[[int], None] | None = None,
 ) -> MWALResult:
@@ -111,7 +117,9 @@ def mwal(
         iterations: ``T``.
         gamma: the discount (as the solver's and the expert's).
         games: rollouts per estimate of ``mu(t)``.
-        seed: seeds the estimates.
+        seed: seeds the estimates (and the learner).
+        learner: the reward weights' learner, a name or a learner; ``"mw"`` is
+            the paper's, with ``beta`` from ``k`` and ``T``.
         keep_policies: keep every ``pi(t)`` (they take memory) as well as the stationary one.
         on_iteration: called with ``t`` after each iteration (for progress bars).
     """
@@ -124,16 +132,17 @@ def mwal(
         raise ParameterError(f"the expert's mu was discounted with {expert.gamma}, not {gamma}")
     if iterations < 1:
         raise ParameterError(f"MWAL needs at least one iteration, not {iterations}")
-    beta = paper_beta(k, iterations)
-    learner = MultiplicativeWeights(k, beta=beta)  # W(1)(i) = 1
+    estimate_seeds = seed.spawn(iterations)
+    player = make_learner(learner, rounds=iterations) if learner == "mw" else make_learner(learner)
+    player.reset(k, payoff_range=(-2.0, 2.0), seed=seed.spawn(1)[0])  # mw: W(1)(i) = 1
     space = StateSpace.of(rules)
     action_mass = np.zeros((space.n_states, N_ACTIONS))
     state_mass = np.zeros(space.n_states)
     average = np.zeros((space.n_states, N_ACTIONS))
     steps = truncation_steps(gamma)
     mus, weights, kept, rows = [], [], [], []
-    for t, estimate_seed in enumerate(seed.spawn(iterations), start=1):
-        w = learner.strategy()
+    for t, estimate_seed in enumerate(estimate_seeds, start=1):
+        w = player.strategy()
         policy = solver.solve(w)
         occupancy = np.zeros(space.n_states)
 
@@ -155,7 +164,8 @@ def mwal(
         )
         mu = totals.mean(axis=0)
         game = game_matrix_entry(mu, expert.mean, gamma)
-        learner.update(game)  # W(t+1)(i) = W(t)(i) * beta ** G(i, mu(t))
+        # the apprentice's shortfall; for mw, W(t+1)(i) = W(t)(i) * beta ** G(i, mu(t))
+        learn_from(player, -(1 - gamma) * (mu - expert.mean))
         action_mass += occupancy[:, None] * policy.table
         state_mass += occupancy
         average += policy.table / iterations

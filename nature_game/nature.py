@@ -42,12 +42,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from nature_game.errors import ParameterError, UnknownNameError
-from nature_game.policy import NATURE, Policy, SeedLike
+from nature_game.policy import NATURE, Policy, SeedLike, load_policy
 from nature_game.rules import Rules
 from nature_game.terrain import AS_GIVEN, TerrainCatalogue
 
 __all__ = [
     "CAR_STRATEGIES",
+    "NATURE_ENTRY_POINTS",
+    "PAPER_STRATEGIES",
     "TERRAIN_STRATEGIES",
     "CarStrategy",
     "FixedTerrain",
@@ -264,6 +266,8 @@ class Narrowing(TerrainStrategy):
 CAR_STRATEGIES: dict[str, type[CarStrategy]] = {
     cls.name: cls for cls in (RandomLane, RandomPavedLane, TwoCars, Mixture, NoCars)
 }
+#: The pure strategies the paper's nature mixes (its ``mixture``), in order.
+PAPER_STRATEGIES = ("random_lane", "random_paved_lane", "two_cars")
 #: The built-in terrain strategies by name.
 TERRAIN_STRATEGIES: dict[str, type[TerrainStrategy]] = {
     cls.name: cls for cls in (FixedTerrain, Pothole, Narrowing)
@@ -354,15 +358,30 @@ def _terrain_strategy(terrain: TerrainStrategy | str) -> TerrainStrategy:
     return TERRAIN_STRATEGIES[terrain]()
 
 
+#: The entry-point group where installed packages offer nature policies.
+NATURE_ENTRY_POINTS = "nature_game.natures"
+
+
 def nature_policy(
     name: str = "mixture", *, terrain: str = "fixed", p: float = 0.5, seed: SeedLike = None
-) -> Nature:
-    """A built-in nature policy by name: ``nature_policy("mixture", seed=0)``.
+) -> Policy:
+    """Nature's policy by name: ``nature_policy("mixture", seed=0)``, or a user's.
 
     Args:
-        name: a car strategy, one of :data:`CAR_STRATEGIES`.
-        terrain: a terrain strategy, one of :data:`TERRAIN_STRATEGIES`.
-        p: the spawn probability per step.
+        name: a car strategy, one of :data:`CAR_STRATEGIES`; or a user's nature
+            policy, ``"package.module:Name"`` (see :func:`nature_game.policy.load_policy`
+            and ``docs/nature_agents.md``), or an installed plugin's name
+            (entry-point group ``"nature_game.natures"``).
+        terrain: a terrain strategy, one of :data:`TERRAIN_STRATEGIES` (built-in natures).
+        p: the spawn probability per step (built-in natures).
         seed: seeds the policy's generator.
     """
+    if name not in CAR_STRATEGIES:
+        user = load_policy(name, NATURE, seed=seed, group=NATURE_ENTRY_POINTS)
+        if user is not None:
+            if terrain != "fixed" or p != 0.5:
+                raise ParameterError(
+                    f"terrain and p set the built-in natures; {name} is a user's nature policy"
+                )
+            return user
     return Nature(name, terrain, p=p, seed=seed)

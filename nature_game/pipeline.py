@@ -27,6 +27,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 import scenarios
+from agents import learner_class
 from nature_game import demonstrations as demos
 from nature_game.assessment import assess
 from nature_game.composition import Composition, compose_road
@@ -42,7 +44,7 @@ from nature_game.expert import Expert
 from nature_game.features import feature_expectations, feature_map
 from nature_game.mc_control import MonteCarloControl
 from nature_game.mwal import mwal
-from nature_game.nature import nature_policy
+from nature_game.nature import PAPER_STRATEGIES, nature_policy
 from nature_game.primitives import Library, lane_use_table, load_library, rules_signature
 from nature_game.rollout import rollout
 from nature_game.rules import Rules
@@ -77,7 +79,10 @@ class Settings:
 
     The defaults are the full run; :data:`QUICK` is a smaller run of the same
     pipeline. ``nature`` is nature's car strategy in every stage (the paper's
-    ``mixture`` by default) and ``mode`` the composite's.
+    ``mixture`` by default) and ``mode`` the composite's. ``driver_learner`` is
+    composition's learner (the paper's ``mw``); with a ``nature_learner``,
+    nature learns too, over the paper's three car strategies, instead of playing
+    ``nature`` at every step.
     """
 
     seed: int = 0
@@ -100,6 +105,8 @@ class Settings:
     compose_iterations: int = 1000
     compose_games: int = 8
     compose_steps: int = 25
+    driver_learner: str = "mw"
+    nature_learner: str | None = None
     mode: str = "switch"
     assess_steps: int = 4500
     assess_seeds: int = 10
@@ -107,6 +114,9 @@ class Settings:
     def __post_init__(self) -> None:
         feature_map(self.features)
         nature_policy(self.nature)
+        learner_class(self.driver_learner)
+        if self.nature_learner is not None:
+            learner_class(self.nature_learner)
         if self.demo_steps < 1 or self.mwal_iterations < 1 or self.compose_iterations < 1:
             raise ParameterError("steps and iterations must be positive")
 
@@ -357,6 +367,9 @@ def _compose_one(shared: dict[str, Any], index: int, road: str) -> Composition:
         games=settings.compose_games,
         steps=settings.compose_steps,
         seed=_seed(settings, "compose", index),
+        driver_learner=settings.driver_learner,
+        nature_learner=settings.nature_learner,
+        nature_strategies={name: partial(nature_policy, name) for name in PAPER_STRATEGIES},
     )
 
 
@@ -536,6 +549,11 @@ def reproduce(
             tmp / "composition.parquet",
         )
         _write_parquet(final_weights(compositions.values()), tmp / "composites.parquet")
+        nature_logs = [c.nature_log for c in compositions.values() if c.nature_log is not None]
+        if nature_logs:
+            _write_parquet(
+                pd.concat(nature_logs, ignore_index=True), tmp / "composition_nature.parquet"
+            )
         started = time.perf_counter()
         assessment = assess_roads(settings, library, compositions, jobs=jobs, progress=progress)
         timings["assess"] = time.perf_counter() - started

@@ -36,7 +36,7 @@ import numpy as np
 from nature_game.errors import ParameterError
 from nature_game.rules import Rules
 
-__all__ = ["DRIVER", "NATURE", "Policy", "RandomDriver"]
+__all__ = ["DRIVER", "NATURE", "Policy", "RandomDriver", "load_policy"]
 
 #: The agent ids of SPEC section 2; nature acts first in every cycle.
 NATURE, DRIVER = "nature_0", "driver_0"
@@ -137,3 +137,51 @@ class RandomDriver(Policy):
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """One uniformly random action in ``{0, 1, 2}`` per game."""
         return self.rng.integers(0, 3, size=len(observation))
+
+
+def load_policy(
+    spec: str, agent: str, *, seed: SeedLike = None, group: str | None = None
+) -> Policy | None:
+    """A user's policy named ``"package.module:Name"``, or an installed plugin's; else ``None``.
+
+    ``Name`` may be a :class:`Policy` subclass (made with ``seed=`` if it takes
+    one, else with no arguments), a ready policy, or a function that returns
+    one. An installed package offers policies under the entry-point ``group``.
+
+    Raises:
+        nature_game.plugins.PluginError: if it cannot be imported, or is not a
+            policy for ``agent``.
+    """
+    import inspect
+
+    from nature_game import plugins
+
+    if plugins.is_import_path(spec):
+        found = plugins.load(spec, f"{agent} policy")
+    elif group is not None:
+        found = plugins.entry_point(group, spec, f"{agent} policy")
+        if found is None:
+            return None
+    else:
+        return None
+    if isinstance(found, Policy):
+        policy = found
+    elif inspect.isclass(found) and issubclass(found, Policy):
+        takes_seed = "seed" in inspect.signature(found).parameters
+        policy = found(seed=seed) if takes_seed else found()
+    elif callable(found) and not inspect.isclass(found):
+        policy = found()
+    else:
+        raise plugins.PluginError(
+            f"{spec} is not a policy: give a nature_game.Policy subclass, a policy, or a "
+            "function that returns one (see docs/nature_agents.md)"
+        )
+    if not isinstance(policy, Policy):
+        raise plugins.PluginError(
+            f"{spec} returned {type(policy).__name__}, not a nature_game.Policy"
+        )
+    if policy.agent != agent:
+        raise plugins.PluginError(
+            f"{spec} breaks the protocol: it acts for {policy.agent!r}, not {agent!r}"
+        )
+    return policy

@@ -30,19 +30,23 @@ from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.expert import Expert
 from nature_game.nature import nature_policy
-from nature_game.policy import DRIVER, NATURE, Policy, RandomDriver
+from nature_game.policy import DRIVER, NATURE, Policy, RandomDriver, load_policy
 from nature_game.road import Road
 from nature_game.rules import Rules
 from nature_game.tabular import TabularPolicy
 
-__all__ = ["DRIVERS", "driver_policy", "resolve_policy", "rollout"]
+__all__ = ["DRIVERS", "DRIVER_ENTRY_POINTS", "driver_policy", "resolve_policy", "rollout"]
 
 #: The built-in driver policies by name.
 DRIVERS: dict[str, type[Policy]] = {"random": RandomDriver, "expert": Expert}
 
 
+#: The entry-point group where installed packages offer driver policies.
+DRIVER_ENTRY_POINTS = "nature_game.drivers"
+
+
 def driver_policy(name: str, *, seed: int | None = None) -> Policy:
-    """A built-in driver policy by name, or a learned one from its ``.npz`` file.
+    """A driver policy: built in, learned (its ``.npz`` file), or a user's ``"module:Name"``.
 
     ``driver_policy("expert", seed=0)``, ``driver_policy("results/primitives/R3.npz")``.
     """
@@ -50,7 +54,12 @@ def driver_policy(name: str, *, seed: int | None = None) -> Policy:
         return DRIVERS[name](seed=seed)
     if name.endswith(".npz") and Path(name).is_file():
         return TabularPolicy.load(name, seed=seed)
-    raise UnknownNameError("driver policy (or policy file)", name, [*DRIVERS, "PATH.npz"])
+    user = load_policy(name, DRIVER, seed=seed, group=DRIVER_ENTRY_POINTS)
+    if user is not None:
+        return user
+    raise UnknownNameError(
+        "driver policy (or policy file)", name, [*DRIVERS, "PATH.npz", "module:Name"]
+    )
 
 
 def resolve_policy(policy: Policy | str, agent: str) -> Policy:

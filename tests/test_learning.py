@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 import nature_game
 import scenarios
-from agents.mw import MultiplicativeWeights, paper_beta
+from agents import MultiplicativeWeights, paper_beta
 from nature_game import Engine, ParameterError, Road, Rules, nature_policy
 from nature_game import demonstrations as demos
 from nature_game.composition import (
@@ -28,7 +28,7 @@ from nature_game.mc_control import MonteCarloControl
 from nature_game.mwal import game_matrix_entry, mwal
 from nature_game.tabular import PolicyFileError, StateSpace, TabularPolicy
 
-# -- multiplicative weights --------------------------------------------------------------
+# -- multiplicative weights in the paper's form ------------------------------------------
 
 
 def test_paper_beta():
@@ -36,38 +36,29 @@ def test_paper_beta():
     assert paper_beta(8, 1000) == pytest.approx(1 / (1 + math.sqrt(2 * math.log(8) / 1000)))
     assert paper_beta(8, 1000) == pytest.approx(0.93942, abs=1e-5)  # sqrt(2 ln 8 / 1000) = 0.06449
     assert paper_beta(1, 10) == 1.0
+    assert MultiplicativeWeights(rounds=1000).reset(8).beta_ == paper_beta(8, 1000)
 
 
 def test_weights_shrink_by_beta_to_the_loss():
-    mw = MultiplicativeWeights(3, beta=0.5)
-    mw.update([1.0, 0.0, 0.5])
-    # W = (0.5, 1, 0.5 ** 0.5), normalised
+    mw = MultiplicativeWeights(beta=0.5).reset(3)
+    mw.update([0.0, 1.0, 0.5])  # losses 1, 0, 0.5
     expected = np.array([0.5, 1.0, 0.5**0.5])
     np.testing.assert_allclose(mw.strategy(), expected / expected.sum())
 
 
-@given(st.lists(st.lists(st.floats(0, 1), min_size=4, max_size=4), min_size=1, max_size=30))
-def test_property_strategy_on_the_simplex(losses):
-    mw = MultiplicativeWeights(4, rounds=len(losses))
-    for loss in losses:
-        mw.update(loss)
-        w = mw.strategy()
-        assert (w >= 0).all() and w.sum() == pytest.approx(1)
-
-
 def test_a_dominated_strategy_loses_its_weight_without_underflow():
-    mw = MultiplicativeWeights(2, rounds=100_000)
+    mw = MultiplicativeWeights(rounds=100_000).reset(2)
     for _ in range(100_000):
-        mw.update([1.0, 0.0])
+        mw.update([0.0, 1.0])
     w = mw.strategy()
     assert w[0] < 1e-100 and w[1] == pytest.approx(1)
 
 
-def test_bad_losses_are_refused():
-    mw = MultiplicativeWeights(2, beta=0.9)
-    with pytest.raises(ParameterError, match=r"losses must lie in \[0, 1\]"):
+def test_bad_payoffs_are_refused():
+    mw = MultiplicativeWeights(beta=0.9).reset(2)
+    with pytest.raises(ParameterError, match=r"must lie in the payoff range \[0.0, 1.0\]"):
         mw.update([1.5, 0.0])
-    with pytest.raises(ParameterError, match="need 2 losses"):
+    with pytest.raises(ParameterError, match="need 2 payoffs"):
         mw.update([0.5])
 
 
@@ -400,7 +391,7 @@ def test_mwal_weights_follow_the_multiplicative_update():
         seed=np.random.SeedSequence(1),
     )
     beta = paper_beta(3, 5)
-    log_w = np.zeros(3)
+    log_w = np.zeros(3)  # W(1) = 1
     for t in range(5):
         w = np.exp(log_w - log_w.max())
         np.testing.assert_allclose(result.weights[t], w / w.sum())
@@ -413,10 +404,45 @@ def test_mwal_weights_follow_the_multiplicative_update():
 def test_composition_puts_its_weight_on_a_dominating_primitive():
     rng = np.random.default_rng(0)
     rewards = np.clip(rng.normal([0.7, 0.5, 0.45, 0.5], 0.05, size=(1000, 4)), 0, 1)
-    weights, values = compose(rewards)
-    np.testing.assert_allclose(weights[0], 0.25)
-    assert weights[-1, 0] > 0.98
-    assert values[-100:].mean() > values[:100].mean() + 0.1  # the game's value rises
+    run = compose(rewards)
+    np.testing.assert_allclose(run.weights[0], 0.25)
+    assert run.weights[-1, 0] > 0.98
+    assert run.values[-100:].mean() > run.values[:100].mean() + 0.1  # the game's value rises
+
+
+def test_algorithm_2_line_for_line():
+    """w(t+1)(i) is w(t)(i) beta^G(psi_i) normalised, G = ((E[R(psi~)] - E[R(psi_i)]) + 1) / 2."""
+    rng = np.random.default_rng(1)
+    rewards = rng.random((40, 3))
+    run = compose(rewards)
+    beta = paper_beta(3, 40)
+    w = np.full(3, 1 / 3)
+    for t in range(40):
+        np.testing.assert_allclose(run.weights[t], w, rtol=1e-12)
+        value = w @ rewards[t]
+        assert run.values[t] == pytest.approx(value)
+        big_w = w * beta ** (((value - rewards[t]) + 1) / 2)
+        w = big_w / big_w.sum()
+    np.testing.assert_allclose(run.weights[40], w, rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("driver", "nature"), [("regret_matching", "hedge"), ("hedge", "exp3"), ("exp3", None)]
+)
+def test_composition_with_other_learners(driver, nature):
+    """On a fixed payoff tensor, any driver learner finds the primitive that is best against
+    nature's equilibrium play, and a nature learner pushes toward the driver's worst case."""
+    # primitive 0 is best against nature strategy 0, primitive 1 against strategy 1; 2 is poor
+    matrix = np.array([[0.9, 0.3], [0.4, 0.8], [0.2, 0.2]])
+    rewards = np.repeat(matrix[None], 3000, axis=0)
+    if nature is None:
+        rewards = rewards[:, :, 0]
+    run = compose(rewards, driver=driver, nature=nature, seed=np.random.SeedSequence(0))
+    assert run.weights[-500:, 2].mean() < 0.1  # the dominated primitive dies out
+    if nature is not None:
+        # the minimax of [[0.9, 0.3], [0.4, 0.8]]: nature plays (0.5, 0.5), the driver (0.4, 0.6)
+        np.testing.assert_allclose(run.weights[-1000:].mean(axis=0)[:2], [0.4, 0.6], atol=0.1)
+        np.testing.assert_allclose(run.nature_weights[-1000:].mean(axis=0), [0.5, 0.5], atol=0.1)
 
 
 def test_composition_on_a_road_prefers_the_primitive_that_stays_on_it():

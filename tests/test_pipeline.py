@@ -306,6 +306,52 @@ def test_compose_and_assess_commands(quick_run, tmp_path, capsys):
     assert sorted(assessment["road"].unique()) == ["a", "b"] and (assessment["steps"] == 200).all()
 
 
+def test_compose_with_other_learners(quick_run, tmp_path, capsys):
+    out = tmp_path / "learners"
+    assert (
+        main(
+            [
+                "compose",
+                "fig4",
+                "--primitives",
+                str(quick_run / "primitives"),
+                "--quick",
+                "--iterations",
+                "60",
+                "--driver-learner",
+                "regret_matching",
+                "--nature-learner",
+                "hedge",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    printed = capsys.readouterr().out
+    assert "nature's strategy at the last iteration" in printed
+    nature = pd.read_parquet(out / "composition_nature.parquet")
+    assert set(nature["strategy"]) == {"random_lane", "random_paved_lane", "two_cars"}
+    np.testing.assert_allclose(nature.groupby(["region", "iteration"])["weight"].sum(), 1)
+    assert (
+        main(
+            [
+                "compose",
+                "fig4",
+                "--primitives",
+                str(quick_run / "primitives"),
+                "--quick",
+                "--driver-learner",
+                "hegde",
+                "--no-progress",
+            ]
+        )
+        == 2
+    )
+    assert "unknown learner 'hegde'" in capsys.readouterr().err
+
+
 def test_user_demonstrations_and_bad_ones(quick_run, tmp_path, capsys):
     frame = read(quick_run, "demonstrations.parquet")
     mine = tmp_path / "mine.parquet"

@@ -1,0 +1,321 @@
+"""The learner protocol: one interface for both players of a matrix game.
+
+A :class:`Learner` holds a mixed strategy over its ``n`` pure strategies and
+learns from feedback after each round, of one of two kinds:
+
+* **full information** (``feedback = "full"``): the payoff of every one of its
+  pure strategies against the opponent's play, ``update(payoffs)``;
+* **bandit** (``feedback = "bandit"``): only the payoff of the action it
+  played, ``update(action=a, reward=r)``.
+
+Payoffs are the learner's own utilities (higher is better), in a range given
+at :meth:`Learner.reset` (``payoff_range``, default ``(0, 1)``); a learner
+works on gains scaled to ``[0, 1]``, so it never needs to know which side of a
+game it plays, nor the game's shape. Hyperparameters are keyword-only
+arguments of ``__init__`` (an unknown one is a ``TypeError``), stored as given
+and checked at ``reset``; everything learned ends in ``_`` (scikit-learn's
+convention). Every random draw comes from the learner's own generator, seeded
+by ``seed``.
+
+**One update rule, batched.** Each learner writes its rule once, on a batch of
+``k`` independent copies of itself (state arrays with a leading axis ``k``,
+and a mask of the pure strategies that exist, so that copies with different
+``n`` can share a batch). A single learner is a batch of one; self-play and
+tournaments run many copies at once with :class:`Batch`.
+
+Example:
+    >>> from agents import learner
+    >>> hedge = learner("hedge", eta=0.5, seed=0).reset(3)
+    >>> hedge.update([1.0, 0.0, 0.0])
+    >>> hedge.strategy().round(3).tolist()
+    [0.452, 0.274, 0.274]
+"""
+
+from __future__ import annotations
+
+import abc
+import inspect
+import math
+from collections.abc import Sequence
+from typing import Any, ClassVar, Self
+
+import numpy as np
+
+from nature_game.errors import ParameterError
+
+__all__ = ["FEEDBACK", "Batch", "Learner", "learn_from"]
+
+#: The two kinds of feedback.
+FEEDBACK = ("full", "bandit")
+_TOLERANCE = 1e-9
+
+State = dict[str, Any]
+
+
+class Learner(abc.ABC):
+    """A seeded learner over ``n`` pure strategies (see the module docstring).
+
+    Subclasses set :attr:`name` and :attr:`feedback`, take their
+    hyperparameters as keyword-only ``__init__`` arguments (calling
+    ``super().__init__(seed=seed)``), and write their rule on batches:
+    :meth:`_initial`, :meth:`_policy`, and :meth:`_learn` (or, for bandit
+    feedback, :meth:`_learn_bandit`).
+
+    Args:
+        seed: seeds the learner's generator; ``None`` draws fresh entropy.
+    """
+
+    #: The learner's registry name.
+    name: ClassVar[str]
+    #: ``"full"`` or ``"bandit"``.
+    feedback: ClassVar[str] = "full"
+    #: Capabilities, for generic tests and tools (e.g. ``"bandit"``, ``"deterministic"``).
+    tags: ClassVar[frozenset[str]] = frozenset()
+
+    def __init__(self, *, seed: int | np.random.SeedSequence | None = None) -> None:
+        self.seed = seed
+        self.n_: int | None = None
+
+    # -- parameters ------------------------------------------------------------
+
+    def get_params(self) -> dict[str, Any]:
+        """The hyperparameters, from ``__init__``'s signature (scikit-learn's convention)."""
+        names = [
+            p.name
+            for p in inspect.signature(type(self).__init__).parameters.values()
+            if p.kind is inspect.Parameter.KEYWORD_ONLY
+        ]
+        return {name: getattr(self, name) for name in names}
+
+    def __repr__(self) -> str:
+        params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+        return f"{type(self).__name__}({params})"
+
+    def clone(self) -> Self:
+        """A fresh learner with the same hyperparameters (not reset)."""
+        return type(self)(**self.get_params())
+
+    def _check_params(self) -> None:  # noqa: B027 - an optional hook, empty by default
+        """Refuse hyperparameters out of range (called by :meth:`reset`)."""
+
+    # -- the rule, on batches of k copies --------------------------------------
+
+    @abc.abstractmethod
+    def _initial(self, valid: np.ndarray) -> State:
+        """Fresh state for ``k`` copies; ``valid`` (bool ``(k, n)``) marks their strategies."""
+
+    @abc.abstractmethod
+    def _policy(self, state: State, valid: np.ndarray) -> np.ndarray:
+        """The copies' current strategies, float ``(k, n)``, zero where not ``valid``."""
+
+    def _learn(
+        self, state: State, gains: np.ndarray, played: np.ndarray, valid: np.ndarray
+    ) -> None:
+        """Learn, in place, from the gains ``(k, n)`` in [0, 1] of every pure strategy."""
+        raise NotImplementedError
+
+    def _learn_bandit(
+        self,
+        state: State,
+        actions: np.ndarray,
+        gains: np.ndarray,
+        played: np.ndarray,
+        valid: np.ndarray,
+    ) -> None:
+        """Learn in place from each copy's action ``(k,)``, gain ``(k,)``, strategy ``(k, n)``."""
+        raise NotImplementedError
+
+    def _average_weight(self, round_number: int) -> float:
+        """The weight of round ``t`` (from 1) in the average strategy (1: a plain average)."""
+        return 1.0
+
+    # -- playing, one copy -----------------------------------------------------
+
+    def reset(
+        self,
+        n: int,
+        *,
+        payoff_range: tuple[float, float] = (0.0, 1.0),
+        seed: int | np.random.SeedSequence | None = None,
+    ) -> Self:
+        """Start afresh over ``n`` pure strategies with payoffs in ``payoff_range``.
+
+        Args:
+            n: the number of pure strategies.
+            payoff_range: the lowest and highest payoff it may be given.
+            seed: re-seed the generator (else from the learner's ``seed``).
+        """
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise ParameterError(f"{self.name}: n must be a positive integer, not {n!r}")
+        low, high = (float(v) for v in payoff_range)
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise ParameterError(
+                f"{self.name}: payoff_range must be finite, low < high; got {payoff_range}"
+            )
+        self._check_params()
+        if seed is not None:
+            self.seed = seed
+        self.n_ = int(n)
+        self.low_, self.high_ = low, high
+        self.rng_ = np.random.default_rng(self.seed)
+        self.rounds_ = 0
+        self.strategy_sum_ = np.zeros(self.n_)
+        self.weight_sum_ = 0.0
+        self._valid = np.ones((1, self.n_), dtype=bool)
+        self.state_ = self._initial(self._valid)
+        self._current = self._policy(self.state_, self._valid)[0]
+        return self
+
+    def _require_reset(self) -> None:
+        if self.n_ is None:
+            raise RuntimeError(f"{self.name}: call reset(n) before playing")
+
+    def strategy(self) -> np.ndarray:
+        """The current mixed strategy, float ``(n,)`` on the simplex."""
+        self._require_reset()
+        return self._current.copy()
+
+    def average_strategy(self) -> np.ndarray:
+        """The time-average of the strategies played so far (the current one before any round)."""
+        self._require_reset()
+        if self.weight_sum_ == 0:
+            return self._current.copy()
+        return self.strategy_sum_ / self.weight_sum_
+
+    def act(self) -> int:
+        """One pure strategy, drawn from :meth:`strategy` with the learner's generator."""
+        self._require_reset()
+        return sample(self._current[None], self.rng_)[0]
+
+    def update(
+        self,
+        payoffs: Sequence[float] | np.ndarray | None = None,
+        *,
+        action: int | None = None,
+        reward: float | None = None,
+    ) -> None:
+        """Learn from one round: ``update(payoffs)``; a bandit: ``update(action=, reward=)``."""
+        self._require_reset()
+        played = self._current
+        if self.feedback == "full":
+            if payoffs is None:
+                raise ParameterError(f"{self.name} learns from full information: give payoffs")
+            gains = self._scale(np.asarray(payoffs, dtype=np.float64), f"{self.name}'s payoffs")
+            if gains.shape != (self.n_,):
+                raise ParameterError(
+                    f"{self.name}: need {self.n_} payoffs, got shape {gains.shape}"
+                )
+            self._record(played)
+            self._learn(self.state_, gains[None], played[None], self._valid)
+        else:
+            if payoffs is not None:
+                raise ParameterError(
+                    f"{self.name} is a bandit learner: it sees only its own payoff"
+                )
+            if action is None or reward is None:
+                raise ParameterError(f"{self.name} needs the action it played and its reward")
+            if not 0 <= int(action) < self.n_:
+                raise ParameterError(f"{self.name}: action {action} is not in 0..{self.n_ - 1}")
+            gain = self._scale(np.asarray([float(reward)]), f"{self.name}'s reward")
+            self._record(played)
+            self._learn_bandit(
+                self.state_, np.array([int(action)]), gain, played[None], self._valid
+            )
+        self.rounds_ += 1
+        self._current = self._policy(self.state_, self._valid)[0]
+
+    def _scale(self, payoffs: np.ndarray, what: str) -> np.ndarray:
+        if not np.all(np.isfinite(payoffs)):
+            raise ParameterError(f"{what} must be finite")
+        gains = (payoffs - self.low_) / (self.high_ - self.low_)
+        if gains.size and (gains.min() < -_TOLERANCE or gains.max() > 1 + _TOLERANCE):
+            raise ParameterError(
+                f"{what} must lie in the payoff range [{self.low_}, {self.high_}]; got "
+                f"{payoffs.min()} .. {payoffs.max()}"
+            )
+        return np.clip(gains, 0.0, 1.0)
+
+    def _record(self, played: np.ndarray) -> None:
+        weight = self._average_weight(self.rounds_ + 1)
+        self.strategy_sum_ += weight * played
+        self.weight_sum_ += weight
+
+    def regret_bound(self, rounds: int) -> float | None:
+        """A bound on the external regret after ``rounds`` rounds, in payoff units (or None)."""
+        return None
+
+
+def sample(strategies: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One pure strategy per row of ``strategies`` (float ``(k, n)``), drawn with ``rng``."""
+    u = rng.random(len(strategies))
+    index = (np.cumsum(strategies, axis=1) <= u[:, None]).sum(axis=1)
+    return np.minimum(index, strategies.shape[1] - 1)
+
+
+def learn_from(learner: Learner, payoffs: np.ndarray) -> None:
+    """Give ``learner`` one round's payoffs: all of them, or, to a bandit learner, its own.
+
+    A bandit learner draws its action with :meth:`Learner.act` and learns that
+    action's payoff only.
+    """
+    if learner.feedback == "full":
+        learner.update(payoffs)
+    else:
+        action = learner.act()
+        learner.update(action=action, reward=float(payoffs[action]))
+
+
+class Batch:
+    """``k`` copies of one learner's rule, played in lockstep (for self-play and tournaments).
+
+    The copies share the learner's hyperparameters; copy ``c`` has
+    ``sizes[c]`` pure strategies (the others are masked out) and its own gains
+    each round. The caller passes gains already scaled to ``[0, 1]``, and 0 on
+    masked strategies, so there are no checks in the loop.
+
+    Args:
+        learner: the learner whose rule and hyperparameters to use (not changed).
+        sizes: each copy's number of pure strategies.
+        rng: the generator for the copies' draws (bandit learners).
+    """
+
+    def __init__(self, learner: Learner, sizes: Sequence[int], rng: np.random.Generator) -> None:
+        learner._check_params()
+        self.learner = learner
+        width = max(sizes)
+        self.valid = np.arange(width)[None, :] < np.asarray(sizes)[:, None]
+        self.rng = rng
+        self.rounds = 0
+        self.state = learner._initial(self.valid)
+        self.current = learner._policy(self.state, self.valid)
+        self.strategy_sum = np.zeros_like(self.current)
+        self.weight_sum = 0.0
+
+    def learn(self, gains: np.ndarray, actions: np.ndarray | None = None) -> None:
+        """One round: gains ``(k, n)`` of every strategy (0 where masked), or bandit actions.
+
+        Args:
+            gains: full information: float ``(k, n)`` in [0, 1], 0 on masked
+                strategies; bandit: each copy's gain of its action, ``(k,)``.
+            actions: bandit only: each copy's action ``(k,)``.
+        """
+        self.rounds += 1
+        weight = self.learner._average_weight(self.rounds)
+        if weight == 1.0:
+            self.strategy_sum += self.current
+        else:
+            self.strategy_sum += weight * self.current
+        self.weight_sum += weight
+        if actions is None:
+            self.learner._learn(self.state, gains, self.current, self.valid)
+        else:
+            self.learner._learn_bandit(self.state, actions, gains, self.current, self.valid)
+        self.current = self.learner._policy(self.state, self.valid)
+
+    def average(self) -> np.ndarray:
+        """The copies' average strategies, float ``(k, n)``."""
+        return self.strategy_sum / self.weight_sum if self.weight_sum else self.current
+
+    def draw(self) -> np.ndarray:
+        """One pure strategy per copy."""
+        return sample(self.current, self.rng)

@@ -1,0 +1,436 @@
+"""The built-in learners, each after its source (gains are payoffs scaled to [0, 1]).
+
+========================  =====================================================================
+``mw``                    multiplicative weights in the form of Rosman & Ramamoorthy's
+                          Algorithms 1 and 2 (Freund & Schapire, Games and Economic Behavior 29,
+                          1999): ``W(i) <- W(i) beta^(1 - g(i))``, ``beta = (1 + sqrt(2 ln n /
+                          T))^-1``
+``hedge``                 Hedge (Freund & Schapire, JCSS 55, 1997): ``p ∝ exp(eta sum g)``, with
+                          a fixed ``eta`` or the anytime ``eta_t = sqrt(8 ln n / t)``
+                          (Cesa-Bianchi & Lugosi 2006, theorem 2.3)
+``optimistic_hedge``      optimistic Hedge (Rakhlin & Sridharan, NIPS 2013; Syrgkanis et al.,
+                          NIPS 2015): ``p ∝ exp(eta (sum g + g_last))``
+``regret_matching``       regret matching (Hart & Mas-Colell, Econometrica 68, 2000): ``p ∝``
+                          positive cumulative regrets
+``regret_matching_plus``  regret matching+ (Tammelin, arXiv:1407.5042, 2014): regrets floored at
+                          0 each round, the average strategy weighted by the round
+``fictitious_play``       fictitious play (Brown 1951; Robinson, Annals of Mathematics 54,
+                          1951): a best response to the cumulative payoffs
+``exp3``                  EXP3 (Auer, Cesa-Bianchi, Freund & Schapire, SIAM J. Computing 32,
+                          2002): bandit feedback, exploration ``gamma``
+``best_response``         a best response to the opponent's last play
+``uniform``               the uniform strategy, always
+``fixed``                 a given strategy, always
+========================  =====================================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from agents.base import Learner
+from nature_game.errors import ParameterError
+
+__all__ = [
+    "BestResponse",
+    "Exp3",
+    "FictitiousPlay",
+    "Fixed",
+    "Hedge",
+    "MultiplicativeWeights",
+    "OptimisticHedge",
+    "RegretMatching",
+    "RegretMatchingPlus",
+    "Uniform",
+    "paper_beta",
+]
+
+
+def paper_beta(n: int, rounds: int) -> float:
+    """``beta = 1 / (1 + sqrt(2 ln n / T))`` of the paper's Algorithms 1 and 2."""
+    if n < 1 or rounds < 1:
+        raise ParameterError(f"beta needs n >= 1 strategies and T >= 1 rounds, not {n}, {rounds}")
+    return 1.0 / (1.0 + math.sqrt(2.0 * math.log(n) / rounds))
+
+
+def _softmax(logits: np.ndarray) -> np.ndarray:
+    """Row-wise softmax of ``(k, n)`` logits (``-inf`` entries get probability 0)."""
+    shifted = np.exp(logits - logits.max(axis=1, keepdims=True))
+    return shifted / shifted.sum(axis=1, keepdims=True)
+
+
+def _argmax_uniform(values: np.ndarray) -> np.ndarray:
+    """Row-wise: probability shared among the maxima (to 1e-12)."""
+    best = values >= values.max(axis=1, keepdims=True) - 1e-12
+    return best / best.sum(axis=1, keepdims=True)
+
+
+def _uniform(valid: np.ndarray) -> np.ndarray:
+    return valid / valid.sum(axis=1, keepdims=True)
+
+
+def _zeros(valid: np.ndarray) -> np.ndarray:
+    """Zeros where a strategy exists, ``-inf`` where it does not."""
+    return np.where(valid, 0.0, -np.inf)
+
+
+def _sizes(valid: np.ndarray) -> np.ndarray:
+    """Each copy's number of strategies, float ``(k, 1)``."""
+    return valid.sum(axis=1, keepdims=True).astype(np.float64)
+
+
+def _positive(name: str, value: object, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ParameterError(f"{name} must be a finite number, not {value!r}")
+    if value < 0 or (value == 0 and not allow_zero):
+        kind = "non-negative" if allow_zero else "positive"
+        raise ParameterError(f"{name} must be {kind}, not {value}")
+    return float(value)
+
+
+class MultiplicativeWeights(Learner):
+    """``mw``: the paper's multiplicative weights, ``W(i) <- W(i) beta^(1 - g(i))``.
+
+    With Algorithm 1's payoffs, ``-(1 - gamma)(mu(i) - mu_E(i))`` in ``[-2, 2]``,
+    the loss ``1 - g(i)`` is exactly its ``G(i, mu)``; with Algorithm 2's,
+    ``E[R(psi_i)] - E[R(psi~)]`` in ``[-1, 1]``, exactly its ``G(psi_i, psi~, Q)``.
+    Weights are kept as logarithms, so a thousand rounds cannot underflow.
+
+    Args:
+        beta: the factor in ``(0, 1]``; by default the paper's, from ``n`` and ``rounds``.
+        rounds: ``T``, the rounds planned (default 1000, the paper's).
+        seed: seeds the learner's generator.
+    """
+
+    name = "mw"
+
+    def __init__(self, *, beta: float | None = None, rounds: int = 1000, seed=None) -> None:
+        super().__init__(seed=seed)
+        self.beta = beta
+        self.rounds = rounds
+
+    def _check_params(self) -> None:
+        if self.beta is not None and not (0 < _positive("beta", self.beta) <= 1):
+            raise ParameterError(f"beta must be in (0, 1], not {self.beta}")
+        if isinstance(self.rounds, bool) or not isinstance(self.rounds, int) or self.rounds < 1:
+            raise ParameterError(f"rounds must be a positive integer, not {self.rounds!r}")
+
+    @property
+    def beta_(self) -> float:
+        """The beta in use (after reset)."""
+        return float(np.exp(self.state_["log_beta"][0, 0]))
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        if self.beta is not None:
+            log_beta = np.full((len(valid), 1), math.log(self.beta))
+        else:
+            sizes = _sizes(valid)
+            log_beta = -np.log1p(np.sqrt(2 * np.log(sizes) / self.rounds))
+        return {"log_w": _zeros(valid), "log_beta": log_beta}  # W(1)(i) = 1
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        return _softmax(state["log_w"])
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        state["log_w"] += (1.0 - gains) * state["log_beta"]
+
+    def regret_bound(self, rounds: int) -> float:
+        """Freund & Schapire (1999), corollary 4, for the paper's beta: sqrt(2 T ln n) + ln n."""
+        n = self.n_
+        return (self.high_ - self.low_) * (math.sqrt(2 * rounds * math.log(n)) + math.log(n))
+
+
+class Hedge(Learner):
+    """``hedge``: ``p ∝ exp(eta sum_t g_t)`` (Freund & Schapire 1997).
+
+    Args:
+        eta: the learning rate, or ``"anytime"`` for ``eta_t = sqrt(8 ln n / t)``.
+        seed: seeds the learner's generator.
+    """
+
+    name = "hedge"
+
+    def __init__(self, *, eta: float | str = "anytime", seed=None) -> None:
+        super().__init__(seed=seed)
+        self.eta = eta
+
+    def _check_params(self) -> None:
+        if self.eta != "anytime":
+            _positive("eta", self.eta)
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        scale = np.sqrt(8 * np.log(np.maximum(_sizes(valid), 2)))
+        return {"cumulative": _zeros(valid), "t": 0, "anytime_scale": scale}
+
+    def _rate(self, state: dict) -> np.ndarray | float:
+        if self.eta == "anytime":
+            return state["anytime_scale"] / math.sqrt(state["t"] + 1)
+        return float(self.eta)
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        return _softmax(self._rate(state) * state["cumulative"])
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        state["cumulative"] += gains
+        state["t"] += 1
+
+    def regret_bound(self, rounds: int) -> float:
+        """``ln n / eta + eta T / 8``; anytime: ``2 sqrt(T ln n / 2) + sqrt(ln n / 8)``."""
+        n = max(self.n_, 2)
+        if self.eta == "anytime":
+            bound = 2 * math.sqrt(rounds * math.log(n) / 2) + math.sqrt(math.log(n) / 8)
+        else:
+            bound = math.log(n) / self.eta + self.eta * rounds / 8
+        return (self.high_ - self.low_) * bound
+
+
+class OptimisticHedge(Hedge):
+    """``optimistic_hedge``: Hedge that counts the last gains twice, ``p ∝ exp(eta (G + g_last))``.
+
+    In self-play its average strategies converge at rate ``O(1/T)`` rather than
+    ``O(1/sqrt T)`` (Syrgkanis, Agarwal, Luo & Schapire, NIPS 2015).
+
+    Args:
+        eta: the learning rate (fixed), or ``"anytime"``.
+        seed: seeds the learner's generator.
+    """
+
+    name = "optimistic_hedge"
+
+    def __init__(self, *, eta: float | str = 1.0, seed=None) -> None:
+        super().__init__(eta=eta, seed=seed)
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        state = super()._initial(valid)
+        state["last"] = np.zeros(valid.shape)
+        return state
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        return _softmax(self._rate(state) * (state["cumulative"] + state["last"]))
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        super()._learn(state, gains, played, valid)
+        state["last"] = gains.copy()
+
+    def regret_bound(self, rounds: int) -> float:
+        """The RVU bound for ``|g_t - g_{t-1}| <= 1``: ``ln n / eta + eta T`` (Syrgkanis et al.)."""
+        n = max(self.n_, 2)
+        eta = math.sqrt(8 * math.log(n) / rounds) if self.eta == "anytime" else self.eta
+        return (self.high_ - self.low_) * (math.log(n) / eta + eta * rounds)
+
+
+class RegretMatching(Learner):
+    """``regret_matching``: play in proportion to the positive cumulative regrets.
+
+    Hart & Mas-Colell, "A simple adaptive procedure leading to correlated
+    equilibrium" (Econometrica 68, 2000).
+
+    Args:
+        seed: seeds the learner's generator.
+    """
+
+    name = "regret_matching"
+
+    def __init__(self, *, seed=None) -> None:
+        super().__init__(seed=seed)
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        return {"regrets": np.zeros(valid.shape)}
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        positive = np.maximum(state["regrets"], 0.0)
+        total = positive.sum(axis=1, keepdims=True)
+        if np.all(total > 0):
+            return positive / total
+        return np.where(total > 0, positive / np.where(total > 0, total, 1.0), _uniform(valid))
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        # masked strategies get gain 0 (Batch's contract), so their regret never turns positive
+        state["regrets"] += gains - np.vecdot(gains, played)[:, None]
+
+    def regret_bound(self, rounds: int) -> float:
+        """``sqrt(n T)`` for gains in [0, 1] (Cesa-Bianchi & Lugosi 2006, section 2.4)."""
+        return (self.high_ - self.low_) * math.sqrt(self.n_ * rounds)
+
+
+class RegretMatchingPlus(RegretMatching):
+    """``regret_matching_plus``: regrets floored at 0 every round (Tammelin 2014).
+
+    Args:
+        averaging: ``"linear"`` (round ``t`` weighs ``t`` in the average, as in
+            CFR+) or ``"uniform"``.
+        seed: seeds the learner's generator.
+    """
+
+    name = "regret_matching_plus"
+
+    def __init__(self, *, averaging: str = "linear", seed=None) -> None:
+        super().__init__(seed=seed)
+        self.averaging = averaging
+
+    def _check_params(self) -> None:
+        if self.averaging not in ("linear", "uniform"):
+            raise ParameterError(f"averaging must be 'linear' or 'uniform', not {self.averaging!r}")
+
+    def _average_weight(self, round_number: int) -> float:
+        return float(round_number) if self.averaging == "linear" else 1.0
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        super()._learn(state, gains, played, valid)
+        np.maximum(state["regrets"], 0.0, out=state["regrets"])
+
+
+class FictitiousPlay(Learner):
+    """``fictitious_play``: a best response to the cumulative payoffs (Brown 1951; Robinson 1951).
+
+    Against an opponent's actual play this is a best response to its empirical
+    mixed strategy; ties share the probability.
+
+    Args:
+        seed: seeds the learner's generator.
+    """
+
+    name = "fictitious_play"
+    tags = frozenset({"deterministic"})
+
+    def __init__(self, *, seed=None) -> None:
+        super().__init__(seed=seed)
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        return {"cumulative": _zeros(valid)}
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        return _argmax_uniform(state["cumulative"])
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        state["cumulative"] += gains
+
+
+class BestResponse(Learner):
+    """``best_response``: a best response to the opponent's last play (ties share).
+
+    Args:
+        seed: seeds the learner's generator.
+    """
+
+    name = "best_response"
+    tags = frozenset({"deterministic"})
+
+    def __init__(self, *, seed=None) -> None:
+        super().__init__(seed=seed)
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        return {"last": _zeros(valid)}
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        return _argmax_uniform(state["last"])
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        state["last"] = np.where(valid, gains, -np.inf)
+
+
+class Exp3(Learner):
+    """``exp3``: EXP3 (Auer, Cesa-Bianchi, Freund & Schapire 2002), from its own payoffs only.
+
+    ``p = (1 - gamma) w / sum(w) + gamma / n``; after playing ``a`` with gain
+    ``x``, ``w(a) <- w(a) exp(gamma x / (n p(a)))``.
+
+    Args:
+        gamma: the exploration, in ``(0, 1]``.
+        seed: seeds the learner's generator.
+    """
+
+    name = "exp3"
+    feedback = "bandit"
+    tags = frozenset({"bandit"})
+
+    def __init__(self, *, gamma: float = 0.1, seed=None) -> None:
+        super().__init__(seed=seed)
+        self.gamma = gamma
+
+    def _check_params(self) -> None:
+        if not 0 < _positive("gamma", self.gamma) <= 1:
+            raise ParameterError(f"gamma must be in (0, 1], not {self.gamma}")
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        return {"log_w": _zeros(valid), "sizes": _sizes(valid)}
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        return (1 - self.gamma) * _softmax(state["log_w"]) + self.gamma * _uniform(valid)
+
+    def _learn_bandit(
+        self,
+        state: dict,
+        actions: np.ndarray,
+        gains: np.ndarray,
+        played: np.ndarray,
+        valid: np.ndarray,
+    ) -> None:
+        copies = np.arange(len(actions))
+        chosen = played[copies, actions]
+        state["log_w"][copies, actions] += self.gamma * gains / (state["sizes"][:, 0] * chosen)
+
+    def regret_bound(self, rounds: int) -> float:
+        """Expected regret ``(e - 1) gamma T + n ln n / gamma`` (Auer et al. 2002, theorem 3.1)."""
+        n = max(self.n_, 2)
+        bound = (math.e - 1) * self.gamma * rounds + n * math.log(n) / self.gamma
+        return (self.high_ - self.low_) * bound
+
+
+class Uniform(Learner):
+    """``uniform``: the uniform strategy, whatever happens.
+
+    Args:
+        seed: seeds the learner's generator.
+    """
+
+    name = "uniform"
+    tags = frozenset({"deterministic", "fixed"})
+
+    def __init__(self, *, seed=None) -> None:
+        super().__init__(seed=seed)
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        return {"strategy": _uniform(valid)}
+
+    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
+        return state["strategy"]
+
+    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
+        pass
+
+
+class Fixed(Uniform):
+    """``fixed``: a given mixed strategy, whatever happens (uniform when none is given).
+
+    Args:
+        strategy: the probabilities of the ``n`` pure strategies.
+        seed: seeds the learner's generator.
+    """
+
+    name = "fixed"
+
+    def __init__(self, *, strategy: Sequence[float] | None = None, seed=None) -> None:
+        super().__init__(seed=seed)
+        self.strategy_given = None if strategy is None else tuple(float(p) for p in strategy)
+
+    def get_params(self) -> dict:
+        """The hyperparameters."""
+        return {"strategy": self.strategy_given, "seed": self.seed}
+
+    def _initial(self, valid: np.ndarray) -> dict:
+        if self.strategy_given is None:
+            return super()._initial(valid)
+        p = np.asarray(self.strategy_given)
+        sizes = valid.sum(axis=1)
+        if (sizes != len(p)).any() or p.min() < 0 or not math.isclose(p.sum(), 1.0, abs_tol=1e-9):
+            raise ParameterError(
+                f"fixed: the strategy must be {int(sizes.max())} non-negative probabilities "
+                f"summing to 1, not {list(p)}"
+            )
+        strategy = np.zeros(valid.shape)
+        strategy[:, : len(p)] = p / p.sum()
+        return {"strategy": strategy}
