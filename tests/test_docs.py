@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 MODULES = [
+    "agents.base",
     "nature_game.road",
     "nature_game.engine",
     "nature_game.nature",
