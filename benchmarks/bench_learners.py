@@ -79,10 +79,13 @@ def main() -> None:
             )
         for name in ("hedge", "regret_matching"):
             rates[f"ours, {name} self-play"] = rate(
-                lambda t, name=name: self_play(game, name, name, iterations=t, log_every=t),
+                lambda t, name=name, game=game: self_play(
+                    game, name, name, iterations=t, log_every=t
+                ),
                 args.iterations,
             )
         if nashpy is not None:
+
             def fictitious(t, m=matrix):
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
@@ -103,8 +106,8 @@ def main() -> None:
             if rounds is None:
                 print(f"{'':8s} {name}: NashConv 1e-3 not reached in 100,000 rounds")
             else:
-                print(f"{'':8s} {name}: NashConv <= 1e-3 after {rounds:,} rounds, {seconds * 1e3:.1f} ms"
-                      f" ({seconds / lp:.0f}x the LP)")
+                took = f"{seconds * 1e3:.1f} ms ({seconds / lp:.0f}x the LP)"
+                print(f"{'':8s} {name}: NashConv <= 1e-3 after {rounds:,} rounds, {took}")
 
 
 if __name__ == "__main__":
