@@ -105,8 +105,12 @@ class Learner(abc.ABC):
         """Fresh state for ``k`` copies; ``valid`` (bool ``(k, n)``) marks their strategies."""
 
     @abc.abstractmethod
-    def _policy(self, state: State, valid: np.ndarray) -> np.ndarray:
-        """The copies' current strategies, float ``(k, n)``, zero where not ``valid``."""
+    def _policy(self, state: State, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Write the copies' current strategies into ``out`` (float ``(k, n)``) and return it.
+
+        Zero where not ``valid``. ``out`` is the strategies' own buffer, so the
+        rule must not keep a reference to an earlier one.
+        """
 
     def _learn(
         self, state: State, gains: np.ndarray, played: np.ndarray, valid: np.ndarray
@@ -163,7 +167,8 @@ class Learner(abc.ABC):
         self.weight_sum_ = 0.0
         self._valid = np.ones((1, self.n_), dtype=bool)
         self.state_ = self._initial(self._valid)
-        self._current = self._policy(self.state_, self._valid)[0]
+        self._buffer = np.empty((1, self.n_))
+        self._current = self._policy(self.state_, self._valid, self._buffer)[0]
         return self
 
     def _require_reset(self) -> None:
@@ -222,7 +227,7 @@ class Learner(abc.ABC):
                 self.state_, np.array([int(action)]), gain, played[None], self._valid
             )
         self.rounds_ += 1
-        self._current = self._policy(self.state_, self._valid)[0]
+        self._current = self._policy(self.state_, self._valid, self._buffer)[0]
 
     def _scale(self, payoffs: np.ndarray, what: str) -> np.ndarray:
         if not np.all(np.isfinite(payoffs)):
@@ -287,9 +292,10 @@ class Batch:
         self.rng = rng
         self.rounds = 0
         self.state = learner._initial(self.valid)
-        self.current = learner._policy(self.state, self.valid)
+        self.current = learner._policy(self.state, self.valid, np.empty(self.valid.shape))
         self.strategy_sum = np.zeros_like(self.current)
         self.weight_sum = 0.0
+        self._plain = type(learner)._average_weight is Learner._average_weight
 
     def learn(self, gains: np.ndarray, actions: np.ndarray | None = None) -> None:
         """One round: gains ``(k, n)`` of every strategy (0 where masked), or bandit actions.
@@ -300,17 +306,18 @@ class Batch:
             actions: bandit only: each copy's action ``(k,)``.
         """
         self.rounds += 1
-        weight = self.learner._average_weight(self.rounds)
-        if weight == 1.0:
+        if self._plain:
             self.strategy_sum += self.current
+            self.weight_sum += 1.0
         else:
+            weight = self.learner._average_weight(self.rounds)
             self.strategy_sum += weight * self.current
-        self.weight_sum += weight
+            self.weight_sum += weight
         if actions is None:
             self.learner._learn(self.state, gains, self.current, self.valid)
         else:
             self.learner._learn_bandit(self.state, actions, gains, self.current, self.valid)
-        self.current = self.learner._policy(self.state, self.valid)
+        self.learner._policy(self.state, self.valid, self.current)  # in place: the same buffer
 
     def average(self) -> np.ndarray:
         """The copies' average strategies, float ``(k, n)``."""

@@ -56,10 +56,16 @@ def paper_beta(n: int, rounds: int) -> float:
     return 1.0 / (1.0 + math.sqrt(2.0 * math.log(n) / rounds))
 
 
-def _softmax(logits: np.ndarray) -> np.ndarray:
-    """Row-wise softmax of ``(k, n)`` logits (``-inf`` entries get probability 0)."""
-    shifted = np.exp(logits - logits.max(axis=1, keepdims=True))
-    return shifted / shifted.sum(axis=1, keepdims=True)
+def _softmax(logits: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Row-wise softmax of ``(k, n)`` logits into ``out`` (which may be ``logits``).
+
+    ``-inf`` entries get probability 0. Written with ``out=`` ufuncs, since it
+    runs at every round of every learner that uses it.
+    """
+    np.subtract(logits, np.maximum.reduce(logits, axis=1, keepdims=True), out=out)
+    np.exp(out, out=out)
+    np.divide(out, np.add.reduce(out, axis=1, keepdims=True), out=out)
+    return out
 
 
 def _argmax_uniform(values: np.ndarray) -> np.ndarray:
@@ -131,8 +137,8 @@ class MultiplicativeWeights(Learner):
             log_beta = -np.log1p(np.sqrt(2 * np.log(sizes) / self.rounds))
         return {"log_w": _zeros(valid), "log_beta": log_beta}  # W(1)(i) = 1
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        return _softmax(state["log_w"])
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return _softmax(state["log_w"], out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["log_w"] += (1.0 - gains) * state["log_beta"]
@@ -167,11 +173,11 @@ class Hedge(Learner):
 
     def _rate(self, state: dict) -> np.ndarray | float:
         if self.eta == "anytime":
-            return state["anytime_scale"] / math.sqrt(state["t"] + 1)
+            return state["anytime_scale"] * (1.0 / math.sqrt(state["t"] + 1))
         return float(self.eta)
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        return _softmax(self._rate(state) * state["cumulative"])
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        return _softmax(np.multiply(state["cumulative"], self._rate(state), out=out), out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["cumulative"] += gains
@@ -208,8 +214,9 @@ class OptimisticHedge(Hedge):
         state["last"] = np.zeros(valid.shape)
         return state
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        return _softmax(self._rate(state) * (state["cumulative"] + state["last"]))
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        np.add(state["cumulative"], state["last"], out=out)
+        return _softmax(np.multiply(out, self._rate(state), out=out), out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         super()._learn(state, gains, played, valid)
@@ -240,12 +247,13 @@ class RegretMatching(Learner):
     def _initial(self, valid: np.ndarray) -> dict:
         return {"regrets": np.zeros(valid.shape)}
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        positive = np.maximum(state["regrets"], 0.0)
-        total = positive.sum(axis=1, keepdims=True)
-        if np.all(total > 0):
-            return positive / total
-        return np.where(total > 0, positive / np.where(total > 0, total, 1.0), _uniform(valid))
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        positive = np.maximum(state["regrets"], 0.0, out=out)
+        total = np.add.reduce(positive, axis=1, keepdims=True)
+        if total.min() > 0:
+            return np.divide(positive, total, out=out)
+        out[...] = np.where(total > 0, positive / np.where(total > 0, total, 1.0), _uniform(valid))
+        return out
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         # masked strategies get gain 0 (Batch's contract), so their regret never turns positive
@@ -302,8 +310,9 @@ class FictitiousPlay(Learner):
     def _initial(self, valid: np.ndarray) -> dict:
         return {"cumulative": _zeros(valid)}
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        return _argmax_uniform(state["cumulative"])
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        out[...] = _argmax_uniform(state["cumulative"])
+        return out
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["cumulative"] += gains
@@ -325,8 +334,9 @@ class BestResponse(Learner):
     def _initial(self, valid: np.ndarray) -> dict:
         return {"last": _zeros(valid)}
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        return _argmax_uniform(state["last"])
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        out[...] = _argmax_uniform(state["last"])
+        return out
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["last"] = np.where(valid, gains, -np.inf)
@@ -358,8 +368,11 @@ class Exp3(Learner):
     def _initial(self, valid: np.ndarray) -> dict:
         return {"log_w": _zeros(valid), "sizes": _sizes(valid)}
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        return (1 - self.gamma) * _softmax(state["log_w"]) + self.gamma * _uniform(valid)
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        _softmax(state["log_w"], out)
+        out *= 1 - self.gamma
+        out += self.gamma * _uniform(valid)
+        return out
 
     def _learn_bandit(
         self,
@@ -396,8 +409,9 @@ class Uniform(Learner):
     def _initial(self, valid: np.ndarray) -> dict:
         return {"strategy": _uniform(valid)}
 
-    def _policy(self, state: dict, valid: np.ndarray) -> np.ndarray:
-        return state["strategy"]
+    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+        out[...] = state["strategy"]
+        return out
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         pass

@@ -156,18 +156,25 @@ def self_play(
     spans = np.array([a_high - a_low, b_high - b_low])
     records, strategy_rows = [], []
     fast = len(groups) == 1 and not draws  # one batch, expected payoffs: the common case
+    # the strategies' plain sum: the batch's own when it averages plainly, else kept here
+    keep_plain = not (fast and groups[0][0]._plain)
+    matmul, vecdot = np.matmul, np.vecdot
     for t in range(1, iterations + 1):
-        if draws:
-            chosen = np.concatenate([batch.draw() for batch, _ in groups])
-            i, j = int(chosen[0]), int(chosen[1])
-        np.matmul(payoff_stack, current[::-1, :, None], out=product)
-        np.vecdot(current, gains, out=history[t - 1])
-        plain_sum += current
         if fast:
-            batch = groups[0][0]
-            batch.learn(gains)
-            current = batch.current
+            # the same buffers every round: the batch updates its strategies in place
+            current = groups[0][0].current
+            matmul(payoff_stack, current[::-1, :, None], out=product)
+            vecdot(current, gains, out=history[t - 1])
+            if keep_plain:
+                plain_sum += current
+            groups[0][0].learn(gains)
         else:
+            if draws:
+                chosen = np.concatenate([batch.draw() for batch, _ in groups])
+                i, j = int(chosen[0]), int(chosen[1])
+            matmul(payoff_stack, current[::-1, :, None], out=product)
+            vecdot(current, gains, out=history[t - 1])
+            plain_sum += current
             learned = gains
             if payoffs == "sampled":
                 learned = np.zeros((2, width))
@@ -185,7 +192,8 @@ def self_play(
             x, y = current[0, :m], current[1, :n]
             averages = _averages(groups, m, n)
             conv = nash_conv(game, averages[0], averages[1]).nash_conv
-            totals = np.matmul(payoff_stack, plain_sum[::-1, :, None])[:, :, 0]
+            played = plain_sum if keep_plain else groups[0][0].strategy_sum
+            totals = np.matmul(payoff_stack, played[::-1, :, None])[:, :, 0]
             regrets = (totals.max(axis=1) - history[:t].sum(axis=0)) * spans / t
             records.append(
                 (
