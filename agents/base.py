@@ -43,7 +43,7 @@ import numpy as np
 
 from nature_game.errors import ParameterError
 
-__all__ = ["FEEDBACK", "Batch", "Learner", "learn_from"]
+__all__ = ["FEEDBACK", "Batch", "Learner", "choose", "learn_from", "sample"]
 
 #: The two kinds of feedback.
 FEEDBACK = ("full", "bandit")
@@ -250,11 +250,15 @@ class Learner(abc.ABC):
         return None
 
 
-def sample(strategies: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """One pure strategy per row of ``strategies`` (float ``(k, n)``), drawn with ``rng``."""
-    u = rng.random(len(strategies))
+def choose(strategies: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The pure strategy of each row of ``strategies`` ``(k, n)`` that uniform ``u[row]`` picks."""
     index = (np.cumsum(strategies, axis=1) <= u[:, None]).sum(axis=1)
     return np.minimum(index, strategies.shape[1] - 1)
+
+
+def sample(strategies: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One pure strategy per row of ``strategies`` (float ``(k, n)``), drawn with ``rng``."""
+    return choose(strategies, rng.random(len(strategies)))
 
 
 def learn_from(learner: Learner, payoffs: np.ndarray) -> None:

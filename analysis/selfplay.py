@@ -1,4 +1,4 @@
-"""Self-play of a driver learner against a nature learner on a matrix game, logged as tidy frames.
+"""Repeated play of a driver learner against a nature learner on matrix games, as tidy frames.
 
 Each round ``t`` both learners play their strategies ``x_t`` and ``y_t`` (and
 draw actions ``a_t``, ``b_t`` from them). With ``payoffs="expected"`` a
@@ -8,15 +8,23 @@ player); with ``payoffs="sampled"``, against the opponent's drawn action
 (``A[:, b_t]``, ``B[a_t, :]``). A bandit learner only ever learns the payoff
 of its own drawn action against the opponent's (``A[a_t, b_t]``).
 
-The log records, per round: the value ``x_t^T A y_t``; each player's average
-external regret ``(max_i sum_s u_s(i) - sum_s u_s . p_s) / t`` in the expected
-payoffs; each learner's theoretical bound on it (``regret_bound / t``, NaN
-where none is known); and the NashConv and exploitability of the average
+The log records, per logged round: the value ``x_t^T A y_t``; each player's
+average external regret ``(max_i sum_s u_s(i) - sum_s u_s . p_s) / t`` in the
+expected payoffs; each learner's theoretical bound on it (``regret_bound / t``,
+NaN where none is known); and the NashConv and exploitability of the average
 strategies (:mod:`analysis.equilibrium`).
+
+:func:`play_matches` plays many matches at once: every copy of a learner's rule
+(across all matches, as driver or as nature) runs in one
+:class:`agents.base.Batch`, the payoffs of all matches in one stacked product.
+Each player draws from its own random stream (seeded from its match's seed),
+so a match's results do not depend on which matches it is played with:
+:func:`self_play` is :func:`play_matches` of one match.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,27 +32,47 @@ import pandas as pd
 
 from agents import Learner
 from agents import learner as make_learner
-from agents.base import Batch
+from agents.base import Batch, choose
 from analysis.equilibrium import nash_conv
 from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 
-__all__ = ["SelfPlay", "self_play"]
+__all__ = ["Match", "SelfPlay", "play_matches", "self_play"]
+
+_BLOCK = 256  # uniforms drawn at a time for each player
+
+
+@dataclass(frozen=True)
+class Match:
+    """One repeated game: ``driver`` (rows) against ``nature`` (columns) on ``game``.
+
+    Attributes:
+        game: the matrix game.
+        driver: the row player's learner (its hyperparameters; copies play).
+        nature: the column player's learner.
+        seed: seeds both players (``seed.spawn(2)``: driver, nature).
+    """
+
+    game: MatrixGame
+    driver: Learner
+    nature: Learner
+    seed: np.random.SeedSequence
 
 
 @dataclass
 class SelfPlay:
-    """The result of :func:`self_play`.
+    """The result of one match.
 
     Attributes:
         game: the game played.
-        driver: the row player's learner (its hyperparameters; the play ran on copies).
+        driver: the row player's learner (reset for the game; the play ran on copies).
         nature: the column player's learner.
         log: one row per logged round: ``t``, ``value``, ``driver_regret``,
             ``nature_regret``, ``driver_bound``, ``nature_bound``, ``nash_conv``,
             ``exploitability``.
         strategies: one row per logged round, player and strategy: ``t``,
             ``player``, ``strategy``, ``current``, ``average``.
+        mean_value: the driver's mean payoff ``x_t^T A y_t`` over all rounds.
     """
 
     game: MatrixGame
@@ -52,6 +80,7 @@ class SelfPlay:
     nature: Learner
     log: pd.DataFrame
     strategies: pd.DataFrame
+    mean_value: float
 
     def regret_curves(self) -> pd.DataFrame:
         """The regret curves in long form: ``t``, ``player``, ``regret``, ``bound``."""
@@ -70,10 +99,8 @@ class SelfPlay:
 
     def final(self, player: str, which: str = "average") -> np.ndarray:
         """A player's final ``"average"`` or ``"current"`` strategy."""
-        frame = self.strategies[
-            (self.strategies.player == player) & (self.strategies.t == self.strategies.t.max())
-        ]
-        return frame[which].to_numpy()
+        last = self.strategies["t"] == self.strategies["t"].max()
+        return self.strategies[last & (self.strategies["player"] == player)][which].to_numpy()
 
 
 def _range(values: np.ndarray) -> tuple[float, float]:
@@ -86,10 +113,202 @@ def _bound(player: Learner, t: int) -> float:
     return np.nan if bound is None else bound / t
 
 
-def _same_rule(a: Learner, b: Learner) -> bool:
-    return type(a) is type(b) and {k: v for k, v in a.get_params().items() if k != "seed"} == {
-        k: v for k, v in b.get_params().items() if k != "seed"
-    }
+def _rule(player: Learner) -> tuple:
+    """What makes two learners' copies share a batch: the class and hyperparameters but the seed."""
+    params = {k: v for k, v in player.get_params().items() if k != "seed"}
+    return type(player), tuple(sorted((k, repr(v)) for k, v in params.items()))
+
+
+class _Uniforms:
+    """Each player's own stream of uniforms, drawn a block at a time."""
+
+    def __init__(self, seeds: Sequence[np.random.SeedSequence]) -> None:
+        self.generators = [np.random.default_rng(seed) for seed in seeds]
+        self.block = np.empty((len(seeds), 0))
+        self.at = 0
+
+    def next(self) -> np.ndarray:
+        if self.at == self.block.shape[1]:
+            self.block = np.stack([g.random(_BLOCK) for g in self.generators])
+            self.at = 0
+        self.at += 1
+        return self.block[:, self.at - 1]
+
+
+def play_matches(
+    matches: Sequence[Match],
+    *,
+    iterations: int,
+    payoffs: str = "expected",
+    log_every: int | None = None,
+) -> list[SelfPlay]:
+    """Play ``matches`` for ``iterations`` rounds each, all at once (see the module docstring).
+
+    Args:
+        matches: the matches.
+        iterations: ``T``.
+        payoffs: ``"expected"`` or ``"sampled"`` (see the module docstring).
+        log_every: log every this many rounds, and the last (default: only the last).
+    """
+    if payoffs not in ("expected", "sampled"):
+        raise ParameterError(f"payoffs must be 'expected' or 'sampled', not {payoffs!r}")
+    if iterations < 1 or (log_every is not None and log_every < 1):
+        raise ParameterError("iterations and log_every must be positive")
+    if not matches:
+        return []
+    log_every = log_every or iterations
+    k = len(matches)
+    players, sizes, seeds, ranges = [], [], [], []
+    for match in matches:
+        m, n = match.game.shape
+        driver_seed, nature_seed = match.seed.spawn(2)
+        for player, size, seed, values in (
+            (match.driver, m, driver_seed, match.game.row_payoffs),
+            (match.nature, n, nature_seed, match.game.col_payoffs),
+        ):
+            players.append(player)
+            sizes.append(size)
+            seeds.append(seed)
+            ranges.append(_range(values))
+            player.reset(size, payoff_range=ranges[-1], seed=seed)
+    sizes = np.array(sizes)
+    width = int(sizes.max())
+    # each player's gains against its partner's play: gains[s] = stack[s] @ current[partner[s]]
+    stack = np.zeros((2 * k, width, width))
+    for index, match in enumerate(matches):
+        m, n = match.game.shape
+        (a_low, a_high), (b_low, b_high) = ranges[2 * index], ranges[2 * index + 1]
+        stack[2 * index, :m, :n] = (match.game.row_payoffs - a_low) / (a_high - a_low)
+        stack[2 * index + 1, :n, :m] = ((match.game.col_payoffs - b_low) / (b_high - b_low)).T
+    partner = np.arange(2 * k) ^ 1
+    groups: dict[tuple, list[int]] = {}
+    for slot, player in enumerate(players):
+        groups.setdefault(_rule(player), []).append(slot)
+    batches = []
+    for slots in groups.values():
+        batch = Batch(players[slots[0]], sizes[slots], np.random.default_rng(0))
+        batches.append(
+            (batch, np.array(slots), batch.current.shape[1], players[slots[0]].feedback == "bandit")
+        )
+    bandit = any(b[3] for b in batches)
+    draws = payoffs == "sampled" or bandit
+    uniforms = _Uniforms(seeds) if draws else None
+    # one batch holding every player in slot order: its strategies are the round's, in place
+    whole = len(batches) == 1 and batches[0][2] == width
+    current = batches[0][0].current if whole else np.zeros((2 * k, width))
+    if not whole:
+        for batch, slots, w, _ in batches:
+            current[slots, :w] = batch.current
+    product = np.zeros((2 * k, width, 1))
+    gains = product[:, :, 0]
+    history = np.zeros((iterations, 2 * k))  # each player's gain of the strategy it played
+    keep_plain = not all(b[0]._plain for b in batches)
+    plain_sum = np.zeros((2 * k, width))  # the strategies played, summed (when batches weight them)
+    spans = np.array([high - low for low, high in ranges])
+    lows = np.array([low for low, _ in ranges])
+    valid = np.arange(width)[None, :] < sizes[:, None]
+    slots_all = np.arange(2 * k)
+    matmul, vecdot = np.matmul, np.vecdot
+    records: list[list[tuple]] = [[] for _ in range(k)]
+    strategy_rows: list[list[tuple]] = [[] for _ in range(k)]
+    for t in range(1, iterations + 1):
+        against = current[::-1] if k == 1 else current[partner]
+        matmul(stack, against[:, :, None], out=product)
+        vecdot(current, gains, out=history[t - 1])
+        if keep_plain:
+            plain_sum += current
+        if draws:
+            actions = choose(current, uniforms.next())
+            learned = stack[slots_all, :, actions[partner]] if payoffs == "sampled" else gains
+        else:
+            learned = gains
+        if whole and not bandit:
+            batches[0][0].learn(learned)
+        else:
+            for batch, slots, w, is_bandit in batches:
+                if is_bandit:
+                    own = stack[slots, actions[slots], actions[partner[slots]]]
+                    batch.learn(own, actions=actions[slots])
+                else:
+                    batch.learn(learned[slots, :w])
+                if not whole:
+                    current[slots, :w] = batch.current
+        if t % log_every == 0 or t == iterations:
+            averages = np.zeros((2 * k, width))
+            for batch, slots, w, _ in batches:
+                averages[slots, :w] = batch.average()
+            summed = plain_sum if keep_plain else _strategy_sums(batches, 2 * k, width)
+            totals = matmul(stack, summed[partner][:, :, None])[:, :, 0]
+            best = np.where(valid, totals, -np.inf).max(axis=1)
+            regrets = (best - history[:t].sum(axis=0)) * spans / t
+            for index, match in enumerate(matches):
+                m, n = match.game.shape
+                x_bar, y_bar = averages[2 * index, :m], averages[2 * index + 1, :n]
+                x, y = current[2 * index, :m], current[2 * index + 1, :n]
+                conv = nash_conv(match.game, x_bar, y_bar).nash_conv
+                records[index].append(
+                    (
+                        t,
+                        float(x @ match.game.row_payoffs @ y),
+                        regrets[2 * index],
+                        regrets[2 * index + 1],
+                        _bound(match.driver, t),
+                        _bound(match.nature, t),
+                        conv,
+                        conv / 2,
+                    )
+                )
+                for player, names, now, average in (
+                    ("driver", match.game.row_names, x, x_bar),
+                    ("nature", match.game.col_names, y, y_bar),
+                ):
+                    strategy_rows[index].extend(
+                        zip(
+                            [t] * len(names),
+                            [player] * len(names),
+                            names,
+                            now,
+                            average,
+                            strict=True,
+                        )
+                    )
+    values = history[:, 0::2] * spans[0::2] + lows[0::2]  # x_t^T A y_t of every match
+    results = []
+    for index, match in enumerate(matches):
+        log = pd.DataFrame(
+            records[index],
+            columns=[
+                "t",
+                "value",
+                "driver_regret",
+                "nature_regret",
+                "driver_bound",
+                "nature_bound",
+                "nash_conv",
+                "exploitability",
+            ],
+        )
+        strategies = pd.DataFrame(
+            strategy_rows[index], columns=["t", "player", "strategy", "current", "average"]
+        )
+        results.append(
+            SelfPlay(
+                match.game,
+                match.driver,
+                match.nature,
+                log,
+                strategies,
+                float(values[:, index].mean()),
+            )
+        )
+    return results
+
+
+def _strategy_sums(batches: list, slots: int, width: int) -> np.ndarray:
+    summed = np.zeros((slots, width))
+    for batch, group, w, _ in batches:
+        summed[group, :w] = batch.strategy_sum
+    return summed
 
 
 def self_play(
@@ -104,137 +323,19 @@ def self_play(
 ) -> SelfPlay:
     """Play ``iterations`` rounds of ``driver`` (rows) against ``nature`` (columns).
 
-    The learners' rules run as :class:`agents.base.Batch` copies (both players
-    in one batch when they are the same learner), on the game's payoffs scaled
-    once to each player's ``[0, 1]``.
-
     Args:
         game: the matrix game.
         driver: the row player's learner, or its name.
         nature: the column player's learner, or its name.
         iterations: ``T``.
         payoffs: ``"expected"`` or ``"sampled"`` (see the module docstring).
-        seed: seeds the players' draws (``SeedSequence(seed).spawn(2)``).
+        seed: seeds the players (``SeedSequence(seed).spawn(2)``: driver, nature).
         log_every: log every this many rounds (and the last).
     """
-    if payoffs not in ("expected", "sampled"):
-        raise ParameterError(f"payoffs must be 'expected' or 'sampled', not {payoffs!r}")
-    if iterations < 1 or log_every < 1:
-        raise ParameterError("iterations and log_every must be positive")
-    m, n = game.shape
     row = make_learner(driver) if isinstance(driver, str) else driver
     col = make_learner(nature) if isinstance(nature, str) else nature
-    (a_low, a_high), (b_low, b_high) = _range(game.row_payoffs), _range(game.col_payoffs)
-    # the learners' own copies, reset as a user would, for their regret bounds
+    if row is col:
+        raise ParameterError("give the two players two learner objects")
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    row_seed, col_seed = seq.spawn(2)
-    row.reset(m, payoff_range=(a_low, a_high), seed=row_seed)
-    col.reset(n, payoff_range=(b_low, b_high), seed=col_seed)
-    a = (game.row_payoffs - a_low) / (a_high - a_low)  # the row player's gains
-    bt = ((game.col_payoffs - b_low) / (b_high - b_low)).T  # the column player's, (n, m)
-    width = max(m, n)
-    # gains of both players in one product: [a @ y, bt @ x] = payoff_stack @ current[::-1]
-    payoff_stack = np.zeros((2, width, width))
-    payoff_stack[0, :m, :n] = a
-    payoff_stack[1, :n, :m] = bt
-    bandit = np.array([row.feedback == "bandit", col.feedback == "bandit"])
-    draws = payoffs == "sampled" or bool(bandit.any())
-    if _same_rule(row, col):
-        groups = [(Batch(row, [m, n], np.random.default_rng(row_seed)), slice(0, 2))]
-    else:
-        groups = [
-            (Batch(row, [m], np.random.default_rng(row_seed)), slice(0, 1)),
-            (Batch(col, [n], np.random.default_rng(col_seed)), slice(1, 2)),
-        ]
-    current = np.zeros((2, width))
-    for batch, rows in groups:
-        current[rows, : batch.current.shape[1]] = batch.current
-    product = np.zeros((2, width, 1))
-    gains = product[:, :, 0]  # a view: the product is written in place each round
-    history = np.zeros((iterations, 2))  # the gains of the strategies played, per round
-    plain_sum = np.zeros((2, width))  # sum of the strategies played (their total gains: P @ sum)
-    spans = np.array([a_high - a_low, b_high - b_low])
-    records, strategy_rows = [], []
-    fast = len(groups) == 1 and not draws  # one batch, expected payoffs: the common case
-    # the strategies' plain sum: the batch's own when it averages plainly, else kept here
-    keep_plain = not (fast and groups[0][0]._plain)
-    matmul, vecdot = np.matmul, np.vecdot
-    for t in range(1, iterations + 1):
-        if fast:
-            # the same buffers every round: the batch updates its strategies in place
-            current = groups[0][0].current
-            matmul(payoff_stack, current[::-1, :, None], out=product)
-            vecdot(current, gains, out=history[t - 1])
-            if keep_plain:
-                plain_sum += current
-            groups[0][0].learn(gains)
-        else:
-            if draws:
-                chosen = np.concatenate([batch.draw() for batch, _ in groups])
-                i, j = int(chosen[0]), int(chosen[1])
-            matmul(payoff_stack, current[::-1, :, None], out=product)
-            vecdot(current, gains, out=history[t - 1])
-            plain_sum += current
-            learned = gains
-            if payoffs == "sampled":
-                learned = np.zeros((2, width))
-                learned[0, :m], learned[1, :n] = a[:, j], bt[:, i]
-            current = current.copy()
-            for batch, rows in groups:
-                size = batch.current.shape[1]
-                if bandit[rows].any():
-                    own = np.array([a[i, j], bt[j, i]])[rows]
-                    batch.learn(own, actions=chosen[rows])
-                else:
-                    batch.learn(learned[rows, :size])
-                current[rows, :size] = batch.current
-        if t % log_every == 0 or t == iterations:
-            x, y = current[0, :m], current[1, :n]
-            averages = _averages(groups, m, n)
-            conv = nash_conv(game, averages[0], averages[1]).nash_conv
-            played = plain_sum if keep_plain else groups[0][0].strategy_sum
-            totals = np.matmul(payoff_stack, played[::-1, :, None])[:, :, 0]
-            regrets = (totals.max(axis=1) - history[:t].sum(axis=0)) * spans / t
-            records.append(
-                (
-                    t,
-                    float(x @ game.row_payoffs @ y),
-                    regrets[0],
-                    regrets[1],
-                    _bound(row, t),
-                    _bound(col, t),
-                    conv,
-                    conv / 2,
-                )
-            )
-            for player, names, now, average in (
-                ("driver", game.row_names, x, averages[0]),
-                ("nature", game.col_names, y, averages[1]),
-            ):
-                strategy_rows.extend(
-                    zip([t] * len(names), [player] * len(names), names, now, average, strict=True)
-                )
-    log = pd.DataFrame(
-        records,
-        columns=[
-            "t",
-            "value",
-            "driver_regret",
-            "nature_regret",
-            "driver_bound",
-            "nature_bound",
-            "nash_conv",
-            "exploitability",
-        ],
-    )
-    strategies = pd.DataFrame(
-        strategy_rows, columns=["t", "player", "strategy", "current", "average"]
-    )
-    return SelfPlay(game, row, col, log, strategies)
-
-
-def _averages(batches: list, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    if len(batches) == 1:
-        average = batches[0][0].average()
-        return average[0, :m], average[1, :n]
-    return batches[0][0].average()[0, :m], batches[1][0].average()[0, :n]
+    match = Match(game, row, col, seq)
+    return play_matches([match], iterations=iterations, payoffs=payoffs, log_every=log_every)[0]
