@@ -285,18 +285,34 @@ class Batch:
     Args:
         learner: the learner whose rule and hyperparameters to use (not changed).
         sizes: each copy's number of pure strategies.
-        rng: the generator for the copies' draws (bandit learners).
+        rng: the generator for :meth:`draw` (bandit learners played alone).
+        out: the buffer the copies' strategies live in, float ``(k, max(sizes))``
+            (a view into a larger array lets a caller see every batch's
+            strategies in one array, with no copying); a new one by default.
     """
 
-    def __init__(self, learner: Learner, sizes: Sequence[int], rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        learner: Learner,
+        sizes: Sequence[int],
+        rng: np.random.Generator | None = None,
+        *,
+        out: np.ndarray | None = None,
+    ) -> None:
         learner._check_params()
         self.learner = learner
         width = max(sizes)
         self.valid = np.arange(width)[None, :] < np.asarray(sizes)[:, None]
+        if out is None:
+            out = np.empty(self.valid.shape)
+        elif out.shape != self.valid.shape:
+            raise ParameterError(f"out must have shape {self.valid.shape}, not {out.shape}")
         self.rng = rng
         self.rounds = 0
         self.state = learner._initial(self.valid)
-        self.current = learner._policy(self.state, self.valid, np.empty(self.valid.shape))
+        self.current = learner._policy(self.state, self.valid, out)
+        if self.current is not out:
+            raise ParameterError(f"{learner.name}: _policy must write into out and return it")
         self.strategy_sum = np.zeros_like(self.current)
         self.weight_sum = 0.0
         self._plain = type(learner)._average_weight is Learner._average_weight
@@ -328,5 +344,7 @@ class Batch:
         return self.strategy_sum / self.weight_sum if self.weight_sum else self.current
 
     def draw(self) -> np.ndarray:
-        """One pure strategy per copy."""
+        """One pure strategy per copy, drawn with the batch's generator."""
+        if self.rng is None:
+            raise ParameterError("this batch has no generator: give rng to draw")
         return sample(self.current, self.rng)

@@ -1,24 +1,29 @@
 """Repeated play of a driver learner against a nature learner on matrix games, as tidy frames.
 
 Each round ``t`` both learners play their strategies ``x_t`` and ``y_t`` (and
-draw actions ``a_t``, ``b_t`` from them). With ``payoffs="expected"`` a
-full-information learner is told its payoff vector against the opponent's
-mixed strategy (``A y_t`` for the row player, ``B^T x_t`` for the column
-player); with ``payoffs="sampled"``, against the opponent's drawn action
-(``A[:, b_t]``, ``B[a_t, :]``). A bandit learner only ever learns the payoff
-of its own drawn action against the opponent's (``A[a_t, b_t]``).
+draw actions ``a_t``, ``b_t`` from them) on the round's game ``A_t`` (the
+match's matrix game every round, or, for play in the environment, the payoffs
+of that round's own episodes). With ``payoffs="expected"`` a full-information
+learner is told its payoff vector against the opponent's mixed strategy
+(``A_t y_t`` for the row player, ``B_t^T x_t`` for the column player); with
+``payoffs="sampled"``, against the opponent's drawn action (``A_t[:, b_t]``,
+``B_t[a_t, :]``). A bandit learner only ever learns the payoff of its own drawn
+action against the opponent's (``A_t[a_t, b_t]``).
 
-The log records, per logged round: the value ``x_t^T A y_t``; each player's
-average external regret ``(max_i sum_s u_s(i) - sum_s u_s . p_s) / t`` in the
-expected payoffs; each learner's theoretical bound on it (``regret_bound / t``,
-NaN where none is known); and the NashConv and exploitability of the average
-strategies (:mod:`analysis.equilibrium`).
+The log records, per logged round: the value ``x_t^T A_t y_t``; each player's
+average external regret ``(max_i sum_s u_s(i) - sum_s u_s . p_s) / t``, with
+``u_s`` its payoff vector against the opponent's mixed strategy in round ``s``
+(Cesa-Bianchi & Lugosi 2006, section 4.1); each learner's theoretical bound on
+it (``regret_bound / t``, NaN where none is known); and the NashConv and
+exploitability of the average strategies in the match's game
+(:mod:`analysis.equilibrium`; OpenSpiel's definition).
 
-:func:`play_matches` plays many matches at once: every copy of a learner's rule
-(across all matches, as driver or as nature) runs in one
+:func:`play_matches` plays many matches at once: the copies of one learner's
+rule (across all matches, as driver or as nature) run as one
 :class:`agents.base.Batch`, the payoffs of all matches in one stacked product.
 Each player draws from its own random stream (seeded from its match's seed),
-so a match's results do not depend on which matches it is played with:
+so a match's results do not depend on which matches it is played with (up to
+floating-point rounding where games of different shapes share a stack):
 :func:`self_play` is :func:`play_matches` of one match.
 """
 
@@ -33,30 +38,36 @@ import pandas as pd
 from agents import Learner
 from agents import learner as make_learner
 from agents.base import Batch, choose
-from analysis.equilibrium import nash_conv
 from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 
-__all__ = ["Match", "SelfPlay", "play_matches", "self_play"]
+__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "play_matches", "self_play"]
 
+#: The two kinds of full-information feedback (see the module docstring).
+PAYOFFS = ("expected", "sampled")
+PLAYERS = ("driver", "nature")
 _BLOCK = 256  # uniforms drawn at a time for each player
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Match:
     """One repeated game: ``driver`` (rows) against ``nature`` (columns) on ``game``.
 
     Attributes:
-        game: the matrix game.
-        driver: the row player's learner (its hyperparameters; copies play).
+        game: the matrix game (its NashConv is measured in it).
+        driver: the row player's learner (reset here; its rule is played by copies).
         nature: the column player's learner.
         seed: seeds both players (``seed.spawn(2)``: driver, nature).
+        rounds: optional, float ``(T', m, n)`` with ``T' >= T``: the driver's payoff
+            in each round of a zero-sum game (nature's is its negative), in place of
+            ``game``'s every round; ``game`` is then their expectation.
     """
 
     game: MatrixGame
     driver: Learner
     nature: Learner
     seed: np.random.SeedSequence
+    rounds: np.ndarray | None = None
 
 
 @dataclass
@@ -72,7 +83,7 @@ class SelfPlay:
             ``exploitability``.
         strategies: one row per logged round, player and strategy: ``t``,
             ``player``, ``strategy``, ``current``, ``average``.
-        mean_value: the driver's mean payoff ``x_t^T A y_t`` over all rounds.
+        mean_value: the driver's mean payoff ``x_t^T A_t y_t`` over all rounds.
     """
 
     game: MatrixGame
@@ -93,7 +104,7 @@ class SelfPlay:
                     "bound": self.log[f"{player}_bound"],
                 }
             )
-            for player in ("driver", "nature")
+            for player in PLAYERS
         ]
         return pd.concat(frames, ignore_index=True)
 
@@ -103,9 +114,86 @@ class SelfPlay:
         return self.strategies[last & (self.strategies["player"] == player)][which].to_numpy()
 
 
-def _range(values: np.ndarray) -> tuple[float, float]:
-    low, high = float(values.min()), float(values.max())
-    return (low, high) if high > low else (low, low + 1.0)
+@dataclass(frozen=True, eq=False)
+class Played:
+    """What :func:`play_matches` measured, as arrays over logged rounds ``L`` and matches ``K``.
+
+    Attributes:
+        matches: the matches.
+        t: the logged rounds, int ``(L,)``.
+        value: ``x_t^T A_t y_t`` at the logged rounds, ``(L, K)``.
+        regret: each player's average external regret, ``(L, K, 2)`` (driver, nature).
+        nash_conv: of the average strategies, ``(L, K)``.
+        current: the strategies played at the logged rounds, ``(L, K, 2, W)``
+            (zero beyond a player's strategies).
+        average: the average strategies, ``(L, K, 2, W)``.
+        mean_value: the driver's mean payoff over all rounds, ``(K,)``.
+    """
+
+    matches: tuple[Match, ...]
+    t: np.ndarray
+    value: np.ndarray
+    regret: np.ndarray
+    nash_conv: np.ndarray
+    current: np.ndarray
+    average: np.ndarray
+    mean_value: np.ndarray
+
+    def log_frame(self) -> pd.DataFrame:
+        """Every match's log: ``match`` (its index), ``t``, ``value``, the regrets, NashConv."""
+        count, k = self.value.shape
+        return pd.DataFrame(
+            {
+                "match": np.tile(np.arange(k), count),
+                "t": np.repeat(self.t, k),
+                "value": self.value.ravel(),
+                "driver_regret": self.regret[:, :, 0].ravel(),
+                "nature_regret": self.regret[:, :, 1].ravel(),
+                "nash_conv": self.nash_conv.ravel(),
+                "exploitability": self.nash_conv.ravel() / 2,
+            }
+        )
+
+    def strategy_frame(self, matches: Sequence[int] | None = None) -> pd.DataFrame:
+        """The strategies of ``matches`` (default all), one row per logged round and strategy.
+
+        Columns: ``match``, ``t``, ``player``, ``strategy``, ``current``, ``average``.
+        """
+        frames = []
+        count = len(self.t)
+        for index in range(len(self.matches)) if matches is None else matches:
+            game = self.matches[index].game
+            for side, names in enumerate((game.row_names, game.col_names)):
+                size = len(names)
+                frames.append(
+                    pd.DataFrame(
+                        {
+                            "match": index,
+                            "t": np.repeat(self.t, size),
+                            "player": PLAYERS[side],
+                            "strategy": np.tile(np.asarray(names, dtype=object), count),
+                            "current": self.current[:, index, side, :size].ravel(),
+                            "average": self.average[:, index, side, :size].ravel(),
+                        }
+                    )
+                )
+        return pd.concat(frames, ignore_index=True)
+
+    def result(self, index: int) -> SelfPlay:
+        """Match ``index`` as a :class:`SelfPlay`, its learners' regret bounds included."""
+        match = self.matches[index]
+        log = self.log_frame()
+        log = log[log["match"] == index].drop(columns="match").reset_index(drop=True)
+        for player, who in zip(PLAYERS, (match.driver, match.nature), strict=True):
+            log.insert(
+                log.columns.get_loc("nash_conv"),
+                f"{player}_bound",
+                [_bound(who, int(t)) for t in self.t],
+            )
+        strategies = self.strategy_frame([index]).drop(columns="match")
+        return SelfPlay(
+            match.game, match.driver, match.nature, log, strategies, float(self.mean_value[index])
+        )
 
 
 def _bound(player: Learner, t: int) -> float:
@@ -114,7 +202,7 @@ def _bound(player: Learner, t: int) -> float:
 
 
 def _rule(player: Learner) -> tuple:
-    """What makes two learners' copies share a batch: the class and hyperparameters but the seed."""
+    """What lets two learners' copies share a batch: the class and hyperparameters but the seed."""
     params = {k: v for k, v in player.get_params().items() if k != "seed"}
     return type(player), tuple(sorted((k, repr(v)) for k, v in params.items()))
 
@@ -135,14 +223,49 @@ class _Uniforms:
         return self.block[:, self.at - 1]
 
 
+def _payoff_range(match: Match, iterations: int) -> tuple[tuple[float, float], ...]:
+    """Each player's payoff range (a constant game's range is widened to length 1)."""
+
+    def spread(values: np.ndarray) -> tuple[float, float]:
+        low, high = float(values.min()), float(values.max())
+        return (low, high) if high > low else (low, low + 1.0)
+
+    if match.rounds is None:
+        return spread(match.game.row_payoffs), spread(match.game.col_payoffs)
+    rounds = match.rounds
+    if not match.game.is_zero_sum:
+        raise ParameterError("a match with per-round payoffs needs a zero-sum game")
+    if rounds.ndim != 3 or rounds.shape[0] < iterations or rounds.shape[1:] != match.game.shape:
+        raise ParameterError(
+            f"rounds must have shape (T >= {iterations}, {match.game.shape[0]}, "
+            f"{match.game.shape[1]}), not {rounds.shape}"
+        )
+    if not np.isfinite(rounds[:iterations]).all():
+        raise ParameterError("the per-round payoffs hold NaN or infinity")
+    low, high = spread(rounds[:iterations])
+    return (low, high), (-high, -low)
+
+
+def _groups(players: Sequence[Learner]) -> list[list[int]]:
+    """The slots of the players whose copies share a batch, in first-seen order."""
+    groups: dict[tuple, list[int]] = {}
+    for slot, player in enumerate(players):
+        groups.setdefault(_rule(player), []).append(slot)
+    return list(groups.values())
+
+
 def play_matches(
     matches: Sequence[Match],
     *,
     iterations: int,
     payoffs: str = "expected",
     log_every: int | None = None,
-) -> list[SelfPlay]:
+) -> Played:
     """Play ``matches`` for ``iterations`` rounds each, all at once (see the module docstring).
+
+    Players are laid out in slots (``2 k`` the driver of match ``k``, ``2 k + 1``
+    its nature), reordered so each batch's copies are contiguous: a batch's
+    strategies are a view into the array of everyone's, updated in place.
 
     Args:
         matches: the matches.
@@ -150,165 +273,171 @@ def play_matches(
         payoffs: ``"expected"`` or ``"sampled"`` (see the module docstring).
         log_every: log every this many rounds, and the last (default: only the last).
     """
-    if payoffs not in ("expected", "sampled"):
+    if payoffs not in PAYOFFS:
         raise ParameterError(f"payoffs must be 'expected' or 'sampled', not {payoffs!r}")
     if iterations < 1 or (log_every is not None and log_every < 1):
         raise ParameterError("iterations and log_every must be positive")
     if not matches:
-        return []
+        raise ParameterError("give at least one match")
+    matches = tuple(matches)
     log_every = log_every or iterations
     k = len(matches)
-    players, sizes, seeds, ranges = [], [], [], []
+    players, sizes, seeds, ranges, seen = [], [], [], [], set()
     for match in matches:
-        m, n = match.game.shape
         driver_seed, nature_seed = match.seed.spawn(2)
-        for player, size, seed, values in (
-            (match.driver, m, driver_seed, match.game.row_payoffs),
-            (match.nature, n, nature_seed, match.game.col_payoffs),
+        for player, size, seed, span in zip(
+            (match.driver, match.nature),
+            match.game.shape,
+            (driver_seed, nature_seed),
+            _payoff_range(match, iterations),
+            strict=True,
         ):
+            if id(player) in seen:
+                raise ParameterError(f"{player!r} plays twice: give every player its own object")
+            seen.add(id(player))
             players.append(player)
             sizes.append(size)
             seeds.append(seed)
-            ranges.append(_range(values))
-            player.reset(size, payoff_range=ranges[-1], seed=seed)
-    sizes = np.array(sizes)
-    width = int(sizes.max())
-    # each player's gains against its partner's play: gains[s] = stack[s] @ current[partner[s]]
-    stack = np.zeros((2 * k, width, width))
+            ranges.append(span)
+            player.reset(size, payoff_range=span, seed=seed)
+    groups = _groups(players)
+    slot_of = np.concatenate([np.array(g) for g in groups])  # internal position -> slot
+    where = np.argsort(slot_of)  # slot -> internal position
+    partner = where[slot_of ^ 1]
+    count = 2 * k
+    sizes_int = np.array(sizes)[slot_of]
+    width = int(sizes_int.max())
+    lows = np.array([ranges[s][0] for s in slot_of])
+    spans = np.array([ranges[s][1] - ranges[s][0] for s in slot_of])
+    # raw[i]: player i's payoffs, (own strategies, partner's); stack[i]: scaled to [0, 1]
+    raw = np.zeros((count, width, width))
     for index, match in enumerate(matches):
         m, n = match.game.shape
-        (a_low, a_high), (b_low, b_high) = ranges[2 * index], ranges[2 * index + 1]
-        stack[2 * index, :m, :n] = (match.game.row_payoffs - a_low) / (a_high - a_low)
-        stack[2 * index + 1, :n, :m] = ((match.game.col_payoffs - b_low) / (b_high - b_low)).T
-    partner = np.arange(2 * k) ^ 1
-    groups: dict[tuple, list[int]] = {}
-    for slot, player in enumerate(players):
-        groups.setdefault(_rule(player), []).append(slot)
-    batches = []
-    for slots in groups.values():
-        batch = Batch(players[slots[0]], sizes[slots], np.random.default_rng(0))
-        batches.append(
-            (batch, np.array(slots), batch.current.shape[1], players[slots[0]].feedback == "bandit")
-        )
+        raw[where[2 * index], :m, :n] = match.game.row_payoffs
+        raw[where[2 * index + 1], :n, :m] = match.game.col_payoffs.T
+    valid = np.arange(width)[None, :] < sizes_int[:, None]
+    stack = np.where(
+        valid[:, :, None] & valid[partner][:, None, :],
+        (raw - lows[:, None, None]) / spans[:, None, None],
+        0.0,
+    )
+    worlds = _worlds(matches, where, lows, spans, iterations)
+    current = np.zeros((count, width))
+    batches, at = [], 0
+    for group in groups:
+        rows = slice(at, at + len(group))
+        w = int(sizes_int[rows].max())
+        batch = Batch(players[group[0]], sizes_int[rows], out=current[rows, :w])
+        batches.append((batch, rows, w, players[group[0]].feedback == "bandit"))
+        at += len(group)
     bandit = any(b[3] for b in batches)
-    draws = payoffs == "sampled" or bandit
-    uniforms = _Uniforms(seeds) if draws else None
-    # one batch holding every player in slot order: its strategies are the round's, in place
-    whole = len(batches) == 1 and batches[0][2] == width
-    current = batches[0][0].current if whole else np.zeros((2 * k, width))
-    if not whole:
-        for batch, slots, w, _ in batches:
-            current[slots, :w] = batch.current
-    product = np.zeros((2 * k, width, 1))
-    gains = product[:, :, 0]
-    history = np.zeros((iterations, 2 * k))  # each player's gain of the strategy it played
-    keep_plain = not all(b[0]._plain for b in batches)
-    plain_sum = np.zeros((2 * k, width))  # the strategies played, summed (when batches weight them)
-    spans = np.array([high - low for low, high in ranges])
-    lows = np.array([low for low, _ in ranges])
-    valid = np.arange(width)[None, :] < sizes[:, None]
-    slots_all = np.arange(2 * k)
-    matmul, vecdot = np.matmul, np.vecdot
-    records: list[list[tuple]] = [[] for _ in range(k)]
-    strategy_rows: list[list[tuple]] = [[] for _ in range(k)]
+    uniforms = _Uniforms([seeds[s] for s in slot_of]) if payoffs == "sampled" or bandit else None
+    product = np.zeros((count, width, 1))
+    gains = product[:, :, 0]  # a view: each round's product is written in place
+    # what each player plays against: a view of the strategies for one match, else gathered
+    single = k == 1
+    against = current[::-1] if single else np.zeros((count, width))
+    against_3d = against[:, :, None]
+    # full information on expected payoffs: each batch learns from a fixed view of the gains
+    feeds = [(batch.learn, gains[rows, :w]) for batch, rows, w, _ in batches]
+    # every pure strategy's gains summed over the rounds; when the game is the same every
+    # round and the batches average plainly, they come from the batches' strategy sums
+    derived = not worlds and all(b[0]._plain for b in batches)
+    gain_sum = np.zeros((count, width))
+    block = np.zeros((min(iterations, 1024), count))  # the gains of the strategies played
+    block_size = len(block)
+    played_sum, filled = np.zeros(count), 0
+    everyone = np.arange(count)
+    drivers = where[0::2]
+    at_log = where.reshape(k, 2)
+    logged = [t for t in range(1, iterations + 1) if t % log_every == 0 or t == iterations]
+    shape = (len(logged), k)
+    value, conv, regret = np.zeros(shape), np.zeros(shape), np.zeros((*shape, 2))
+    current_log, average_log = np.zeros((*shape, 2, width)), np.zeros((*shape, 2, width))
+    matmul, vecdot, take = np.matmul, np.vecdot, np.take
+    line, next_log, row = 0, logged[0], 0
     for t in range(1, iterations + 1):
-        against = current[::-1] if k == 1 else current[partner]
-        matmul(stack, against[:, :, None], out=product)
-        vecdot(current, gains, out=history[t - 1])
-        if keep_plain:
-            plain_sum += current
-        if draws:
+        for rows, cols, m, n, scaled_rows, scaled_cols in worlds:
+            stack[rows, :m, :n] = scaled_rows[t - 1]
+            stack[cols, :n, :m] = scaled_cols[t - 1]
+        if not single:
+            take(current, partner, axis=0, out=against)
+        matmul(stack, against_3d, out=product)
+        vecdot(current, gains, out=block[row])
+        if not derived:
+            gain_sum += gains
+        if uniforms is None:
+            for learn, feed in feeds:
+                learn(feed)
+        else:
             actions = choose(current, uniforms.next())
-            learned = stack[slots_all, :, actions[partner]] if payoffs == "sampled" else gains
-        else:
-            learned = gains
-        if whole and not bandit:
-            batches[0][0].learn(learned)
-        else:
-            for batch, slots, w, is_bandit in batches:
+            learned = stack[everyone, :, actions[partner]] if payoffs == "sampled" else gains
+            for batch, rows, w, is_bandit in batches:
                 if is_bandit:
-                    own = stack[slots, actions[slots], actions[partner[slots]]]
-                    batch.learn(own, actions=actions[slots])
+                    own = stack[everyone[rows], actions[rows], actions[partner[rows]]]
+                    batch.learn(own, actions=actions[rows])
                 else:
-                    batch.learn(learned[slots, :w])
-                if not whole:
-                    current[slots, :w] = batch.current
-        if t % log_every == 0 or t == iterations:
-            averages = np.zeros((2 * k, width))
-            for batch, slots, w, _ in batches:
-                averages[slots, :w] = batch.average()
-            summed = plain_sum if keep_plain else _strategy_sums(batches, 2 * k, width)
-            totals = matmul(stack, summed[partner][:, :, None])[:, :, 0]
-            best = np.where(valid, totals, -np.inf).max(axis=1)
-            regrets = (best - history[:t].sum(axis=0)) * spans / t
-            for index, match in enumerate(matches):
-                m, n = match.game.shape
-                x_bar, y_bar = averages[2 * index, :m], averages[2 * index + 1, :n]
-                x, y = current[2 * index, :m], current[2 * index + 1, :n]
-                conv = nash_conv(match.game, x_bar, y_bar).nash_conv
-                records[index].append(
-                    (
-                        t,
-                        float(x @ match.game.row_payoffs @ y),
-                        regrets[2 * index],
-                        regrets[2 * index + 1],
-                        _bound(match.driver, t),
-                        _bound(match.nature, t),
-                        conv,
-                        conv / 2,
-                    )
-                )
-                for player, names, now, average in (
-                    ("driver", match.game.row_names, x, x_bar),
-                    ("nature", match.game.col_names, y, y_bar),
-                ):
-                    strategy_rows[index].extend(
-                        zip(
-                            [t] * len(names),
-                            [player] * len(names),
-                            names,
-                            now,
-                            average,
-                            strict=True,
-                        )
-                    )
-    values = history[:, 0::2] * spans[0::2] + lows[0::2]  # x_t^T A y_t of every match
-    results = []
+                    batch.learn(learned[rows, :w])
+        row += 1
+        if t == next_log or row == block_size:
+            played_sum += block[filled:row].sum(axis=0)
+            filled = row
+            if row == block_size:
+                row = filled = 0
+        if t == next_log:
+            averages = np.zeros((count, width))
+            for batch, rows, w, _ in batches:
+                averages[rows, :w] = batch.average()
+            if derived:
+                sums = np.zeros((count, width))
+                for batch, rows, w, _ in batches:
+                    sums[rows, :w] = batch.strategy_sum
+                gain_sum = matmul(stack, sums[partner][:, :, None])[:, :, 0]
+            best = np.where(valid, gain_sum, -np.inf).max(axis=1)
+            regret[line] = ((best - played_sum) * spans / t)[at_log]
+            value[line] = (block[row - 1] * spans + lows)[drivers]
+            conv[line] = _nash_conv(raw, averages, partner, valid)[at_log].sum(axis=1)
+            current_log[line] = current[at_log]
+            average_log[line] = averages[at_log]
+            line += 1
+            next_log = logged[min(line, len(logged) - 1)]
+    mean_value = (played_sum / iterations * spans + lows)[drivers]
+    return Played(
+        matches, np.array(logged), value, regret, conv, current_log, average_log, mean_value
+    )
+
+
+def _nash_conv(
+    raw: np.ndarray, strategies: np.ndarray, partner: np.ndarray, valid: np.ndarray
+) -> np.ndarray:
+    """Each player's gain from deviating to a best response (a match's sum is its NashConv)."""
+    against = np.matmul(raw, strategies[partner][:, :, None])[:, :, 0]
+    best = np.where(valid, against, -np.inf).max(axis=1)
+    return best - np.vecdot(strategies, against)
+
+
+def _worlds(
+    matches: Sequence[Match],
+    where: np.ndarray,
+    lows: np.ndarray,
+    spans: np.ndarray,
+    iterations: int,
+) -> list[tuple]:
+    """The per-round games of the matches that have them, scaled, one entry per distinct one."""
+    found: dict[int, tuple] = {}
     for index, match in enumerate(matches):
-        log = pd.DataFrame(
-            records[index],
-            columns=[
-                "t",
-                "value",
-                "driver_regret",
-                "nature_regret",
-                "driver_bound",
-                "nature_bound",
-                "nash_conv",
-                "exploitability",
-            ],
-        )
-        strategies = pd.DataFrame(
-            strategy_rows[index], columns=["t", "player", "strategy", "current", "average"]
-        )
-        results.append(
-            SelfPlay(
-                match.game,
-                match.driver,
-                match.nature,
-                log,
-                strategies,
-                float(values[:, index].mean()),
-            )
-        )
-    return results
-
-
-def _strategy_sums(batches: list, slots: int, width: int) -> np.ndarray:
-    summed = np.zeros((slots, width))
-    for batch, group, w, _ in batches:
-        summed[group, :w] = batch.strategy_sum
-    return summed
+        if match.rounds is None:
+            continue
+        row, col = where[2 * index], where[2 * index + 1]
+        entry = found.get(id(match.rounds))
+        if entry is None:
+            rounds = match.rounds[:iterations]
+            scaled_rows = (rounds - lows[row]) / spans[row]
+            scaled_cols = np.swapaxes((-rounds - lows[col]) / spans[col], 1, 2)
+            entry = found[id(match.rounds)] = ([], [], *match.game.shape, scaled_rows, scaled_cols)
+        entry[0].append(row)
+        entry[1].append(col)
+    return [(np.array(rows), np.array(cols), *rest) for rows, cols, *rest in found.values()]
 
 
 def self_play(
@@ -334,8 +463,7 @@ def self_play(
     """
     row = make_learner(driver) if isinstance(driver, str) else driver
     col = make_learner(nature) if isinstance(nature, str) else nature
-    if row is col:
-        raise ParameterError("give the two players two learner objects")
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     match = Match(game, row, col, seq)
-    return play_matches([match], iterations=iterations, payoffs=payoffs, log_every=log_every)[0]
+    played = play_matches([match], iterations=iterations, payoffs=payoffs, log_every=log_every)
+    return played.result(0)
