@@ -127,7 +127,7 @@ class Played:
         current: the strategies played at the logged rounds, ``(L, K, 2, W)``
             (zero beyond a player's strategies).
         average: the average strategies, ``(L, K, 2, W)``.
-        mean_value: the driver's mean payoff over all rounds, ``(K,)``.
+        mean_value: each player's mean payoff over all rounds, ``(K, 2)`` (driver, nature).
     """
 
     matches: tuple[Match, ...]
@@ -401,7 +401,7 @@ def play_matches(
             average_log[line] = averages[at_log]
             line += 1
             next_log = logged[min(line, len(logged) - 1)]
-    mean_value = (played_sum / iterations * spans + lows)[drivers]
+    mean_value = (played_sum / iterations * spans + lows)[at_log]
     return Played(
         matches, np.array(logged), value, regret, conv, current_log, average_log, mean_value
     )

@@ -10,7 +10,11 @@ Subcommands:
 * ``nature-game reproduce --out DIR [--quick] [--seed N] [--jobs N] [--primitives DIR]``
   runs the paper's whole procedure (:mod:`nature_game.pipeline`);
 * ``nature-game train``, ``nature-game compose ROAD`` and ``nature-game assess``
-  run its stages one at a time.
+  run its stages one at a time;
+* ``nature-game equilibrium --payoffs FILE`` and ``nature-game metagame ROAD`` solve and
+  estimate meta-games;
+* ``nature-game tournament``, ``nature-game selfplay`` and ``nature-game report DIR``
+  (:mod:`nature_game.cli_learning`) play learners against each other and report.
 
 Bad input (an unknown road or strategy, a malformed road file) ends the
 command with a one-line error and exit status 2, never a traceback.
@@ -27,6 +31,7 @@ import numpy as np
 
 import scenarios
 from nature_game import render
+from nature_game.cli_learning import add_commands as add_learning_commands
 from nature_game.errors import NatureGameError
 from nature_game.multilane import env as make_env
 from nature_game.nature import CAR_STRATEGIES, TERRAIN_STRATEGIES, nature_policy
@@ -621,6 +626,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--nature", dest="nature_strategy", default="mixture", help=argparse.SUPPRESS
     )
     metagame.set_defaults(run=_cmd_metagame)
+    add_learning_commands(commands, _positive)
     return parser
 
 

@@ -40,7 +40,14 @@ from nature_game.policy import DRIVER, NATURE, Policy
 from nature_game.rules import Rules
 from nature_game.stacked import Assigned
 
-__all__ = ["MatrixGame", "PayoffFileError", "estimate", "read_payoffs"]
+__all__ = [
+    "ROUNDS_PER_BATCH",
+    "MatrixGame",
+    "PayoffFileError",
+    "estimate",
+    "read_payoffs",
+    "sample_rounds",
+]
 
 
 class PayoffFileError(NatureGameError, ValueError):
@@ -268,6 +275,38 @@ def _read_numpy(path: Path) -> MatrixGame:
     return MatrixGame(np.stack([a, b]), None, None)
 
 
+def _check_sides(drivers: Mapping[str, Policy], natures: Mapping[str, Policy]) -> None:
+    if not drivers or not natures:
+        raise ParameterError("the meta-game needs at least one driver and one nature strategy")
+    for name, policy in drivers.items():
+        if policy.agent != DRIVER:
+            raise ParameterError(f"{name!r} is not a driver policy")
+    for name, policy in natures.items():
+        if policy.agent != NATURE:
+            raise ParameterError(f"{name!r} is not a nature policy")
+
+
+def _play_pairs(
+    drivers: Sequence[Policy],
+    natures: Sequence[Policy],
+    rules: Rules,
+    *,
+    games: int,
+    steps: int,
+    seed: int | np.random.SeedSequence,
+) -> np.ndarray:
+    """Mean per-step reward of ``games`` games of every pair, at once: ``(m, n, games)``."""
+    m, n = len(drivers), len(natures)
+    block = np.arange(m * n * games) // games  # i * n + j
+    driver = Assigned(list(drivers), block // n)
+    nature = Assigned(list(natures), block % n)
+    episodes = Episodes(rules, nature, driver, games=m * n * games, seed=seed)
+    reward = np.zeros(m * n * games)
+    for _, _, step in episodes.play(steps):
+        reward += step.reward
+    return (reward / steps).reshape(m, n, games)
+
+
 def estimate(
     drivers: Mapping[str, Policy],
     natures: Mapping[str, Policy],
@@ -286,23 +325,52 @@ def estimate(
     Returns:
         The zero-sum :class:`MatrixGame` (the driver maximises ``G``) with standard errors.
     """
-    driver_names, nature_names = list(drivers), list(natures)
-    if not driver_names or not nature_names:
-        raise ParameterError("the meta-game needs at least one driver and one nature strategy")
-    for name, policy in drivers.items():
-        if policy.agent != DRIVER:
-            raise ParameterError(f"{name!r} is not a driver policy")
-    for name, policy in natures.items():
-        if policy.agent != NATURE:
-            raise ParameterError(f"{name!r} is not a nature policy")
-    m, n = len(driver_names), len(nature_names)
-    block = np.arange(m * n * games) // games  # i * n + j
-    driver = Assigned([drivers[k] for k in driver_names], block // n)
-    nature = Assigned([natures[k] for k in nature_names], block % n)
-    episodes = Episodes(rules, nature, driver, games=m * n * games, seed=seed)
-    reward = np.zeros(m * n * games)
-    for _, _, step in episodes.play(steps):
-        reward += step.reward
-    per_game = (reward / steps).reshape(m, n, games)
+    _check_sides(drivers, natures)
+    per_game = _play_pairs(
+        list(drivers.values()), list(natures.values()), rules, games=games, steps=steps, seed=seed
+    )
     se = per_game.std(axis=2, ddof=1) / math.sqrt(games) if games > 1 else None
-    return MatrixGame.zero_sum(per_game.mean(axis=2), driver_names, nature_names, se)
+    return MatrixGame.zero_sum(per_game.mean(axis=2), list(drivers), list(natures), se)
+
+
+#: Rounds whose episodes :func:`sample_rounds` plays in one batch (part of what a seed means).
+ROUNDS_PER_BATCH = 64
+
+
+def sample_rounds(
+    drivers: Mapping[str, Policy],
+    natures: Mapping[str, Policy],
+    rules: Rules,
+    *,
+    rounds: int,
+    steps: int = 200,
+    seed: int | np.random.SeedSequence = 0,
+) -> np.ndarray:
+    """The meta-game played afresh in the environment every round: ``(rounds, m, n)``.
+
+    Entry ``[t, i, j]`` is the mean per-step reward of one episode of ``steps``
+    steps of driver ``i`` against nature's strategy ``j``, a new episode for
+    every round and pair; its expectation is :func:`estimate`'s ``G[i, j]``.
+    The episodes of :data:`ROUNDS_PER_BATCH` rounds are played at once, those of
+    batch ``b`` seeded from ``SeedSequence(seed.entropy, spawn_key=seed.spawn_key + (b,))``,
+    so the first rounds do not depend on how many are asked for.
+    """
+    _check_sides(drivers, natures)
+    if rounds < 1 or steps < 1:
+        raise ParameterError(f"rounds and steps must be positive, not {rounds} and {steps}")
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    m, n = len(drivers), len(natures)
+    out = np.empty((rounds, m, n))
+    for batch, start in enumerate(range(0, rounds, ROUNDS_PER_BATCH)):
+        count = min(ROUNDS_PER_BATCH, rounds - start)
+        child = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, batch))
+        per_game = _play_pairs(
+            list(drivers.values()),
+            list(natures.values()),
+            rules,
+            games=count,
+            steps=steps,
+            seed=child,
+        )
+        out[start : start + count] = np.moveaxis(per_game, 2, 0)
+    return out

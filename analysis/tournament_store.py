@@ -1,0 +1,481 @@
+"""A tournament's results directory: written unit by unit, resumable, checked when read.
+
+==========================  ===================================================================
+``tournament.json``         the manifest: ``format``, ``version``, ``kind``, ``tournament``
+                            (:meth:`Tournament.as_dict`), ``fingerprint``, ``matches``,
+                            ``units``, ``complete``
+``games.parquet``           every scenario's game, one row per (scenario, row, column):
+                            ``scenario``, ``row_index``, ``col_index``, ``row``, ``col``,
+                            ``row_payoff``, ``col_payoff``, ``standard_error`` (NaN if none)
+``parts/NNNNN.*.parquet``   unit ``NNNNN``'s ``log``, ``strategies`` and, last, ``summary``
+``summary.parquet``         one row per match: ``match``, ``scenario``, ``seed``, ``driver``,
+                            ``nature``, ``iterations``, ``value`` (the driver's mean payoff),
+                            ``nature_value``, ``nash_conv`` and ``exploitability`` (of the final
+                            average strategies), ``driver_regret``, ``nature_regret`` (average
+                            external regret at the end)
+``log.parquet``             one row per match and logged round: ``match``, ``scenario``,
+                            ``seed``, ``driver``, ``nature``, ``t``, ``value``,
+                            ``driver_regret``, ``nature_regret``, ``nash_conv``,
+                            ``exploitability``
+``strategies.parquet``      one row per match, logged round, player and strategy: the labels,
+                            ``t``, ``player``, ``strategy``, ``current``, ``average``
+``leaderboard.parquet``     :func:`analysis.leaderboard.leaderboard` of the summary
+==========================  ===================================================================
+
+Every file is written to a temporary file and renamed into place, a unit's
+summary after its other parts, so a unit is finished exactly when its summary
+exists: a tournament killed at any moment resumes (``resume=True``) from its
+finished units and loses none of them. The last four tables are written when
+every unit is finished.
+
+A directory is refused, and nothing in it changed, when it is not a
+tournament's, when it holds another tournament (unless ``force``, which
+replaces it), or when resuming finds a manifest or a part that cannot be read
+or does not fit the tournament.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+from analysis.tournament import Prepared, Tournament, Unit
+from nature_game.errors import NatureGameError
+from nature_game.metagame import MatrixGame
+
+__all__ = [
+    "FORMAT",
+    "MANIFEST",
+    "ResultsDirectoryError",
+    "TournamentResult",
+    "TournamentStore",
+    "games_frame",
+    "load_tournament",
+]
+
+FORMAT = "nature-game tournament"
+VERSION = 1
+MANIFEST = "tournament.json"
+_PARTS = "parts"
+_GAMES = "games.parquet"
+_TABLES = ("summary", "log", "strategies", "leaderboard")
+_PART_TABLES = ("log", "strategies", "summary")  # in the order written: the summary last
+_LABELS = ["match", "scenario", "seed", "driver", "nature"]
+#: What ``force`` removes (the tournament's own files; anything else is left alone).
+_OURS = (
+    MANIFEST,
+    _GAMES,
+    _PARTS,
+    *(f"{t}.parquet" for t in _TABLES),
+    "report.html",
+    "report.md",
+    "figures",
+)
+
+
+class ResultsDirectoryError(NatureGameError, ValueError):
+    """A results directory that cannot be used as asked; the message names the file and why."""
+
+
+def _write_atomic(path: Path, write) -> None:
+    """``write(file)`` into a temporary file beside ``path``, synced, then renamed into place."""
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(temporary, "wb") as file:
+            write(file)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+
+
+def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
+    _write_atomic(path, lambda file: frame.to_parquet(file, index=False))
+
+
+def _write_json(data: Mapping[str, Any], path: Path) -> None:
+    text = json.dumps(data, indent=2, sort_keys=True) + "\n"
+    _write_atomic(path, lambda file: file.write(text.encode("utf-8")))
+
+
+def _read_parquet(path: Path, what: str) -> pd.DataFrame:
+    try:
+        return pd.read_parquet(path)
+    except (OSError, ValueError, pa.ArrowException) as err:
+        raise ResultsDirectoryError(f"{path}: {what} cannot be read ({err})") from err
+
+
+def _read_manifest(directory: Path) -> dict[str, Any]:
+    path = directory / MANIFEST
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ResultsDirectoryError(f"{path}: the manifest cannot be read ({err})") from err
+    if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
+        raise ResultsDirectoryError(f"{path}: not a nature-game tournament's manifest")
+    if manifest.get("version") != VERSION:
+        raise ResultsDirectoryError(
+            f"{path}: written by format version {manifest.get('version')!r}; this is version "
+            f"{VERSION}"
+        )
+    for key in ("tournament", "fingerprint", "matches", "units", "complete"):
+        if key not in manifest:
+            raise ResultsDirectoryError(f"{path}: the manifest lacks {key!r}")
+    return manifest
+
+
+def _difference(there: Mapping[str, Any], here: Mapping[str, Any]) -> str:
+    changed = [
+        f"{key} {json.dumps(there.get(key))} there, {json.dumps(here.get(key))} here"
+        for key in sorted(set(there) | set(here))
+        if there.get(key) != here.get(key)
+    ]
+    return "; ".join(changed) or "the files its scenarios read have changed since"
+
+
+def games_frame(prepared: Sequence[Prepared]) -> pd.DataFrame:
+    """The scenarios' games as one tidy frame (the schema of ``games.parquet``)."""
+    frames = []
+    for ready in prepared:
+        game = ready.game
+        m, n = game.shape
+        rows, cols = np.meshgrid(np.arange(m), np.arange(n), indexing="ij")
+        se = game.standard_errors if game.standard_errors is not None else np.full((m, n), np.nan)
+        frames.append(
+            pd.DataFrame(
+                {
+                    "scenario": ready.name,
+                    "row_index": rows.ravel().astype(np.int64),
+                    "col_index": cols.ravel().astype(np.int64),
+                    "row": np.asarray(game.row_names, dtype=object)[rows.ravel()],
+                    "col": np.asarray(game.col_names, dtype=object)[cols.ravel()],
+                    "row_payoff": game.row_payoffs.ravel(),
+                    "col_payoff": game.col_payoffs.ravel(),
+                    "standard_error": se.ravel(),
+                }
+            )
+        )
+    return pd.concat(frames, ignore_index=True)
+
+
+def _games(frame: pd.DataFrame, path: Path) -> dict[str, MatrixGame]:
+    """``games.parquet`` back as games, by scenario."""
+    games = {}
+    try:
+        for name, rows in frame.groupby("scenario", sort=False):
+            rows = rows.sort_values(["row_index", "col_index"])
+            m, n = int(rows["row_index"].max()) + 1, int(rows["col_index"].max()) + 1
+            if len(rows) != m * n:
+                raise ValueError(f"scenario {name!r} has {len(rows)} cells, not {m} x {n}")
+            row_names = rows.drop_duplicates("row_index")["row"].tolist()
+            col_names = rows.sort_values("col_index").drop_duplicates("col_index")["col"].tolist()
+            payoffs = np.stack(
+                [
+                    rows["row_payoff"].to_numpy().reshape(m, n),
+                    rows["col_payoff"].to_numpy().reshape(m, n),
+                ]
+            )
+            se = rows["standard_error"].to_numpy().reshape(m, n)
+            games[str(name)] = MatrixGame(
+                payoffs, row_names, col_names, None if np.isnan(se).all() else se
+            )
+    except (KeyError, ValueError, NatureGameError) as err:
+        raise ResultsDirectoryError(f"{path}: not a table of games ({err})") from err
+    return games
+
+
+@dataclass(frozen=True, eq=False)
+class TournamentResult:
+    """A finished tournament's tables (:func:`load_tournament` reads them back equal).
+
+    Attributes:
+        directory: where it is stored.
+        tournament: what was played.
+        fingerprint: :meth:`Tournament.fingerprint` when it was played.
+        games: each scenario's game.
+        summary, log, strategies, leaderboard: the tables (see the module docstring).
+    """
+
+    directory: Path
+    tournament: Tournament
+    fingerprint: str
+    games: dict[str, MatrixGame]
+    summary: pd.DataFrame = field(repr=False)
+    log: pd.DataFrame = field(repr=False)
+    strategies: pd.DataFrame = field(repr=False)
+    leaderboard: pd.DataFrame = field(repr=False)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, TournamentResult):
+            return NotImplemented
+        return (
+            self.tournament == other.tournament
+            and self.fingerprint == other.fingerprint
+            and self.games == other.games
+            and all(getattr(self, t).equals(getattr(other, t)) for t in _TABLES)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+class TournamentStore:
+    """The results directory of one tournament, opened by :meth:`start`."""
+
+    def __init__(self, directory: Path, tournament: Tournament, fingerprint: str) -> None:
+        self.directory = directory
+        self.tournament = tournament
+        self.fingerprint = fingerprint
+        self.units = tournament.units()
+
+    # -- opening -------------------------------------------------------------------------------
+
+    @classmethod
+    def start(
+        cls,
+        directory: str | os.PathLike[str],
+        tournament: Tournament,
+        *,
+        resume: bool = False,
+        force: bool = False,
+    ) -> TournamentStore:
+        """Open ``directory`` for ``tournament``: afresh, or, with ``resume``, to finish it.
+
+        Raises:
+            ResultsDirectoryError: see the module docstring; nothing is changed then.
+        """
+        directory = Path(directory)
+        fingerprint = tournament.fingerprint()
+        store = cls(directory, tournament, fingerprint)
+        if directory.exists() and not directory.is_dir():
+            raise ResultsDirectoryError(f"{directory} is a file, not a directory")
+        has_manifest = (directory / MANIFEST).is_file()
+        if resume:
+            if not has_manifest:
+                raise ResultsDirectoryError(
+                    f"nothing to resume: {directory} holds no tournament ({MANIFEST} is missing)"
+                )
+            store._check_same(_read_manifest(directory))
+            store.finished()  # every part readable and in its place, or refuse
+            return store
+        if directory.exists() and any(directory.iterdir()):
+            if not has_manifest:
+                raise ResultsDirectoryError(
+                    f"{directory} is not empty and holds no tournament: choose another --out "
+                    "(--force only replaces a tournament)"
+                )
+            if not force:
+                store._refuse_existing()
+            store._remove()
+        directory.mkdir(parents=True, exist_ok=True)
+        (directory / _PARTS).mkdir(exist_ok=True)
+        store._write_manifest(complete=False)
+        return store
+
+    def _check_same(self, manifest: Mapping[str, Any]) -> None:
+        if manifest["fingerprint"] != self.fingerprint:
+            raise ResultsDirectoryError(
+                f"{self.directory} holds another tournament, not this one "
+                f"({_difference(manifest['tournament'], self.tournament.as_dict())}); nothing "
+                "was changed: run it with its own settings, or choose another --out"
+            )
+
+    def _refuse_existing(self) -> None:
+        manifest = _read_manifest(self.directory)
+        if manifest["fingerprint"] != self.fingerprint:
+            raise ResultsDirectoryError(
+                f"{self.directory} holds another tournament "
+                f"({_difference(manifest['tournament'], self.tournament.as_dict())}); use "
+                "--force to replace it, or choose another --out"
+            )
+        if manifest["complete"]:
+            raise ResultsDirectoryError(
+                f"{self.directory} already holds this tournament, finished; use --force to play "
+                "it again"
+            )
+        done = sum(len(self.units[i].matches) for i in self.finished())
+        raise ResultsDirectoryError(
+            f"{self.directory} holds this tournament, unfinished ({done} of "
+            f"{manifest['matches']} matches): use --resume to finish it, or --force to start "
+            "afresh"
+        )
+
+    def _remove(self) -> None:
+        for name in _OURS:
+            path = self.directory / name
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+
+    def _write_manifest(self, *, complete: bool) -> None:
+        from nature_game import __version__
+
+        _write_json(
+            {
+                "format": FORMAT,
+                "version": VERSION,
+                "kind": self.tournament.kind,
+                "tournament": self.tournament.as_dict(),
+                "fingerprint": self.fingerprint,
+                "matches": sum(len(unit.matches) for unit in self.units),
+                "units": len(self.units),
+                "complete": complete,
+                "nature_game": __version__,
+            },
+            self.directory / MANIFEST,
+        )
+
+    # -- parts ---------------------------------------------------------------------------------
+
+    def _part(self, unit: int, table: str) -> Path:
+        return self.directory / _PARTS / f"{unit:05d}.{table}.parquet"
+
+    def finished(self) -> list[int]:
+        """The finished units, each checked: its parts readable, its matches the unit's.
+
+        Raises:
+            ResultsDirectoryError: for a part that cannot be read or does not fit.
+        """
+        folder = self.directory / _PARTS
+        names = (
+            {p.name for p in folder.iterdir() if not p.name.startswith(".")}
+            if folder.is_dir()
+            else set()
+        )
+        expected = {self._part(u.index, t).name for u in self.units for t in _PART_TABLES}
+        strangers = sorted(names - expected)
+        if strangers:
+            raise ResultsDirectoryError(
+                f"{folder} holds {', '.join(strangers[:3])}, which no unit of this tournament "
+                "writes; nothing was changed"
+            )
+        done = []
+        for unit in self.units:
+            path = self._part(unit.index, "summary")
+            if not path.exists():
+                continue
+            summary = _read_parquet(path, "the unit's summary")
+            if "match" not in summary or summary["match"].tolist() != list(unit.matches):
+                raise ResultsDirectoryError(
+                    f"{path}: holds other matches than unit {unit.index}'s; nothing was changed"
+                )
+            for table in ("log", "strategies"):
+                part = self._part(unit.index, table)
+                if not part.exists():
+                    raise ResultsDirectoryError(
+                        f"{part} is missing though its unit's summary exists; nothing was changed"
+                    )
+                frame = _read_parquet(part, f"the unit's {table}")
+                if not set(frame.get("match", pd.Series(dtype=np.int64))) <= set(unit.matches):
+                    raise ResultsDirectoryError(
+                        f"{part}: holds other matches than unit {unit.index}'s"
+                    )
+            done.append(unit.index)
+        return done
+
+    def save_games(self, prepared: Sequence[Prepared]) -> None:
+        """Write ``games.parquet``; when resuming, check the games are those played before."""
+        frame = games_frame(prepared)
+        path = self.directory / _GAMES
+        if path.exists():
+            before = _read_parquet(path, "the games")
+            if not before.equals(frame):
+                raise ResultsDirectoryError(
+                    f"{path}: the games played before differ from this tournament's; nothing "
+                    "was changed"
+                )
+            return
+        _write_parquet(frame, path)
+
+    def save_unit(self, unit: Unit, frames: Mapping[str, pd.DataFrame]) -> None:
+        """Write a unit's parts, its summary last (then the unit counts as finished)."""
+        for table in _PART_TABLES:
+            _write_parquet(frames[table], self._part(unit.index, table))
+
+    # -- finishing -----------------------------------------------------------------------------
+
+    def complete(self) -> TournamentResult:
+        """Join the parts into the tables, rank the entrants and mark the tournament complete."""
+        from analysis.leaderboard import leaderboard
+
+        plan = self.tournament.plan()
+        tables = {}
+        for table in _PART_TABLES:
+            parts = [
+                _read_parquet(self._part(unit.index, table), f"the unit's {table}")
+                for unit in self.units
+            ]
+            tables[table] = plan.merge(
+                pd.concat(parts, ignore_index=True), on="match", how="inner", validate="one_to_many"
+            )
+        tables["leaderboard"] = leaderboard(tables["summary"])
+        for table in _TABLES:
+            _write_parquet(tables[table], self.directory / f"{table}.parquet")
+        self._write_manifest(complete=True)
+        return load_tournament(self.directory)
+
+
+def load_tournament(directory: str | os.PathLike[str]) -> TournamentResult:
+    """Read a finished tournament's directory back, checked.
+
+    Raises:
+        ResultsDirectoryError: when it is not a tournament's, is unfinished, or a table
+            cannot be read or lacks its columns (naming the file).
+    """
+    directory = Path(directory)
+    if not (directory / MANIFEST).is_file():
+        raise ResultsDirectoryError(f"{directory} holds no tournament ({MANIFEST} is missing)")
+    manifest = _read_manifest(directory)
+    if not manifest["complete"]:
+        raise ResultsDirectoryError(
+            f"{directory} holds an unfinished tournament: finish it with --resume first"
+        )
+    try:
+        tournament = Tournament.from_dict(manifest["tournament"])
+    except (TypeError, NatureGameError) as err:
+        raise ResultsDirectoryError(f"{directory / MANIFEST}: {err}") from err
+    tables = {}
+    required = {
+        "summary": [
+            *_LABELS,
+            "iterations",
+            "value",
+            "nature_value",
+            "nash_conv",
+            "exploitability",
+            "driver_regret",
+            "nature_regret",
+        ],
+        "log": [
+            *_LABELS,
+            "t",
+            "value",
+            "driver_regret",
+            "nature_regret",
+            "nash_conv",
+            "exploitability",
+        ],
+        "strategies": [*_LABELS, "t", "player", "strategy", "current", "average"],
+        "leaderboard": ["scenario", "role", "learner", "rank", "score"],
+    }
+    for table, columns in required.items():
+        path = directory / f"{table}.parquet"
+        frame = _read_parquet(path, f"the {table} table")
+        missing = [c for c in columns if c not in frame.columns]
+        if missing:
+            raise ResultsDirectoryError(f"{path}: lacks the column(s) {', '.join(missing)}")
+        tables[table] = frame
+    games_path = directory / _GAMES
+    games = _games(_read_parquet(games_path, "the games"), games_path)
+    return TournamentResult(directory, tournament, manifest["fingerprint"], games, **tables)

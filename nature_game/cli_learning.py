@@ -1,0 +1,272 @@
+"""The ``nature-game`` commands for learners: ``tournament``, ``selfplay`` and ``report``.
+
+* ``nature-game tournament --out DIR [--payoffs A.csv | --road NAME] [--drivers L,...]
+  [--natures L,...] [--iterations T] [--seeds N] [--jobs N] [--scheduler ADDR] [--resume]``
+  plays every driver entrant against every nature entrant
+  (:mod:`analysis.tournament`), streams the matches to ``DIR``
+  (:mod:`analysis.tournament_store`), prints the leaderboard and writes the
+  report;
+* ``nature-game selfplay --out DIR [--payoffs A.csv | --road NAME] --driver L --nature L``
+  is one match, logged finely, in the same layout;
+* ``nature-game report DIR`` writes ``DIR/report.html`` and ``DIR/report.md`` for a
+  tournament, a self-play run or a reproduce run.
+
+Ctrl-C stops a tournament with its finished matches saved, and exit status 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from nature_game.errors import NatureGameError
+
+__all__ = ["add_commands"]
+
+
+def add_commands(commands, positive: Callable[[str], int]) -> None:
+    """Add ``tournament``, ``selfplay`` and ``report`` to the ``nature-game`` subcommands."""
+    tournament = commands.add_parser(
+        "tournament", help="every driver learner against every nature learner"
+    )
+    _scenario_options(tournament, positive)
+    tournament.add_argument(
+        "--drivers",
+        metavar="L,...",
+        help="the driver entrants: learners (hedge, hedge(eta=0.1), module:Class) or the "
+        "game's driver strategies (default: eight learners, analysis.tournament.DEFAULT_LEARNERS)",
+    )
+    tournament.add_argument(
+        "--natures",
+        metavar="L,...",
+        help="the nature entrants: learners or the game's nature strategies, e.g. two_cars "
+        "(default: the same eight learners)",
+    )
+    tournament.add_argument(
+        "--iterations", type=positive, default=1000, metavar="T", help="rounds per match (1000)"
+    )
+    tournament.add_argument(
+        "--seeds", type=positive, default=3, metavar="N", help="repetitions of every pairing (3)"
+    )
+    tournament.add_argument(
+        "--log-every", type=positive, metavar="N", help="log every N rounds (default: T / 100)"
+    )
+    tournament.add_argument(
+        "--batch",
+        type=positive,
+        default=64,
+        metavar="N",
+        help="matches played at once, vectorised (64; 1 plays them one by one)",
+    )
+    tournament.add_argument(
+        "--jobs", type=positive, default=1, metavar="N", help="local processes (1)"
+    )
+    tournament.add_argument(
+        "--scheduler",
+        metavar="ADDR",
+        help="play on the Dask cluster of this scheduler (e.g. tcp://host:8786)",
+    )
+    tournament.add_argument(
+        "--resume", action="store_true", help="finish the tournament begun in --out"
+    )
+    tournament.add_argument(
+        "--force", action="store_true", help="replace another tournament in --out"
+    )
+    tournament.add_argument("--no-report", action="store_true", help="do not write the report")
+    tournament.add_argument("--no-progress", action="store_true", help="no progress bar")
+    tournament.set_defaults(run=_cmd_tournament)
+
+    selfplay = commands.add_parser("selfplay", help="one match of a driver and a nature learner")
+    _scenario_options(selfplay, positive)
+    selfplay.add_argument("--driver", required=True, metavar="L", help="the driver's learner")
+    selfplay.add_argument("--nature", required=True, metavar="L", help="nature's learner")
+    selfplay.add_argument(
+        "--iterations", type=positive, default=1000, metavar="T", help="rounds (1000)"
+    )
+    selfplay.add_argument(
+        "--log-every", type=positive, metavar="N", help="log every N rounds (default: T / 500)"
+    )
+    selfplay.add_argument("--force", action="store_true", help="replace a run in --out")
+    selfplay.set_defaults(run=_cmd_selfplay)
+
+    report = commands.add_parser(
+        "report", help="write the report of a results directory (tournament, self-play, run)"
+    )
+    report.add_argument("directory", type=Path, metavar="DIR", help="the results directory")
+    report.set_defaults(run=_cmd_report)
+
+
+def _scenario_options(sub: argparse.ArgumentParser, positive: Callable[[str], int]) -> None:
+    sub.add_argument("--out", type=Path, required=True, metavar="DIR", help="the results directory")
+    where = sub.add_mutually_exclusive_group(required=True)
+    where.add_argument(
+        "--payoffs",
+        type=Path,
+        action="append",
+        metavar="FILE",
+        help="a payoff file (CSV, .npy, .npz); give it again for more scenarios",
+    )
+    where.add_argument(
+        "--road",
+        metavar="NAME,...",
+        help="roads (built-in names or road files): play their meta-game",
+    )
+    sub.add_argument(
+        "--primitives",
+        type=Path,
+        metavar="DIR",
+        help="roads: a primitive library, whose primitives join the drivers random and expert",
+    )
+    sub.add_argument(
+        "--in-env",
+        action="store_true",
+        help="roads: play every round in the environment, its payoffs that round's episodes",
+    )
+    sub.add_argument(
+        "--games",
+        type=positive,
+        default=256,
+        metavar="N",
+        help="roads: games per pair estimating the meta-game (256)",
+    )
+    sub.add_argument(
+        "--steps", type=positive, default=200, metavar="N", help="roads: steps per game (200)"
+    )
+    sub.add_argument(
+        "--feedback",
+        choices=["expected", "sampled"],
+        default="expected",
+        help="full-information feedback against the opponent's mix or its drawn action",
+    )
+    sub.add_argument("--seed", type=int, default=0, metavar="S", help="the master seed (0)")
+
+
+def _scenarios(args: argparse.Namespace) -> tuple:
+    from analysis.tournament import Scenario
+
+    if args.payoffs:
+        if args.primitives or args.in_env:
+            raise NatureGameError("--primitives and --in-env go with --road, not --payoffs")
+        return tuple(Scenario("payoffs", str(path)) for path in args.payoffs)
+    kind = "env" if args.in_env else "metagame"
+    primitives = str(args.primitives) if args.primitives else None
+    roads = [road.strip() for road in args.road.split(",") if road.strip()]
+    if not roads:
+        raise NatureGameError(f"--road {args.road!r} names no road")
+    return tuple(
+        Scenario(kind, road, primitives=primitives, games=args.games, steps=args.steps)
+        for road in roads
+    )
+
+
+class _Bar:
+    """A tqdm progress bar over matches, on standard error."""
+
+    def __init__(self, enabled: bool, what: str) -> None:
+        self.enabled, self.what, self.bar = enabled, what, None
+        self.done = self.total = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        self.done, self.total = done, total
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=done, desc=self.what, unit="match")
+        self.bar.n = done
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _play(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
+    from analysis.tournament_run import run_tournament
+
+    try:
+        result = run_tournament(tournament, args.out, progress=bar, **options)
+    except KeyboardInterrupt:
+        bar.close()
+        print(
+            f"\ninterrupted: {bar.done} of {bar.total} matches are saved in {args.out}; run the "
+            "same command with --resume to finish",
+            file=sys.stderr,
+        )
+        return 130
+    finally:
+        bar.close()
+    board = result.leaderboard
+    for (scenario, role), rows in board.groupby(["scenario", "role"], sort=False):
+        print(f"{scenario}, {role}s (mean payoff, 95% CI over seeds):")
+        shown = rows[["rank", "learner", "score", "ci_low", "ci_high", "regret", "nash_conv"]]
+        print(shown.round(4).to_string(index=False))
+    if not getattr(args, "no_report", False):
+        from analysis.report import write_report
+
+        print(f"wrote {args.out} (open {write_report(args.out)})")
+    else:
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _entrants(text: str | None, default: tuple[str, ...]) -> tuple[str, ...]:
+    from analysis.tournament import parse_entrants
+
+    return default if text is None else tuple(parse_entrants(text))
+
+
+def _cmd_tournament(args: argparse.Namespace) -> int:
+    from analysis.tournament import DEFAULT_LEARNERS, Tournament
+
+    tournament = Tournament(
+        drivers=_entrants(args.drivers, DEFAULT_LEARNERS),
+        natures=_entrants(args.natures, DEFAULT_LEARNERS),
+        scenarios=_scenarios(args),
+        iterations=args.iterations,
+        seeds=args.seeds,
+        seed=args.seed,
+        payoffs=args.feedback,
+        log_every=args.log_every,
+        batch=args.batch,
+    )
+    bar = _Bar(not args.no_progress, "tournament")
+    return _play(
+        args,
+        tournament,
+        bar,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        resume=args.resume,
+        force=args.force,
+    )
+
+
+def _cmd_selfplay(args: argparse.Namespace) -> int:
+    from analysis.tournament import Tournament
+
+    scenarios = _scenarios(args)
+    if len(scenarios) != 1:
+        raise NatureGameError("self-play is one match: give one payoff file or one road")
+    tournament = Tournament(
+        drivers=(args.driver,),
+        natures=(args.nature,),
+        scenarios=scenarios,
+        iterations=args.iterations,
+        seeds=1,
+        seed=args.seed,
+        payoffs=args.feedback,
+        log_every=args.log_every or max(1, args.iterations // 500),
+        kind="self-play",
+    )
+    return _play(args, tournament, _Bar(False, "self-play"), force=args.force)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from analysis.report import write_report
+
+    print(f"wrote {write_report(args.directory)}")
+    return 0
