@@ -81,6 +81,10 @@ def natural_key(name: object) -> tuple[object, ...]:
 
     Returns:
         The name split into text and integer parts, for ``sorted(..., key=natural_key)``.
+
+    Example:
+        >>> sorted(["R10", "fig5", "R2", "fig4"], key=natural_key)
+        ['R2', 'R10', 'fig4', 'fig5']
     """
     parts = re.split(r"(\d+)", str(name))
     return tuple(int(part) if index % 2 else part for index, part in enumerate(parts))

@@ -40,6 +40,7 @@ from agents import learner as make_learner
 from agents.base import Batch, choose
 from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
+from nature_game.seeding import as_seed_sequence, children
 
 __all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "play_matches", "self_play"]
 
@@ -57,7 +58,8 @@ class Match:
         game: the matrix game (its NashConv is measured in it).
         driver: the row player's learner (reset here; its rule is played by copies).
         nature: the column player's learner.
-        seed: seeds both players (``seed.spawn(2)``: driver, nature).
+        seed: seeds both players (its first two children: driver, nature;
+            :func:`nature_game.seeding.children`, so the same seed plays the same match).
         rounds: optional, float ``(T', m, n)`` with ``T' >= T``: the driver's payoff
             in each round of a zero-sum game (nature's is its negative), in place of
             ``game``'s every round; ``game`` is then their expectation.
@@ -192,7 +194,12 @@ class Played:
             )
         strategies = self.strategy_frame([index]).drop(columns="match")
         return SelfPlay(
-            match.game, match.driver, match.nature, log, strategies, float(self.mean_value[index])
+            match.game,
+            match.driver,
+            match.nature,
+            log,
+            strategies,
+            float(self.mean_value[index, 0]),
         )
 
 
@@ -284,7 +291,7 @@ def play_matches(
     k = len(matches)
     players, sizes, seeds, ranges, seen = [], [], [], [], set()
     for match in matches:
-        driver_seed, nature_seed = match.seed.spawn(2)
+        driver_seed, nature_seed = children(match.seed, 2)
         for player, size, seed, span in zip(
             (match.driver, match.nature),
             match.game.shape,
@@ -463,7 +470,6 @@ def self_play(
     """
     row = make_learner(driver) if isinstance(driver, str) else driver
     col = make_learner(nature) if isinstance(nature, str) else nature
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    match = Match(game, row, col, seq)
+    match = Match(game, row, col, as_seed_sequence(seed))
     played = play_matches([match], iterations=iterations, payoffs=payoffs, log_every=log_every)
     return played.result(0)

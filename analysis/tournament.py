@@ -57,6 +57,7 @@ from analysis.selfplay import PAYOFFS, Match, Played, play_matches
 from nature_game.errors import NatureGameError, ParameterError, UnknownNameError
 from nature_game.metagame import MatrixGame, estimate, read_payoffs, sample_rounds
 from nature_game.policy import Policy
+from nature_game.seeding import child
 
 __all__ = [
     "DEFAULT_LEARNERS",
@@ -263,11 +264,11 @@ class Scenario:
             drivers.update(library.primitives)
         natures = {name: nature_policy(name) for name in CAR_STRATEGIES}
         game = estimate(
-            drivers, natures, rules, games=self.games, steps=self.steps, seed=_child(seed, 0)
+            drivers, natures, rules, games=self.games, steps=self.steps, seed=child(seed, 0)
         )
         if self.kind == "metagame":
             return Prepared(self.name, game)
-        return Prepared(self.name, game, rules, drivers, natures, self.steps, _child(seed, 1))
+        return Prepared(self.name, game, rules, drivers, natures, self.steps, child(seed, 1))
 
 
 def _read_bytes(path: Path, what: str) -> bytes:
@@ -275,11 +276,6 @@ def _read_bytes(path: Path, what: str) -> bytes:
         return path.read_bytes()
     except OSError as err:
         raise TournamentError(f"cannot read the {what} {path}: {err.strerror or err}") from err
-
-
-def _child(seed: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
-    """The child of ``seed`` at ``key`` in its spawn tree (what ``spawn`` would give)."""
-    return np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, *key))
 
 
 @dataclass(frozen=True, eq=False)
@@ -311,7 +307,7 @@ class Prepared:
             self.rules,
             rounds=iterations,
             steps=self.steps,
-            seed=_child(self.episodes, repetition),
+            seed=child(self.episodes, repetition),
         )
 
 
@@ -394,9 +390,7 @@ class Tournament:
 
     def as_dict(self) -> dict[str, Any]:
         """The tournament as JSON-ready data (:meth:`from_dict` reads it back)."""
-        data = asdict(self)
-        data["drivers"], data["natures"] = list(self.drivers), list(self.natures)
-        return data
+        return json.loads(json.dumps(asdict(self)))  # JSON's own types: lists, not tuples
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Tournament:

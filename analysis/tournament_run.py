@@ -148,7 +148,7 @@ def run_tournament(
     """
     store = TournamentStore.start(out, tournament, resume=resume, force=force)
     prepared = tournament.prepare()
-    store.save_games(prepared)
+    store.begin(prepared)
     units = store.units
     finished = set(store.finished())
     todo = [unit for unit in units if unit.index not in finished]

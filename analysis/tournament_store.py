@@ -237,6 +237,7 @@ class TournamentStore:
         self.tournament = tournament
         self.fingerprint = fingerprint
         self.units = tournament.units()
+        self._fresh = True
 
     # -- opening -------------------------------------------------------------------------------
 
@@ -249,14 +250,18 @@ class TournamentStore:
         resume: bool = False,
         force: bool = False,
     ) -> TournamentStore:
-        """Open ``directory`` for ``tournament``: afresh, or, with ``resume``, to finish it.
+        """Check that ``directory`` can take ``tournament`` (afresh, or to finish it).
+
+        :meth:`begin` then writes. Checking first means a tournament that cannot
+        start (a bad entrant, an unreadable file) leaves the directory as it was.
 
         Raises:
-            ResultsDirectoryError: see the module docstring; nothing is changed then.
+            ResultsDirectoryError: see the module docstring.
         """
         directory = Path(directory)
         fingerprint = tournament.fingerprint()
         store = cls(directory, tournament, fingerprint)
+        store._fresh = not resume
         if directory.exists() and not directory.is_dir():
             raise ResultsDirectoryError(f"{directory} is a file, not a directory")
         has_manifest = (directory / MANIFEST).is_file()
@@ -267,8 +272,7 @@ class TournamentStore:
                 )
             store._check_same(_read_manifest(directory))
             store.finished()  # every part readable and in its place, or refuse
-            return store
-        if directory.exists() and any(directory.iterdir()):
+        elif directory.exists() and any(directory.iterdir()):
             if not has_manifest:
                 raise ResultsDirectoryError(
                     f"{directory} is not empty and holds no tournament: choose another --out "
@@ -276,11 +280,21 @@ class TournamentStore:
                 )
             if not force:
                 store._refuse_existing()
-            store._remove()
-        directory.mkdir(parents=True, exist_ok=True)
-        (directory / _PARTS).mkdir(exist_ok=True)
-        store._write_manifest(complete=False)
         return store
+
+    def begin(self, prepared: Sequence[Prepared]) -> None:
+        """Start writing: a fresh directory (replacing a tournament there) or the resumed one.
+
+        Writes the manifest and ``games.parquet``; when resuming, checks the games
+        are those played before.
+        """
+        if self._fresh:
+            if self.directory.exists():
+                self._remove()
+            self.directory.mkdir(parents=True, exist_ok=True)
+            (self.directory / _PARTS).mkdir()
+            self._write_manifest(complete=False)
+        self._save_games(prepared)
 
     def _check_same(self, manifest: Mapping[str, Any]) -> None:
         if manifest["fingerprint"] != self.fingerprint:
@@ -384,8 +398,7 @@ class TournamentStore:
             done.append(unit.index)
         return done
 
-    def save_games(self, prepared: Sequence[Prepared]) -> None:
-        """Write ``games.parquet``; when resuming, check the games are those played before."""
+    def _save_games(self, prepared: Sequence[Prepared]) -> None:
         frame = games_frame(prepared)
         path = self.directory / _GAMES
         if path.exists():

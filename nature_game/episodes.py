@@ -18,6 +18,7 @@ import numpy as np
 from nature_game.engine import Engine, Step
 from nature_game.policy import Policy
 from nature_game.rules import Rules
+from nature_game.seeding import as_seed_sequence, children
 
 __all__ = ["Episodes", "Turn"]
 
@@ -61,8 +62,7 @@ class Episodes:
         seed: int | np.random.SeedSequence,
         row: int = 0,
     ) -> None:
-        seed = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        start, nature_seed, driver_seed = seed.spawn(3)
+        start, nature_seed, driver_seed = children(as_seed_sequence(seed), 3)
         self.engine = Engine(rules, batch_size=games)
         self.engine.reset(start, row=row)
         self.nature = nature.bind(rules).reset(nature_seed)

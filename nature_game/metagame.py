@@ -38,6 +38,7 @@ from nature_game.episodes import Episodes
 from nature_game.errors import NatureGameError, ParameterError
 from nature_game.policy import DRIVER, NATURE, Policy
 from nature_game.rules import Rules
+from nature_game.seeding import as_seed_sequence, child
 from nature_game.stacked import Assigned
 
 __all__ = [
@@ -352,25 +353,23 @@ def sample_rounds(
     steps of driver ``i`` against nature's strategy ``j``, a new episode for
     every round and pair; its expectation is :func:`estimate`'s ``G[i, j]``.
     The episodes of :data:`ROUNDS_PER_BATCH` rounds are played at once, those of
-    batch ``b`` seeded from ``SeedSequence(seed.entropy, spawn_key=seed.spawn_key + (b,))``,
-    so the first rounds do not depend on how many are asked for.
+    batch ``b`` seeded from child ``b`` of ``seed`` (:func:`nature_game.seeding.child`);
+    a last, partial batch is played whole and cut, so round ``t``'s payoffs depend
+    only on the seed and ``t``, not on how many rounds are asked for.
     """
     _check_sides(drivers, natures)
     if rounds < 1 or steps < 1:
         raise ParameterError(f"rounds and steps must be positive, not {rounds} and {steps}")
-    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    m, n = len(drivers), len(natures)
-    out = np.empty((rounds, m, n))
-    for batch, start in enumerate(range(0, rounds, ROUNDS_PER_BATCH)):
-        count = min(ROUNDS_PER_BATCH, rounds - start)
-        child = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, batch))
-        per_game = _play_pairs(
+    root = as_seed_sequence(seed)
+    batches = [
+        _play_pairs(
             list(drivers.values()),
             list(natures.values()),
             rules,
-            games=count,
+            games=ROUNDS_PER_BATCH,
             steps=steps,
-            seed=child,
+            seed=child(root, batch),
         )
-        out[start : start + count] = np.moveaxis(per_game, 2, 0)
-    return out
+        for batch in range(-(-rounds // ROUNDS_PER_BATCH))
+    ]
+    return np.moveaxis(np.concatenate(batches, axis=2), 2, 0)[:rounds]

@@ -17,6 +17,8 @@ MODULES = [
     "nature_game.policy",
     "nature_game.rollout",
     "nature_game.gym_env",
+    "nature_game.seeding",
+    "analysis.stats",
     "scenarios",
 ]
 ROOT = Path(__file__).resolve().parents[1]
