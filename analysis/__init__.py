@@ -10,6 +10,10 @@ the figures 3, 4, 5, 7 and 8 of Rosman & Ramamoorthy (ICRA 2010):
   :func:`assessment_plot`, :func:`mwal_plot` draw the figures from the tidy tables;
 * :func:`confidence_interval` gives a Student t confidence interval of a mean.
 
+The report is made of the generic blocks of :mod:`analysis.document` (headings, paragraphs,
+tables, figures, rendered to HTML and Markdown), which other reports reuse; :mod:`analysis.browser`
+checks in headless Chromium that a report's figures show.
+
 The names are imported on first use, so that importing another module of this package does not
 load matplotlib and seaborn (nor select matplotlib's ``Agg`` backend, which
 :mod:`analysis.plots` does).

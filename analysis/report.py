@@ -31,6 +31,10 @@ column of the wrong kind or repeats a key raise :class:`ReportError`, naming the
 problem. The report is written to a temporary file and renamed into place, so a failure never
 leaves a half-written ``report.html``.
 
+This module holds the content of the report only; the blocks it is made of, their rendering to
+HTML and Markdown, the atomic writes and the checked reading of tables are generic, in
+:mod:`analysis.document` (:class:`ReportError` is defined there and importable from here).
+
 Example:
     >>> from analysis.report import write_report
     >>> write_report("results")  # doctest: +SKIP
@@ -39,25 +43,31 @@ Example:
 
 from __future__ import annotations
 
-import base64
-import html
-import io
 import json
-import math
-import os
-import re
-import tempfile
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
 import pandas as pd
-import pyarrow as pa
-from matplotlib.figure import Figure
 
+from analysis.document import (
+    INTEGER,
+    NUMBER,
+    TEXT,
+    Block,
+    Heading,
+    Paragraph,
+    ReportError,
+    Table,
+    draw_figure,
+    format_floats,
+    read_json_object,
+    read_table,
+    with_ci,
+    write_document,
+)
 from analysis.plots import (
     COMPOSITE,
     METRICS,
@@ -82,70 +92,63 @@ __all__ = [
     "write_report",
 ]
 
-_STRING, _INTEGER, _NUMBER = "text", "integers", "numbers"
-
 #: Every table of a run: its file name, its columns and the kind each holds, and its key.
 TABLES: dict[str, tuple[str, dict[str, str], tuple[str, ...]]] = {
     "primitives": (
         "primitives.parquet",
         {
-            "primitive": _STRING,
-            "driver": _STRING,
-            "lane": _INTEGER,
-            "lane_use": _NUMBER,
-            "collisions_per_step": _NUMBER,
+            "primitive": TEXT,
+            "driver": TEXT,
+            "lane": INTEGER,
+            "lane_use": NUMBER,
+            "collisions_per_step": NUMBER,
         },
         ("primitive", "driver", "lane"),
     ),
     "composition": (
         "composition.parquet",
         {
-            "road": _STRING,
-            "region": _INTEGER,
-            "iteration": _INTEGER,
-            "primitive": _STRING,
-            "weight": _NUMBER,
-            "game_value": _NUMBER,
+            "road": TEXT,
+            "region": INTEGER,
+            "iteration": INTEGER,
+            "primitive": TEXT,
+            "weight": NUMBER,
+            "game_value": NUMBER,
         },
         ("road", "region", "iteration", "primitive"),
     ),
     "assessment": (
         "assessment.parquet",
         {
-            "road": _STRING,
-            "policy": _STRING,
-            "seed": _INTEGER,
-            "steps": _INTEGER,
-            "deviations_per_step": _NUMBER,
-            "collisions_per_step": _NUMBER,
+            "road": TEXT,
+            "policy": TEXT,
+            "seed": INTEGER,
+            "steps": INTEGER,
+            "deviations_per_step": NUMBER,
+            "collisions_per_step": NUMBER,
         },
         ("road", "policy", "seed"),
     ),
     "mwal": (
         "mwal.parquet",
         {
-            "primitive": _STRING,
-            "iteration": _INTEGER,
-            "feature": _STRING,
-            "weight": _NUMBER,
-            "mu": _NUMBER,
-            "mu_expert": _NUMBER,
-            "game": _NUMBER,
-            "value": _NUMBER,
+            "primitive": TEXT,
+            "iteration": INTEGER,
+            "feature": TEXT,
+            "weight": NUMBER,
+            "mu": NUMBER,
+            "mu_expert": NUMBER,
+            "game": NUMBER,
+            "value": NUMBER,
         },
         ("primitive", "iteration", "feature"),
     ),
 }
 _RUN_FILE = "run.json"
 _RUN_KEYS = ("seed", "quick", "version", "road_lengths", "stages")
-_HTML_FILE, _MARKDOWN_FILE, _FIGURES = "report.html", "report.md", "figures"
 _NOT_IN_RUN = "not in this run"
 #: The roads whose composition the report draws, and the paper figure each follows.
 _FIGURE_ROADS = {"fig4": "4", "fig5": "5"}
-
-
-class ReportError(NatureGameError, ValueError):
-    """A results directory or table that the report cannot use; the message names the file."""
 
 
 @dataclass(frozen=True)
@@ -217,62 +220,14 @@ def load_results(results_dir: str | PathLike[str]) -> Results:
         raise ReportError(f"results directory {directory} does not exist")
     if not directory.is_dir():
         raise ReportError(f"results directory {directory} is not a directory")
-    tables = {name: _read_table(directory / spec[0], *spec[1:]) for name, spec in TABLES.items()}
+    tables = {name: read_table(directory / spec[0], *spec[1:]) for name, spec in TABLES.items()}
     return Results(directory=directory, run=_read_run(directory / _RUN_FILE), **tables)
 
 
-def _read_table(path: Path, columns: Mapping[str, str], key: Sequence[str]) -> pd.DataFrame | None:
-    if not path.exists():
-        return None
-    try:
-        frame = pd.read_parquet(path)
-    except (OSError, ValueError, pa.ArrowException) as err:
-        raise ReportError(f"{path}: not a readable Parquet file ({err})") from err
-    missing = [column for column in columns if column not in frame.columns]
-    if missing:
-        raise ReportError(
-            f"{path}: lacks the required column(s) {', '.join(map(repr, missing))} "
-            f"(it has {', '.join(map(repr, frame.columns)) or 'no columns'})"
-        )
-    frame = frame.copy()
-    for column, kind in columns.items():
-        frame[column] = _check_column(path, column, kind, frame[column])
-    duplicated = frame.duplicated(list(key))
-    if duplicated.any():
-        first = frame.loc[duplicated, list(key)].iloc[0].to_dict()
-        raise ReportError(
-            f"{path}: {int(duplicated.sum())} row(s) repeat a key ({', '.join(key)}), "
-            f"e.g. {first}; the table holds one row per key"
-        )
-    return frame.reset_index(drop=True)
-
-
-def _check_column(path: Path, column: str, kind: str, values: pd.Series) -> pd.Series:
-    dtype = values.dtype
-    if kind == _STRING:
-        if (
-            pd.api.types.is_string_dtype(dtype)
-            or pd.api.types.is_object_dtype(dtype)
-            or isinstance(dtype, pd.CategoricalDtype)
-        ):
-            return values.astype(str)
-    elif kind == _INTEGER:
-        if pd.api.types.is_integer_dtype(dtype) and not pd.api.types.is_bool_dtype(dtype):
-            return values.astype("int64")
-    elif pd.api.types.is_numeric_dtype(dtype) and not pd.api.types.is_bool_dtype(dtype):
-        return values.astype("float64")
-    raise ReportError(f"{path}: column {column!r} should hold {kind}, but its type is {dtype}")
-
-
 def _read_run(path: Path) -> dict[str, Any] | None:
-    if not path.exists():
+    run = read_json_object(path)
+    if run is None:
         return None
-    try:
-        run = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ReportError(f"{path}: not a readable JSON file ({err})") from err
-    if not isinstance(run, dict):
-        raise ReportError(f"{path}: should hold a JSON object, not {type(run).__name__}")
     missing = [key for key in _RUN_KEYS if key not in run]
     if missing:
         raise ReportError(f"{path}: lacks the key(s) {', '.join(map(repr, missing))}")
@@ -289,75 +244,17 @@ def _read_run(path: Path) -> dict[str, Any] | None:
 # --- the content, as blocks rendered to HTML and to Markdown ----------------------------------
 
 
-@dataclass(frozen=True)
-class _Heading:
-    level: int
-    text: str
-    anchor: str | None = None
-
-
-@dataclass(frozen=True)
-class _Paragraph:
-    text: str
-
-
-@dataclass(frozen=True)
-class _Table:
-    frame: pd.DataFrame
-    caption: str
-
-
-@dataclass(frozen=True)
-class _Figure:
-    name: str
-    png: bytes
-    caption: str
-
-
-_Block = _Heading | _Paragraph | _Table | _Figure
-
-
-def _encode(figure: Figure) -> bytes:
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=100, bbox_inches="tight", metadata={"Software": None})
-    return buffer.getvalue()
-
-
-def _figure(name: str, caption: str, draw: Callable[[], Any]) -> _Figure:
-    """Draw a figure, encode it as PNG and close it (whatever happens)."""
-    before = set(plt.get_fignums())
-    try:
-        drawn = draw()
-        figure = drawn.figure
-        return _Figure(name, _encode(figure), caption)
-    finally:
-        for number in set(plt.get_fignums()) - before:
-            plt.close(number)
-
-
-def _number(value: float | None, digits: int = 4) -> str:
-    if value is None or math.isnan(value):
-        return "—"
-    return f"{value:.{digits}f}"
-
-
-def _with_ci(mean: float, half_width: float) -> str:
-    if math.isnan(half_width):
-        return _number(mean)
-    return f"{_number(mean)} ± {_number(half_width)}"
-
-
-def _run_blocks(results: Results) -> list[_Block]:
-    blocks: list[_Block] = [_Heading(2, "Run", "run")]
+def _run_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Run", "run")]
     run = results.run
     if run is None:
-        return [*blocks, _Paragraph(f"Run metadata (`{_RUN_FILE}`): {_NOT_IN_RUN}.")]
+        return [*blocks, Paragraph(f"Run metadata (`{_RUN_FILE}`): {_NOT_IN_RUN}.")]
     rows = [(key, _show(run[key])) for key in ("seed", "quick", "version")]
     lengths = sorted(run["road_lengths"].items(), key=lambda item: (item[1], natural_key(item[0])))
     rows.append(("road_lengths", ", ".join(f"{road}: {rows}" for road, rows in lengths)))
     rows += [(key, _show(value)) for key, value in run.items() if key not in _RUN_KEYS]
     blocks.append(
-        _Table(pd.DataFrame(rows, columns=["key", "value"]), f"The run's metadata (`{_RUN_FILE}`).")
+        Table(pd.DataFrame(rows, columns=["key", "value"]), f"The run's metadata (`{_RUN_FILE}`).")
     )
     stages = pd.DataFrame(
         [(str(name), float(seconds)) for name, seconds in run["stages"].items()],
@@ -367,7 +264,7 @@ def _run_blocks(results: Results) -> list[_Block]:
         total = pd.DataFrame([("total", stages["seconds"].sum())], columns=stages.columns)
         stages = pd.concat([stages, total], ignore_index=True)
         stages["seconds"] = stages["seconds"].map(lambda seconds: f"{seconds:.1f}")
-        blocks.append(_Table(stages, "Time taken by each stage of the run, in seconds."))
+        blocks.append(Table(stages, "Time taken by each stage of the run, in seconds."))
     return blocks
 
 
@@ -375,15 +272,15 @@ def _show(value: object) -> str:
     return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
 
 
-def _primitives_blocks(results: Results) -> list[_Block]:
-    blocks: list[_Block] = [_Heading(2, "Primitives (figure 3)", "primitives")]
+def _primitives_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Primitives (figure 3)", "primitives")]
     table = results.primitives
     if table is None:
-        return [*blocks, _Paragraph(f"Primitives (`primitives.parquet`): {_NOT_IN_RUN}.")]
+        return [*blocks, Paragraph(f"Primitives (`primitives.parquet`): {_NOT_IN_RUN}.")]
     if table.empty:
-        return [*blocks, _Paragraph("`primitives.parquet` has no rows.")]
+        return [*blocks, Paragraph("`primitives.parquet` has no rows.")]
     blocks.append(
-        _figure(
+        draw_figure(
             "fig3_lane_use",
             "After the paper's figure 3(c): the share of steps spent in each lane (lanes "
             "numbered from 0, left to right) by the expert and by the apprentice, the "
@@ -403,8 +300,8 @@ def _primitives_blocks(results: Results) -> list[_Block]:
         key=lambda column: column.map(natural_key if column.name == "primitive" else _driver_rank),
     )
     blocks.append(
-        _Table(
-            _format_floats(wide),
+        Table(
+            format_floats(wide),
             "Lane use (share of steps per lane) and collisions per step of the expert and the "
             "apprentice, per primitive.",
         )
@@ -416,29 +313,21 @@ def _driver_rank(driver: str) -> tuple[int, str]:
     return ({"expert": 0, "apprentice": 1}.get(driver, 2), driver)
 
 
-def _format_floats(frame: pd.DataFrame, digits: int = 4) -> pd.DataFrame:
-    shown = frame.copy()
-    for column in shown.columns:
-        if pd.api.types.is_float_dtype(shown[column].dtype):
-            shown[column] = shown[column].map(lambda value: _number(value, digits))
-    return shown
-
-
-def _composition_blocks(results: Results) -> list[_Block]:
-    blocks: list[_Block] = [_Heading(2, "Composition (figures 4 and 5)", "composition")]
+def _composition_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Composition (figures 4 and 5)", "composition")]
     table = results.composition
     if table is None:
-        return [*blocks, _Paragraph(f"Composition (`composition.parquet`): {_NOT_IN_RUN}.")]
+        return [*blocks, Paragraph(f"Composition (`composition.parquet`): {_NOT_IN_RUN}.")]
     if table.empty:
-        return [*blocks, _Paragraph("`composition.parquet` has no rows.")]
+        return [*blocks, Paragraph("`composition.parquet` has no rows.")]
     roads = set(table["road"])
     for road, number in _FIGURE_ROADS.items():
-        blocks.append(_Heading(3, f"Road {road} (figure {number})", f"road-{road}"))
+        blocks.append(Heading(3, f"Road {road} (figure {number})", f"road-{road}"))
         if road not in roads:
-            blocks.append(_Paragraph(f"Road {road}: {_NOT_IN_RUN}."))
+            blocks.append(Paragraph(f"Road {road}: {_NOT_IN_RUN}."))
             continue
         blocks.append(
-            _figure(
+            draw_figure(
                 f"fig{number}b_game_value_{road}",
                 f"After the paper's figure {number}(b): the game value of the composite "
                 f"strategy in each region of road {road} over the iterations of the game "
@@ -447,17 +336,17 @@ def _composition_blocks(results: Results) -> list[_Block]:
             )
         )
         blocks.append(
-            _figure(
+            draw_figure(
                 f"fig{number}d_weights_{road}",
                 f"After the paper's figure {number}(d): the weight of each primitive in the "
                 f"composite strategy of each region of road {road}, at the final iteration.",
                 lambda road=road: weights_plot(table, road),
             )
         )
-    blocks.append(_Heading(3, "Final weights on every composed road", "final-weights"))
+    blocks.append(Heading(3, "Final weights on every composed road", "final-weights"))
     blocks.append(
-        _Table(
-            _format_floats(_final_weights(table), 3),
+        Table(
+            format_floats(_final_weights(table), 3),
             "Per road and region: the number of iterations, the game value at the first and at "
             "the final iteration, the final weight of each primitive, and the primitive of "
             "largest weight.",
@@ -493,13 +382,13 @@ def _final_weights(table: pd.DataFrame) -> pd.DataFrame:
     ).reset_index(drop=True)
 
 
-def _assessment_blocks(results: Results) -> list[_Block]:
-    blocks: list[_Block] = [_Heading(2, "Assessment (figures 7 and 8)", "assessment")]
+def _assessment_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Assessment (figures 7 and 8)", "assessment")]
     table = results.assessment
     if table is None:
-        return [*blocks, _Paragraph(f"Assessment (`assessment.parquet`): {_NOT_IN_RUN}.")]
+        return [*blocks, Paragraph(f"Assessment (`assessment.parquet`): {_NOT_IN_RUN}.")]
     if table.empty:
-        return [*blocks, _Paragraph("`assessment.parquet` has no rows.")]
+        return [*blocks, Paragraph("`assessment.parquet` has no rows.")]
     lengths = results.road_lengths()
     seeds = table["seed"].nunique()
     steps = ", ".join(str(value) for value in sorted(set(table["steps"])))
@@ -508,7 +397,7 @@ def _assessment_blocks(results: Results) -> list[_Block]:
         "collisions_per_step": ("8", "collisions"),
     }.items():
         blocks.append(
-            _figure(
+            draw_figure(
                 f"fig{number}_{metric.removesuffix('_per_step')}",
                 f"After the paper's figure {number}: {name} per step ({steps} steps per "
                 "road, policy and seed) of the eight primitives, the composite (thick black) "
@@ -520,9 +409,9 @@ def _assessment_blocks(results: Results) -> list[_Block]:
         )
     for metric in METRICS:
         summary = assessment_summary(table, metric)
-        blocks.append(_Paragraph(_composite_verdict(summary, metric)))
+        blocks.append(Paragraph(_composite_verdict(summary, metric)))
         blocks.append(
-            _Table(
+            Table(
                 _assessment_table(summary, table, lengths),
                 f"Mean {METRICS[metric]} over seeds ± the half-width of its 95% Student t "
                 "confidence interval (no half-width with one seed), per road (sorted by "
@@ -538,7 +427,7 @@ def _assessment_table(
 ) -> pd.DataFrame:
     cells = summary.assign(
         cell=[
-            _with_ci(mean, half)
+            with_ci(mean, half)
             for mean, half in zip(summary["mean"], summary["half_width"], strict=True)
         ]
     ).pivot(index="road", columns="series", values="cell")
@@ -566,15 +455,15 @@ def _composite_verdict(summary: pd.DataFrame, metric: str) -> str:
     return text + (f" (not on {', '.join(others)})." if others else ".")
 
 
-def _mwal_blocks(results: Results) -> list[_Block]:
-    blocks: list[_Block] = [_Heading(2, "MWAL convergence", "mwal")]
+def _mwal_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "MWAL convergence", "mwal")]
     table = results.mwal
     if table is None:
-        return [*blocks, _Paragraph(f"MWAL's log (`mwal.parquet`): {_NOT_IN_RUN}.")]
+        return [*blocks, Paragraph(f"MWAL's log (`mwal.parquet`): {_NOT_IN_RUN}.")]
     if table.empty:
-        return [*blocks, _Paragraph("`mwal.parquet` has no rows.")]
+        return [*blocks, Paragraph("`mwal.parquet` has no rows.")]
     blocks.append(
-        _figure(
+        draw_figure(
             "mwal_convergence",
             "MWAL's game value over its iterations, one line per primitive.",
             lambda: mwal_plot(table),
@@ -608,8 +497,8 @@ def _mwal_blocks(results: Results) -> list[_Block]:
     )
     summary = summary.sort_values("primitive", key=lambda column: column.map(natural_key))
     blocks.append(
-        _Table(
-            _format_floats(summary),
+        Table(
+            format_floats(summary),
             "Per primitive: MWAL's iterations, the game value at the first and the final "
             "iteration, and the largest gap between the apprentice's and the expert's feature "
             "expectations at the final iteration.",
@@ -618,7 +507,7 @@ def _mwal_blocks(results: Results) -> list[_Block]:
     return blocks
 
 
-def _claims_blocks(results: Results) -> list[_Block]:
+def _claims_blocks(results: Results) -> list[Block]:
     from analysis.claims import check_claims
 
     claims = check_claims(
@@ -628,12 +517,12 @@ def _claims_blocks(results: Results) -> list[_Block]:
             "assessment": results.assessment,
         }
     )
-    blocks: list[_Block] = [_Heading(2, "The paper's claims (SPEC section 6)", "claims")]
+    blocks: list[Block] = [Heading(2, "The paper's claims (SPEC section 6)", "claims")]
     if claims.empty:
-        return [*blocks, _Paragraph(f"The tables the claims need are {_NOT_IN_RUN}.")]
+        return [*blocks, Paragraph(f"The tables the claims need are {_NOT_IN_RUN}.")]
     held = int(claims["held"].sum())
     blocks.append(
-        _Paragraph(
+        Paragraph(
             f"{held} of {len(claims)} checks held. Each claim of the paper is tested on this "
             "run's tables with the threshold its statement gives (`analysis/claims.py`); "
             "nothing is tuned, and a claim that does not hold is shown as it is."
@@ -644,9 +533,9 @@ def _claims_blocks(results: Results) -> list[_Block]:
         .agg(held="sum", checks="count")
         .reset_index()
     )
-    blocks.append(_Table(summary, "How many places each claim held in."))
+    blocks.append(Table(summary, "How many places each claim held in."))
     blocks.append(
-        _Table(
+        Table(
             claims.assign(held=claims["held"].map({True: "yes", False: "no"})),
             "Every check: where, whether it held, and what was measured.",
         )
@@ -654,10 +543,10 @@ def _claims_blocks(results: Results) -> list[_Block]:
     return blocks
 
 
-def _blocks(results: Results) -> list[_Block]:
+def _blocks(results: Results) -> list[Block]:
     return [
-        _Heading(1, "nature-game: reproduction report"),
-        _Paragraph(
+        Heading(1, "nature-game: reproduction report"),
+        Paragraph(
             "Rosman & Ramamoorthy (ICRA 2010), A Game-Theoretic Procedure for Learning "
             f"Hierarchically Structured Strategies: the results in `{results.directory.name}`."
         ),
@@ -668,110 +557,6 @@ def _blocks(results: Results) -> list[_Block]:
         *_mwal_blocks(results),
         *_claims_blocks(results),
     ]
-
-
-# --- rendering --------------------------------------------------------------------------------
-
-_CSS = """
-body { font-family: sans-serif; max-width: 70em; margin: 2em auto; padding: 0 1em;
-       color: #222; line-height: 1.4; }
-h1 { border-bottom: 2px solid #444; }
-h2 { border-bottom: 1px solid #aaa; margin-top: 2em; }
-figure { margin: 1.5em 0; }
-figure img { max-width: 100%; height: auto; }
-figcaption, .caption { font-size: 0.9em; color: #444; }
-table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }
-th, td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: right; }
-th { background: #f0f0f0; }
-code { background: #f4f4f4; padding: 0 0.2em; }
-nav ul { columns: 2; }
-"""
-
-
-def _inline_html(text: str) -> str:
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
-
-
-def _render_html(blocks: Iterable[_Block]) -> str:
-    blocks = list(blocks)
-    title = next(block.text for block in blocks if isinstance(block, _Heading))
-    sections = [block for block in blocks if isinstance(block, _Heading) and block.level == 2]
-    parts = [
-        "<!DOCTYPE html>",
-        '<html lang="en">',
-        "<head>",
-        '<meta charset="utf-8">',
-        f"<title>{html.escape(title)}</title>",
-        f"<style>{_CSS}</style>",
-        "</head>",
-        "<body>",
-    ]
-    contents = "".join(
-        f'<li><a href="#{block.anchor}">{html.escape(block.text)}</a></li>' for block in sections
-    )
-    for block in blocks:
-        if isinstance(block, _Heading):
-            anchor = f' id="{block.anchor}"' if block.anchor else ""
-            parts.append(f"<h{block.level}{anchor}>{html.escape(block.text)}</h{block.level}>")
-            if block.level == 1:
-                parts.append(f"<nav><ul>{contents}</ul></nav>")
-        elif isinstance(block, _Paragraph):
-            parts.append(f"<p>{_inline_html(block.text)}</p>")
-        elif isinstance(block, _Table):
-            parts.append(f'<p class="caption">{_inline_html(block.caption)}</p>')
-            parts.append(block.frame.to_html(index=False, escape=True, border=0, na_rep="—"))
-        else:
-            data = base64.b64encode(block.png).decode("ascii")
-            alt = html.escape(block.name, quote=True)
-            parts.append(
-                f'<figure><img src="data:image/png;base64,{data}" alt="{alt}">'
-                f"<figcaption>{_inline_html(block.caption)}</figcaption></figure>"
-            )
-    parts += ["</body>", "</html>", ""]
-    return "\n".join(parts)
-
-
-def _markdown_cell(value: object) -> str:
-    text = "—" if value is None or (isinstance(value, float) and math.isnan(value)) else str(value)
-    return text.replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
-
-
-def _markdown_table(frame: pd.DataFrame) -> str:
-    header = "| " + " | ".join(_markdown_cell(column) for column in frame.columns) + " |"
-    rule = "|" + "|".join("---" for _ in frame.columns) + "|"
-    rows = [
-        "| " + " | ".join(_markdown_cell(value) for value in row) + " |"
-        for row in frame.itertuples(index=False, name=None)
-    ]
-    return "\n".join([header, rule, *rows])
-
-
-def _render_markdown(blocks: Iterable[_Block]) -> str:
-    parts = []
-    for block in blocks:
-        if isinstance(block, _Heading):
-            parts.append(f"{'#' * block.level} {block.text}")
-        elif isinstance(block, _Paragraph):
-            parts.append(block.text)
-        elif isinstance(block, _Table):
-            parts.append(f"{block.caption}\n\n{_markdown_table(block.frame)}")
-        else:
-            alt = block.name.replace("[", "(").replace("]", ")")
-            parts.append(f"![{alt}]({_FIGURES}/{block.name}.png)\n\n*{block.caption}*")
-    return "\n\n".join(parts) + "\n"
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file next to ``path`` and rename it into place."""
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            file.write(data)
-        os.chmod(temporary, 0o644)  # mkstemp makes it private; the report is for reading
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def write_report(results_dir: str | PathLike[str]) -> Path:
@@ -797,14 +582,4 @@ def write_report(results_dir: str | PathLike[str]) -> Path:
             (the message names the file and the problem).
     """
     results = load_results(results_dir)
-    blocks = _blocks(results)
-    figures = [block for block in blocks if isinstance(block, _Figure)]
-    if figures:
-        folder = results.directory / _FIGURES
-        folder.mkdir(exist_ok=True)
-        for block in figures:
-            _write_atomic(folder / f"{block.name}.png", block.png)
-    _write_atomic(results.directory / _MARKDOWN_FILE, _render_markdown(blocks).encode("utf-8"))
-    target = results.directory / _HTML_FILE
-    _write_atomic(target, _render_html(blocks).encode("utf-8"))
-    return target
+    return write_document(results.directory, _blocks(results))

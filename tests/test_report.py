@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import plots, report
+from analysis import document, plots
 from analysis.plots import (
     assessment_plot,
     assessment_summary,
@@ -469,7 +469,7 @@ def test_a_failed_write_keeps_the_previous_report(tmp_path, monkeypatch):
     def fail(blocks):
         raise RuntimeError("rendering failed")
 
-    monkeypatch.setattr(report, "_render_html", fail)
+    monkeypatch.setattr(document, "render_html", fail)
     with pytest.raises(RuntimeError, match="rendering failed"):
         write_report(directory)
     assert (directory / "report.html").read_text(encoding="utf-8") == previous
@@ -481,7 +481,7 @@ def test_an_interrupted_write_leaves_no_temporary_file(tmp_path):
     target = tmp_path / "report.html"
     target.write_bytes(b"old")
     with pytest.raises(TypeError):
-        report._write_atomic(target, "text, not bytes")  # the write itself fails
+        document.write_atomic(target, "text, not bytes")  # the write itself fails
     assert target.read_bytes() == b"old"
     assert [path.name for path in tmp_path.iterdir()] == ["report.html"]
 
