@@ -34,6 +34,7 @@ Example:
 from __future__ import annotations
 
 import abc
+import functools
 import inspect
 import math
 from collections.abc import Sequence
@@ -80,12 +81,7 @@ class Learner(abc.ABC):
 
     def get_params(self) -> dict[str, Any]:
         """The hyperparameters, from ``__init__``'s signature (scikit-learn's convention)."""
-        names = [
-            p.name
-            for p in inspect.signature(type(self).__init__).parameters.values()
-            if p.kind is inspect.Parameter.KEYWORD_ONLY
-        ]
-        return {name: getattr(self, name) for name in names}
+        return {name: getattr(self, name) for name in _keyword_only(type(self).__init__)}
 
     def __repr__(self) -> str:
         params = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
@@ -248,6 +244,16 @@ class Learner(abc.ABC):
     def regret_bound(self, rounds: int) -> float | None:
         """A bound on the external regret after ``rounds`` rounds, in payoff units (or None)."""
         return None
+
+
+@functools.cache
+def _keyword_only(function: Any) -> tuple[str, ...]:
+    """The names of ``function``'s keyword-only parameters (read once per function)."""
+    return tuple(
+        p.name
+        for p in inspect.signature(function).parameters.values()
+        if p.kind is inspect.Parameter.KEYWORD_ONLY
+    )
 
 
 def choose(strategies: np.ndarray, u: np.ndarray) -> np.ndarray:

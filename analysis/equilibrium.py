@@ -103,7 +103,8 @@ def solve_zero_sum(game: MatrixGame | np.ndarray) -> Equilibrium:
     a = _matrix(game)
     value, row = _maximin(a)
     minus_value, col = _maximin(-a.T)  # the column player maximises -A^T
-    if not np.isclose(value, -minus_value, rtol=1e-7, atol=1e-9 * max(1.0, np.abs(a).max())):
+    # HiGHS solves to its feasibility tolerances (1e-7): the two values agree to about that
+    if not np.isclose(value, -minus_value, rtol=1e-6, atol=1e-6 * max(1.0, np.abs(a).max())):
         raise RuntimeError(f"the two linear programs disagree: {value} and {-minus_value}")
     return Equilibrium(value, row, col)
 

@@ -159,27 +159,64 @@ class Played:
     def strategy_frame(self, matches: Sequence[int] | None = None) -> pd.DataFrame:
         """The strategies of ``matches`` (default all), one row per logged round and strategy.
 
-        Columns: ``match``, ``t``, ``player``, ``strategy``, ``current``, ``average``.
+        Columns: ``match``, ``t``, ``player``, ``strategy``, ``current``, ``average``; in
+        match order, each match's driver first, then by round and strategy.
         """
+        chosen = np.arange(len(self.matches)) if matches is None else np.asarray(matches)
+        by_game: dict[int, list[int]] = {}
+        for index in chosen:
+            by_game.setdefault(id(self.matches[index].game), []).append(int(index))
         frames = []
-        count = len(self.t)
-        for index in range(len(self.matches)) if matches is None else matches:
-            game = self.matches[index].game
-            for side, names in enumerate((game.row_names, game.col_names)):
-                size = len(names)
-                frames.append(
-                    pd.DataFrame(
-                        {
-                            "match": index,
-                            "t": np.repeat(self.t, size),
-                            "player": PLAYERS[side],
-                            "strategy": np.tile(np.asarray(names, dtype=object), count),
-                            "current": self.current[:, index, side, :size].ravel(),
-                            "average": self.average[:, index, side, :size].ravel(),
-                        }
-                    )
+        for indices in by_game.values():
+            game = self.matches[indices[0]].game
+            names = list(dict.fromkeys((*game.row_names, *game.col_names)))
+            sides = [
+                self._side_columns(indices, side, [names.index(n) for n in side_names])
+                for side, side_names in enumerate((game.row_names, game.col_names))
+            ]
+            columns = {
+                key: np.concatenate([side[key] for side in sides], axis=1).ravel()
+                for key in sides[0]
+            }
+            cells = sides[0]["t"].shape[1] + sides[1]["t"].shape[1]
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "match": np.repeat(np.asarray(indices, dtype=np.int64), cells),
+                        "t": columns["t"],
+                        # labels as categoricals (codes into the names): fast, small on disk
+                        "player": pd.Categorical.from_codes(columns["player"], PLAYERS),
+                        "strategy": pd.Categorical.from_codes(columns["strategy"], names),
+                        "current": columns["current"],
+                        "average": columns["average"],
+                    }
                 )
-        return pd.concat(frames, ignore_index=True)
+            )
+        frame = pd.concat(frames, ignore_index=True)
+        if len(frames) > 1:  # matches of several games: back in match order
+            order = np.argsort(frame["match"].to_numpy(), kind="stable")
+            frame = frame.iloc[order].reset_index(drop=True)
+        return frame
+
+    def _side_columns(
+        self, indices: list[int], side: int, codes: Sequence[int]
+    ) -> dict[str, np.ndarray]:
+        """One side's columns of the strategy frame, ``(len(indices), rounds * strategies)``.
+
+        ``codes``: the side's strategies' codes among the game's names.
+        """
+        size, matches = len(codes), len(indices)
+        return {
+            "t": np.tile(np.repeat(self.t, size), (matches, 1)),
+            "player": np.full((matches, len(self.t) * size), side, dtype=np.int8),
+            "strategy": np.tile(np.asarray(codes, dtype=np.int32), (matches, len(self.t))),
+            "current": self.current[:, indices, side, :size]
+            .transpose(1, 0, 2)
+            .reshape(matches, -1),
+            "average": self.average[:, indices, side, :size]
+            .transpose(1, 0, 2)
+            .reshape(matches, -1),
+        }
 
     def result(self, index: int) -> SelfPlay:
         """Match ``index`` as a :class:`SelfPlay`, its learners' regret bounds included."""
@@ -316,19 +353,8 @@ def play_matches(
     width = int(sizes_int.max())
     lows = np.array([ranges[s][0] for s in slot_of])
     spans = np.array([ranges[s][1] - ranges[s][0] for s in slot_of])
-    # raw[i]: player i's payoffs, (own strategies, partner's); stack[i]: scaled to [0, 1]
-    raw = np.zeros((count, width, width))
-    for index, match in enumerate(matches):
-        m, n = match.game.shape
-        raw[where[2 * index], :m, :n] = match.game.row_payoffs
-        raw[where[2 * index + 1], :n, :m] = match.game.col_payoffs.T
     valid = np.arange(width)[None, :] < sizes_int[:, None]
-    stack = np.where(
-        valid[:, :, None] & valid[partner][:, None, :],
-        (raw - lows[:, None, None]) / spans[:, None, None],
-        0.0,
-    )
-    worlds = _worlds(matches, where, lows, spans, iterations)
+    payoffs_of = _Payoffs(matches, where, partner, lows, spans, width, iterations)
     current = np.zeros((count, width))
     batches, at = [], 0
     for group in groups:
@@ -337,54 +363,60 @@ def play_matches(
         batch = Batch(players[group[0]], sizes_int[rows], out=current[rows, :w])
         batches.append((batch, rows, w, players[group[0]].feedback == "bandit"))
         at += len(group)
-    bandit = any(b[3] for b in batches)
-    uniforms = _Uniforms([seeds[s] for s in slot_of]) if payoffs == "sampled" or bandit else None
-    product = np.zeros((count, width, 1))
-    gains = product[:, :, 0]  # a view: each round's product is written in place
-    # what each player plays against: a view of the strategies for one match, else gathered
-    single = k == 1
-    against = current[::-1] if single else np.zeros((count, width))
-    against_3d = against[:, :, None]
+    bandit = np.zeros(count, dtype=bool)
+    for _, rows, _, is_bandit in batches:
+        bandit[rows] = is_bandit
+    # who draws an action each round: everyone for sampled payoffs, else the bandits and
+    # their partners (every player's stream moves on every round, whoever draws)
+    drawing = np.ones(count, dtype=bool) if payoffs == "sampled" else bandit | bandit[partner]
+    uniforms = _Uniforms([seeds[s] for s in slot_of]) if drawing.any() else None
+    everyone_draws = bool(drawing.all())
+    drawers = np.flatnonzero(drawing)
+    last_action = sizes_int - 1
+    actions = np.zeros(count, dtype=np.int64)
+    gains = np.zeros((count, width))
     # full information on expected payoffs: each batch learns from a fixed view of the gains
-    feeds = [(batch.learn, gains[rows, :w]) for batch, rows, w, _ in batches]
+    feeds = [(batch.learn, gains[rows, :w]) for batch, rows, w, b in batches if not b]
     # every pure strategy's gains summed over the rounds; when the game is the same every
     # round and the batches average plainly, they come from the batches' strategy sums
-    derived = not worlds and all(b[0]._plain for b in batches)
+    derived = not payoffs_of.changing and all(b[0]._plain for b in batches)
     gain_sum = np.zeros((count, width))
     block = np.zeros((min(iterations, 1024), count))  # the gains of the strategies played
     block_size = len(block)
     played_sum, filled = np.zeros(count), 0
-    everyone = np.arange(count)
     drivers = where[0::2]
     at_log = where.reshape(k, 2)
     logged = [t for t in range(1, iterations + 1) if t % log_every == 0 or t == iterations]
     shape = (len(logged), k)
     value, conv, regret = np.zeros(shape), np.zeros(shape), np.zeros((*shape, 2))
     current_log, average_log = np.zeros((*shape, 2, width)), np.zeros((*shape, 2, width))
-    matmul, vecdot, take = np.matmul, np.vecdot, np.take
+    vecdot, apply = np.vecdot, payoffs_of.apply
     line, next_log, row = 0, logged[0], 0
     for t in range(1, iterations + 1):
-        for rows, cols, m, n, scaled_rows, scaled_cols in worlds:
-            stack[rows, :m, :n] = scaled_rows[t - 1]
-            stack[cols, :n, :m] = scaled_cols[t - 1]
-        if not single:
-            take(current, partner, axis=0, out=against)
-        matmul(stack, against_3d, out=product)
+        if payoffs_of.changing:
+            payoffs_of.next_round(t)
+        apply(current, gains)
         vecdot(current, gains, out=block[row])
         if not derived:
             gain_sum += gains
-        if uniforms is None:
-            for learn, feed in feeds:
-                learn(feed)
-        else:
-            actions = choose(current, uniforms.next())
-            learned = stack[everyone, :, actions[partner]] if payoffs == "sampled" else gains
+        if uniforms is not None:
+            u = uniforms.next()
+            if everyone_draws:
+                actions = np.minimum(choose(current, u), last_action)
+            else:
+                actions[drawers] = np.minimum(
+                    choose(current[drawers], u[drawers]), last_action[drawers]
+                )
+            own = payoffs_of.own(actions) if bandit.any() else None
+            learned = payoffs_of.column(actions) if payoffs == "sampled" else gains
             for batch, rows, w, is_bandit in batches:
                 if is_bandit:
-                    own = stack[everyone[rows], actions[rows], actions[partner[rows]]]
-                    batch.learn(own, actions=actions[rows])
+                    batch.learn(own[rows], actions=actions[rows])
                 else:
                     batch.learn(learned[rows, :w])
+        else:
+            for learn, feed in feeds:
+                learn(feed)
         row += 1
         if t == next_log or row == block_size:
             played_sum += block[filled:row].sum(axis=0)
@@ -399,11 +431,11 @@ def play_matches(
                 sums = np.zeros((count, width))
                 for batch, rows, w, _ in batches:
                     sums[rows, :w] = batch.strategy_sum
-                gain_sum = matmul(stack, sums[partner][:, :, None])[:, :, 0]
+                apply(sums, gain_sum)
             best = np.where(valid, gain_sum, -np.inf).max(axis=1)
             regret[line] = ((best - played_sum) * spans / t)[at_log]
             value[line] = (block[row - 1] * spans + lows)[drivers]
-            conv[line] = _nash_conv(raw, averages, partner, valid)[at_log].sum(axis=1)
+            conv[line] = payoffs_of.deviation_gains(averages, valid)[at_log].sum(axis=1)
             current_log[line] = current[at_log]
             average_log[line] = averages[at_log]
             line += 1
@@ -414,37 +446,115 @@ def play_matches(
     )
 
 
-def _nash_conv(
-    raw: np.ndarray, strategies: np.ndarray, partner: np.ndarray, valid: np.ndarray
-) -> np.ndarray:
-    """Each player's gain from deviating to a best response (a match's sum is its NashConv)."""
-    against = np.matmul(raw, strategies[partner][:, :, None])[:, :, 0]
-    best = np.where(valid, against, -np.inf).max(axis=1)
-    return best - np.vecdot(strategies, against)
+class _Payoffs:
+    """Every player's payoffs against its partner's strategies, by class of players sharing them.
 
+    A class is one side of one game (and, in the environment, of one sequence of
+    per-round games): its players share one matrix, their own strategies by their
+    partner's, zero-padded to the width; ``raw`` in payoff units (for NashConv),
+    ``scaled`` to the class's ``[0, 1]`` (what the learners are told). With many
+    players per class (tournaments), each product is one matrix product per class;
+    with few (self-play), one stacked product over all players.
+    """
 
-def _worlds(
-    matches: Sequence[Match],
-    where: np.ndarray,
-    lows: np.ndarray,
-    spans: np.ndarray,
-    iterations: int,
-) -> list[tuple]:
-    """The per-round games of the matches that have them, scaled, one entry per distinct one."""
-    found: dict[int, tuple] = {}
-    for index, match in enumerate(matches):
-        if match.rounds is None:
-            continue
-        row, col = where[2 * index], where[2 * index + 1]
-        entry = found.get(id(match.rounds))
-        if entry is None:
-            rounds = match.rounds[:iterations]
-            scaled_rows = (rounds - lows[row]) / spans[row]
-            scaled_cols = np.swapaxes((-rounds - lows[col]) / spans[col], 1, 2)
-            entry = found[id(match.rounds)] = ([], [], *match.game.shape, scaled_rows, scaled_cols)
-        entry[0].append(row)
-        entry[1].append(col)
-    return [(np.array(rows), np.array(cols), *rest) for rows, cols, *rest in found.values()]
+    def __init__(
+        self,
+        matches: Sequence[Match],
+        where: np.ndarray,
+        partner: np.ndarray,
+        lows: np.ndarray,
+        spans: np.ndarray,
+        width: int,
+        iterations: int,
+    ) -> None:
+        count = 2 * len(matches)
+        self.partner = partner
+        members: dict[tuple, list[int]] = {}
+        sources: dict[tuple, tuple] = {}
+        for index, match in enumerate(matches):
+            for side in (0, 1):
+                key = (id(match.game), None if match.rounds is None else id(match.rounds), side)
+                members.setdefault(key, []).append(int(where[2 * index + side]))
+                sources[key] = (match, side)
+        self.rows, self.raw, self.scaled, self.rounds = [], [], [], []
+        for key, rows in members.items():
+            match, side = sources[key]
+            first = rows[0]
+            low, span = lows[first], spans[first]
+            game = match.game.payoffs[side]
+            own = game if side == 0 else game.T
+            raw = np.zeros((width, width))
+            raw[: own.shape[0], : own.shape[1]] = own
+            self.rows.append(np.array(rows))
+            self.raw.append(raw)
+            scaled = np.zeros((width, width))
+            scaled[: own.shape[0], : own.shape[1]] = (own - low) / span
+            self.scaled.append(scaled)
+            if match.rounds is None:
+                self.rounds.append(None)
+            else:
+                sequence = match.rounds[:iterations] * (1.0 if side == 0 else -1.0)
+                if side == 1:
+                    sequence = np.swapaxes(sequence, 1, 2)
+                scaled = np.zeros((iterations, width, width))
+                scaled[:, : own.shape[0], : own.shape[1]] = (sequence - low) / span
+                self.rounds.append(scaled)
+        self.changing = any(r is not None for r in self.rounds)
+        self.class_partners = [self.partner[rows] for rows in self.rows]
+        self.stacked = 4 * len(self.rows) > count  # few players per class
+        if self.stacked:
+            self.stack = np.zeros((count, width, width))
+            self.raw_stack = np.zeros((count, width, width))
+            for rows, raw, scaled in zip(self.rows, self.raw, self.scaled, strict=True):
+                self.stack[rows], self.raw_stack[rows] = scaled, raw
+            self.single = count == 2
+            self.product = np.zeros((count, width, 1))
+            self.everyone = np.arange(count)
+
+    def next_round(self, t: int) -> None:
+        """Round ``t``'s games (for play in the environment)."""
+        for c, rounds in enumerate(self.rounds):
+            if rounds is not None:
+                self.scaled[c] = rounds[t - 1]
+                if self.stacked:
+                    self.stack[self.rows[c]] = rounds[t - 1]
+
+    def apply(self, vectors: np.ndarray, out: np.ndarray, *, raw: bool = False) -> np.ndarray:
+        """``out[i] = M_i @ vectors[partner[i]]``: each player's gains against its partner's mix."""
+        if self.stacked:
+            against = vectors[::-1] if self.single else vectors[self.partner]
+            np.matmul(self.raw_stack if raw else self.stack, against[:, :, None], out=self.product)
+            out[...] = self.product[:, :, 0]
+            return out
+        for rows, partners, matrix in zip(
+            self.rows, self.class_partners, self.raw if raw else self.scaled, strict=True
+        ):
+            out[rows] = vectors[partners] @ matrix.T
+        return out
+
+    def column(self, actions: np.ndarray) -> np.ndarray:
+        """Each player's scaled gains against its partner's drawn action."""
+        if self.stacked:
+            return self.stack[self.everyone, :, actions[self.partner]]
+        out = np.empty((len(actions), self.scaled[0].shape[0]))
+        for rows, partners, matrix in zip(self.rows, self.class_partners, self.scaled, strict=True):
+            out[rows] = matrix.T[actions[partners]]
+        return out
+
+    def own(self, actions: np.ndarray) -> np.ndarray:
+        """Each player's scaled gain of its action against its partner's."""
+        if self.stacked:
+            return self.stack[self.everyone, actions, actions[self.partner]]
+        out = np.empty(len(actions))
+        for rows, partners, matrix in zip(self.rows, self.class_partners, self.scaled, strict=True):
+            out[rows] = matrix[actions[rows], actions[partners]]
+        return out
+
+    def deviation_gains(self, strategies: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        """Each player's gain from deviating to a best response (a match's sum is its NashConv)."""
+        against = self.apply(strategies, np.zeros(strategies.shape), raw=True)
+        best = np.where(valid, against, -np.inf).max(axis=1)
+        return best - np.vecdot(strategies, against)
 
 
 def self_play(

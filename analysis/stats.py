@@ -1,7 +1,9 @@
 """Small statistics shared by the tables and the figures (no plotting imports).
 
 :func:`confidence_interval` gives a Student t confidence interval of a mean;
-:func:`t_quantile` the quantile it uses (scipy's).
+:func:`t_quantile` the quantile it uses (scipy's ``special.stdtrit``, the inverse of
+Student's t distribution function; ``scipy.special`` loads in a third of the time
+``scipy.stats`` takes).
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 __all__ = ["confidence_interval", "t_quantile"]
 
@@ -66,4 +68,4 @@ def t_quantile(p: float, df: float) -> float:
         raise ValueError(f"a quantile needs p in (0, 1), not {p!r}")
     if df <= 0:
         raise ValueError(f"the degrees of freedom must be positive, not {df!r}")
-    return float(stats.t.ppf(p, df))
+    return float(special.stdtrit(df, p))

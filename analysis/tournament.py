@@ -480,19 +480,29 @@ def play_unit(tournament: Tournament, ready: Prepared, unit: Unit) -> dict[str, 
 
     A pure function of its arguments (it is what runs on processes and Dask workers).
     """
-    plan = tournament.plan().set_index("match")
+    plan = tournament.plan()
     game = ready.game
+    entrants = {
+        (side, text): parse_entrant(text)
+        for side, column in (("driver", "driver"), ("nature", "nature"))
+        for text in plan[column].unique()
+    }
     worlds: dict[int, np.ndarray | None] = {}
     matches = []
-    for match_id in unit.matches:
-        row = plan.loc[match_id]
-        repetition = int(row["seed"])
+    rows = plan.iloc[list(unit.matches)]
+    for match_id, repetition, driver, nature in zip(
+        rows["match"], rows["seed"], rows["driver"], rows["nature"], strict=True
+    ):
         if repetition not in worlds:
-            worlds[repetition] = ready.rounds(repetition, tournament.iterations)
-        driver = parse_entrant(row["driver"]).make(game.row_names, "driver")
-        nature = parse_entrant(row["nature"]).make(game.col_names, "nature")
+            worlds[repetition] = ready.rounds(int(repetition), tournament.iterations)
         matches.append(
-            Match(game, driver, nature, tournament.match_seed(match_id), worlds[repetition])
+            Match(
+                game,
+                entrants["driver", driver].make(game.row_names, "driver"),
+                entrants["nature", nature].make(game.col_names, "nature"),
+                tournament.match_seed(int(match_id)),
+                worlds[repetition],
+            )
         )
     played = play_matches(
         matches,

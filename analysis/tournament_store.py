@@ -238,6 +238,8 @@ class TournamentStore:
         self.fingerprint = fingerprint
         self.units = tournament.units()
         self._fresh = True
+        self._games: dict[str, MatrixGame] = {}
+        self._played: dict[int, Mapping[str, pd.DataFrame]] = {}  # this session's units
 
     # -- opening -------------------------------------------------------------------------------
 
@@ -295,6 +297,7 @@ class TournamentStore:
             (self.directory / _PARTS).mkdir()
             self._write_manifest(complete=False)
         self._save_games(prepared)
+        self._games = {ready.name: ready.game for ready in prepared}
 
     def _check_same(self, manifest: Mapping[str, Any]) -> None:
         if manifest["fingerprint"] != self.fingerprint:
@@ -415,28 +418,42 @@ class TournamentStore:
         """Write a unit's parts, its summary last (then the unit counts as finished)."""
         for table in _PART_TABLES:
             _write_parquet(frames[table], self._part(unit.index, table))
+        self._played[unit.index] = frames
 
     # -- finishing -----------------------------------------------------------------------------
 
     def complete(self) -> TournamentResult:
-        """Join the parts into the tables, rank the entrants and mark the tournament complete."""
+        """Join the parts into the tables, rank the entrants and mark the tournament complete.
+
+        Returns:
+            The tables, equal to what :func:`load_tournament` reads back.
+        """
         from analysis.leaderboard import leaderboard
 
         plan = self.tournament.plan()
         tables = {}
         for table in _PART_TABLES:
             parts = [
-                _read_parquet(self._part(unit.index, table), f"the unit's {table}")
+                self._played[unit.index][table]
+                if unit.index in self._played
+                else _read_parquet(self._part(unit.index, table), f"the unit's {table}")
                 for unit in self.units
             ]
             tables[table] = plan.merge(
                 pd.concat(parts, ignore_index=True), on="match", how="inner", validate="one_to_many"
             )
+        strategies = tables["strategies"]  # labels as categoricals across scenarios too
+        strategies["player"] = strategies["player"].astype(
+            pd.CategoricalDtype(["driver", "nature"])
+        )
+        strategies["strategy"] = strategies["strategy"].astype("category")
         tables["leaderboard"] = leaderboard(tables["summary"])
         for table in _TABLES:
             _write_parquet(tables[table], self.directory / f"{table}.parquet")
         self._write_manifest(complete=True)
-        return load_tournament(self.directory)
+        return TournamentResult(
+            self.directory, self.tournament, self.fingerprint, dict(self._games), **tables
+        )
 
 
 def load_tournament(directory: str | os.PathLike[str]) -> TournamentResult:

@@ -8,7 +8,7 @@ import warnings
 import nashpy
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -29,6 +29,7 @@ games = st.tuples(st.integers(1, 6), st.integers(1, 6)).flatmap(
 )
 
 
+@example(np.array([[4.04e-9, 0.0], [-1.0, 1.0]]))  # the two LPs' values: 4.0e-9 and 2.0e-9
 @given(games)
 def test_property_lp_equilibrium_is_an_equilibrium(matrix):
     game = MatrixGame.zero_sum(matrix)

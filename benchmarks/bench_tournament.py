@@ -1,0 +1,93 @@
+"""Tournament speed: eight driver learners by eight nature learners on an 8x6 game.
+
+Run: ``pip install '.[bench]' && python benchmarks/bench_tournament.py``
+
+The game is a random zero-sum 8x6 matrix (payoffs uniform in [0, 1], seed 0),
+as a payoff file; the tournament is :data:`analysis.tournament.DEFAULT_LEARNERS`
+on both sides (64 pairings), ``--seeds`` repetitions, ``--iterations`` rounds a
+match, logged every ``T / 100`` rounds. Side by side in one run, each a whole
+``run_tournament`` into a fresh directory (every match's files written, the
+tables joined at the end):
+
+* serial, match by match (``--batch 1``);
+* ``--jobs 2``, match by match;
+* vectorised, ``--batch 64`` (the default) and ``--batch`` all the matches;
+* vectorised on ``--jobs 2``;
+
+and, as the reference, OpenSpiel's ``regret_matching`` (both players, one call
+of ``T`` rounds a match) run match by match over the 64 pairings' worth of
+matches. The figure compared is iterations (match-rounds) per second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from analysis.tournament import Scenario, Tournament
+from analysis.tournament_run import run_tournament
+
+
+def openspiel_rate(matrix: np.ndarray, iterations: int, matches: int) -> float | None:
+    """Iterations per second of OpenSpiel's regret matching, ``matches`` matches one by one."""
+    try:
+        from open_spiel.python.algorithms import regret_matching
+    except ImportError:
+        return None
+    start = time.perf_counter()
+    for _ in range(matches):
+        regret_matching.regret_matching([matrix, -matrix], iterations=iterations)
+    return matches * iterations / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=1000)
+    parser.add_argument("--seeds", type=int, default=5)
+    args = parser.parse_args()
+    matrix = np.random.default_rng(0).random((8, 6))
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "g8x6.csv"
+        np.savetxt(path, matrix, delimiter=",")
+        base = Tournament(
+            scenarios=(Scenario("payoffs", str(path)),),
+            iterations=args.iterations,
+            seeds=args.seeds,
+        )
+        matches = len(base.plan())
+        reference = openspiel_rate(matrix, args.iterations, 64)
+        modes = {
+            "serial, match by match (--batch 1)": (1, 1),
+            "--jobs 2, match by match": (1, 2),
+            "vectorised, --batch 64": (64, 1),
+            f"vectorised, --batch {matches}": (matches, 1),
+            "vectorised, --batch 64, --jobs 2": (64, 2),
+        }
+        print(
+            f"{matches} matches of {args.iterations} rounds ({args.seeds} seeds x 8 x 8 learners)"
+            " on an 8x6 game"
+        )
+        print(f"{'what':40s} {'matches/s':>10s} {'iterations/s':>14s} {'vs OpenSpiel':>13s}")
+        if reference is not None:
+            print(
+                f"{'OpenSpiel regret_matching, one by one':40s} "
+                f"{reference / args.iterations:10,.1f} {reference:14,.0f} {1:12.2f}x"
+            )
+        else:
+            print("(open_spiel is not installed: no reference)")
+        for number, (what, (batch, jobs)) in enumerate(modes.items()):
+            tournament = Tournament(**{**base.__dict__, "batch": batch})
+            start = time.perf_counter()
+            run_tournament(tournament, Path(folder) / f"run{number}", jobs=jobs)
+            seconds = time.perf_counter() - start
+            rate = matches * args.iterations / seconds
+            ratio = f"{rate / reference:12.2f}x" if reference else ""
+            print(f"{what:40s} {matches / seconds:10,.1f} {rate:14,.0f} {ratio}")
+
+
+if __name__ == "__main__":
+    main()
