@@ -431,6 +431,11 @@ class TournamentStore:
         from analysis.leaderboard import leaderboard
 
         plan = self.tournament.plan()
+        # the long tables carry the labels as categoricals: smaller, and quicker to write
+        labels = {
+            column: pd.CategoricalDtype(plan[column].unique())
+            for column in ("scenario", "driver", "nature")
+        }
         tables = {}
         for table in _PART_TABLES:
             parts = [
@@ -439,10 +444,10 @@ class TournamentStore:
                 else _read_parquet(self._part(unit.index, table), f"the unit's {table}")
                 for unit in self.units
             ]
-            tables[table] = plan.merge(
-                pd.concat(parts, ignore_index=True), on="match", how="inner", validate="one_to_many"
-            )
-        strategies = tables["strategies"]  # labels as categoricals across scenarios too
+            frame = pd.concat(parts, ignore_index=True)
+            keys = plan if table == "summary" else plan.astype(labels)
+            tables[table] = keys.merge(frame, on="match", how="inner", validate="one_to_many")
+        strategies = tables["strategies"]
         strategies["player"] = strategies["player"].astype(
             pd.CategoricalDtype(["driver", "nature"])
         )

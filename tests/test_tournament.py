@@ -250,7 +250,7 @@ def test_leaderboard_with_one_seed_has_no_interval():
 
 
 def test_the_three_engines_give_the_same_tables(payoffs, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # the test extra installs it (nature-game[cluster])
     tournament = small(payoffs)
     serial = run_tournament(tournament, tmp_path / "serial")
     processes = run_tournament(tournament, tmp_path / "jobs2", jobs=2)
@@ -260,7 +260,9 @@ def test_the_three_engines_give_the_same_tables(payoffs, tmp_path):
         dask = run_tournament(tournament, tmp_path / "dask", scheduler=cluster.scheduler_address)
     for other in (processes, dask):
         for table in ("summary", "log", "strategies", "leaderboard"):
-            pd.testing.assert_frame_equal(getattr(serial, table), getattr(other, table))
+            pd.testing.assert_frame_equal(
+                getattr(serial, table), getattr(other, table), check_exact=True
+            )
     assert serial == load_tournament(tmp_path / "serial")  # the round trip
     summary = pd.read_parquet(tmp_path / "serial" / "summary.parquet")
     assert list(summary.columns[:12]) == [
@@ -337,6 +339,7 @@ def test_a_tournament_killed_mid_run_resumes_to_the_same_summary(payoffs, tmp_pa
         pd.testing.assert_frame_equal(
             pd.read_parquet(killed / f"{table}.parquet"),
             pd.read_parquet(whole / f"{table}.parquet"),
+            check_exact=True,
         )
 
 
@@ -427,16 +430,33 @@ def test_other_directories_are_refused(payoffs, tmp_path):
     assert (tmp_path / "notes.txt").read_text() == "mine"
 
 
-def test_an_unreachable_scheduler_is_a_clear_error_not_a_hang():
+def test_an_unreachable_scheduler_is_a_clear_error_not_a_hang(payoffs, tmp_path):
     with socket.socket() as sock:  # a local port nobody listens on
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
     start = time.monotonic()
-    with pytest.raises(
-        SchedulerError, match=rf"could not reach the Dask scheduler at tcp://127.0.0.1:{port}"
-    ):
-        list(run_tasks(print, [(1,)], scheduler=f"tcp://127.0.0.1:{port}", timeout=2))
+    with pytest.raises(SchedulerError, match=rf"could not reach the Dask scheduler at {address}"):
+        run_tournament(small(payoffs), tmp_path / "out", scheduler=address, connect_timeout=2)
     assert time.monotonic() - start < 30
+    assert not (tmp_path / "out").exists()  # nothing written
+    with pytest.raises(SchedulerError, match="could not reach"):
+        list(run_tasks(print, [(1,)], scheduler=address, timeout=1))
+
+
+def test_a_scheduler_without_workers_is_a_clear_error(payoffs, tmp_path):
+    import distributed  # the test extra installs it (nature-game[cluster])
+    with (
+        distributed.LocalCluster(n_workers=0, dashboard_address=None) as cluster,
+        pytest.raises(SchedulerError, match="has no workers"),
+    ):
+        run_tournament(
+            small(payoffs),
+            tmp_path / "out",
+            scheduler=cluster.scheduler_address,
+            connect_timeout=1,
+        )
+    assert not (tmp_path / "out").exists()
 
 
 def test_the_command_line_refuses_bad_input_with_one_line(payoffs, tmp_path, capsys):
@@ -505,4 +525,4 @@ def test_a_tournament_on_a_road_in_the_environment(tmp_path):
         assert value == pytest.approx(rounds[:, 1, column].mean(), abs=1e-12)
     assert fixed["value"].nunique() == 2  # each repetition plays its own episodes
     again = run_tournament(tournament, tmp_path / "again")
-    pd.testing.assert_frame_equal(result.summary, again.summary)
+    pd.testing.assert_frame_equal(result.summary, again.summary, check_exact=True)
