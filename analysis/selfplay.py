@@ -252,19 +252,19 @@ def _rule(player: Learner) -> tuple:
 
 
 class _Uniforms:
-    """Each player's own stream of uniforms, drawn a block at a time."""
+    """Each drawing player's own stream of uniforms, drawn a block of rounds at a time."""
 
     def __init__(self, seeds: Sequence[np.random.SeedSequence]) -> None:
         self.generators = [np.random.default_rng(seed) for seed in seeds]
-        self.block = np.empty((len(seeds), 0))
+        self.block = np.empty((0, len(seeds)))  # rounds by players: a round is one row
         self.at = 0
 
     def next(self) -> np.ndarray:
-        if self.at == self.block.shape[1]:
-            self.block = np.stack([g.random(_BLOCK) for g in self.generators])
+        if self.at == len(self.block):
+            self.block = np.stack([g.random(_BLOCK) for g in self.generators], axis=1)
             self.at = 0
         self.at += 1
-        return self.block[:, self.at - 1]
+        return self.block[self.at - 1]
 
 
 def _payoff_range(match: Match, iterations: int) -> tuple[tuple[float, float], ...]:
@@ -369,9 +369,10 @@ def play_matches(
     # who draws an action each round: everyone for sampled payoffs, else the bandits and
     # their partners (every player's stream moves on every round, whoever draws)
     drawing = np.ones(count, dtype=bool) if payoffs == "sampled" else bandit | bandit[partner]
-    uniforms = _Uniforms([seeds[s] for s in slot_of]) if drawing.any() else None
     everyone_draws = bool(drawing.all())
     drawers = np.flatnonzero(drawing)
+    # a player's draws depend on its own match only (whether it draws, and its seed)
+    uniforms = _Uniforms([seeds[slot_of[i]] for i in drawers]) if drawers.size else None
     last_action = sizes_int - 1
     actions = np.zeros(count, dtype=np.int64)
     gains = np.zeros((count, width))
@@ -404,9 +405,7 @@ def play_matches(
             if everyone_draws:
                 actions = np.minimum(choose(current, u), last_action)
             else:
-                actions[drawers] = np.minimum(
-                    choose(current[drawers], u[drawers]), last_action[drawers]
-                )
+                actions[drawers] = np.minimum(choose(current[drawers], u), last_action[drawers])
             own = payoffs_of.own(actions) if bandit.any() else None
             learned = payoffs_of.column(actions) if payoffs == "sampled" else gains
             for batch, rows, w, is_bandit in batches:

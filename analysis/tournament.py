@@ -348,7 +348,7 @@ class Tournament:
     seed: int = 0
     payoffs: str = "expected"
     log_every: int | None = None
-    batch: int = 64
+    batch: int = 256
     kind: str = "tournament"
 
     def __post_init__(self) -> None:

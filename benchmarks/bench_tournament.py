@@ -11,12 +11,14 @@ tables joined at the end):
 
 * serial, match by match (``--batch 1``);
 * ``--jobs 2``, match by match;
-* vectorised, ``--batch 64`` (the default) and ``--batch`` all the matches;
+* vectorised, ``--batch 64``, ``256`` (the default) and all the matches;
 * vectorised on ``--jobs 2``;
 
 and, as the reference, OpenSpiel's ``regret_matching`` (both players, one call
-of ``T`` rounds a match) run match by match over the 64 pairings' worth of
-matches. The figure compared is iterations (match-rounds) per second.
+of ``T`` rounds a match) run match by match, 64 matches. The figure compared is
+iterations (match-rounds) per second. A last line times the play alone
+(``play_unit`` of every unit, in memory), to show what writing the files and
+joining the tables add.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.tournament import Scenario, Tournament
+from analysis.tournament import Scenario, Tournament, play_unit
 from analysis.tournament_run import run_tournament
 
 
@@ -64,8 +66,10 @@ def main() -> None:
             "serial, match by match (--batch 1)": (1, 1),
             "--jobs 2, match by match": (1, 2),
             "vectorised, --batch 64": (64, 1),
+            "vectorised, --batch 256 (the default)": (256, 1),
             f"vectorised, --batch {matches}": (matches, 1),
             "vectorised, --batch 64, --jobs 2": (64, 2),
+            "vectorised, --batch 256, --jobs 2": (256, 2),
         }
         print(
             f"{matches} matches of {args.iterations} rounds ({args.seeds} seeds x 8 x 8 learners)"
@@ -79,14 +83,24 @@ def main() -> None:
             )
         else:
             print("(open_spiel is not installed: no reference)")
+
+        def show(what: str, seconds: float) -> None:
+            rate = matches * args.iterations / seconds
+            ratio = f"{rate / reference:12.2f}x" if reference else ""
+            print(f"{what:40s} {matches / seconds:10,.1f} {rate:14,.0f} {ratio}")
+
         for number, (what, (batch, jobs)) in enumerate(modes.items()):
             tournament = Tournament(**{**base.__dict__, "batch": batch})
             start = time.perf_counter()
             run_tournament(tournament, Path(folder) / f"run{number}", jobs=jobs)
-            seconds = time.perf_counter() - start
-            rate = matches * args.iterations / seconds
-            ratio = f"{rate / reference:12.2f}x" if reference else ""
-            print(f"{what:40s} {matches / seconds:10,.1f} {rate:14,.0f} {ratio}")
+            show(what, time.perf_counter() - start)
+        # the play alone, in memory: what the files and the joining cost on top of it
+        tournament = Tournament(**{**base.__dict__, "batch": matches})
+        (ready,) = tournament.prepare()
+        start = time.perf_counter()
+        for unit in tournament.units():
+            play_unit(tournament, ready, unit)
+        show(f"(the play alone, --batch {matches}, no files)", time.perf_counter() - start)
 
 
 if __name__ == "__main__":

@@ -56,9 +56,9 @@ def add_commands(commands, positive: Callable[[str], int]) -> None:
     tournament.add_argument(
         "--batch",
         type=positive,
-        default=64,
+        default=256,
         metavar="N",
-        help="matches played at once, vectorised (64; 1 plays them one by one)",
+        help="matches of a scenario played at once, vectorised (256; 1: one by one)",
     )
     tournament.add_argument(
         "--jobs", type=positive, default=1, metavar="N", help="local processes (1)"

@@ -251,6 +251,7 @@ def test_leaderboard_with_one_seed_has_no_interval():
 
 def test_the_three_engines_give_the_same_tables(payoffs, tmp_path):
     import distributed  # the test extra installs it (nature-game[cluster])
+
     tournament = small(payoffs)
     serial = run_tournament(tournament, tmp_path / "serial")
     processes = run_tournament(tournament, tmp_path / "jobs2", jobs=2)
@@ -446,6 +447,7 @@ def test_an_unreachable_scheduler_is_a_clear_error_not_a_hang(payoffs, tmp_path)
 
 def test_a_scheduler_without_workers_is_a_clear_error(payoffs, tmp_path):
     import distributed  # the test extra installs it (nature-game[cluster])
+
     with (
         distributed.LocalCluster(n_workers=0, dashboard_address=None) as cluster,
         pytest.raises(SchedulerError, match="has no workers"),
@@ -526,3 +528,12 @@ def test_a_tournament_on_a_road_in_the_environment(tmp_path):
     assert fixed["value"].nunique() == 2  # each repetition plays its own episodes
     again = run_tournament(tournament, tmp_path / "again")
     pd.testing.assert_frame_equal(result.summary, again.summary, check_exact=True)
+
+
+def test_vectorised_units_give_the_match_by_match_results(payoffs, tmp_path):
+    """Played 1 by 1 or 18 at once, every match's results agree (to rounding)."""
+    one = run_tournament(small(payoffs, batch=1), tmp_path / "one")
+    many = run_tournament(small(payoffs, batch=18), tmp_path / "many")
+    assert len(small(payoffs, batch=1).units()) == 18 and len(small(payoffs, batch=18).units()) == 1
+    for table in ("summary", "log", "strategies"):
+        pd.testing.assert_frame_equal(getattr(one, table), getattr(many, table), rtol=0, atol=1e-12)
