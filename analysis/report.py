@@ -31,6 +31,10 @@ column of the wrong kind or repeats a key raise :class:`ReportError`, naming the
 problem. The report is written to a temporary file and renamed into place, so a failure never
 leaves a half-written ``report.html``.
 
+A directory that holds a tournament (``tournament.json``, written by ``nature-game tournament``
+or ``nature-game selfplay``) gets that run's report instead (:mod:`analysis.tournament_report`);
+``nature-game report DIR`` calls :func:`write_report` for any of the three.
+
 This module holds the content of the report only; the blocks it is made of, their rendering to
 HTML and Markdown, the atomic writes and the checked reading of tables are generic, in
 :mod:`analysis.document` (:class:`ReportError` is defined there and importable from here).
@@ -543,12 +547,12 @@ def _claims_blocks(results: Results) -> list[Block]:
     return blocks
 
 
-def _blocks(results: Results) -> list[Block]:
+def _blocks(results: Results, name: str) -> list[Block]:
     return [
         Heading(1, "nature-game: reproduction report"),
         Paragraph(
             "Rosman & Ramamoorthy (ICRA 2010), A Game-Theoretic Procedure for Learning "
-            f"Hierarchically Structured Strategies: the results in `{results.directory.name}`."
+            f"Hierarchically Structured Strategies: the results in `{name}`."
         ),
         *_run_blocks(results),
         *_primitives_blocks(results),
@@ -559,27 +563,44 @@ def _blocks(results: Results) -> list[Block]:
     ]
 
 
-def write_report(results_dir: str | PathLike[str]) -> Path:
+def write_report(results_dir: str | PathLike[str], *, name: str | None = None) -> Path:
     """Write ``report.html`` (and ``report.md``, ``figures/*.png``) for a results directory.
 
-    Reads whichever tables of the run exist (see the module docstring), draws every figure it
-    can (after the paper's figures 3, 4, 5, 7 and 8, and MWAL's convergence) and writes one
-    self-contained HTML page, every figure embedded as a base64 PNG, with sections: run
-    metadata; primitives; composition on ``fig4`` and ``fig5`` with a table of the final weights
-    on every composed road; assessment; MWAL convergence. A section whose table is missing says
-    so in one line. The same content goes to ``report.md``, with the figures in ``figures/``.
-    Every figure is closed once encoded. Each file is written to a temporary file in its
-    directory and renamed into place, ``report.html`` last.
+    A directory that holds a tournament's manifest (``tournament.json``: ``nature-game
+    tournament`` or ``nature-game selfplay`` wrote it) gets the tournament's or self-play
+    run's report, :func:`analysis.tournament_report.write_tournament_report`; any other, the
+    report of a reproduce run, below.
+
+    The reproduce report reads whichever tables of the run exist (see the module docstring),
+    draws every figure it can (after the paper's figures 3, 4, 5, 7 and 8, and MWAL's
+    convergence) and writes one self-contained HTML page, every figure embedded as a base64
+    PNG, with sections: run metadata; primitives; composition on ``fig4`` and ``fig5`` with a
+    table of the final weights on every composed road; assessment; MWAL convergence. A section
+    whose table is missing says so in one line. The same content goes to ``report.md``, with
+    the figures in ``figures/``. Every figure is closed once encoded. Each file is written to a
+    temporary file in its directory and renamed into place, ``report.html`` last.
 
     Args:
-        results_dir: the directory ``nature-game reproduce --out`` wrote the tables to.
+        results_dir: the directory ``nature-game reproduce --out`` (or ``tournament``,
+            ``selfplay``) wrote the tables to.
+        name: what the report calls the results (default: the directory's name; ``reproduce``
+            builds its results in a temporary directory and passes the final one's).
 
     Returns:
         The path of ``report.html``.
 
     Raises:
-        ReportError: when the directory does not exist or a table is unreadable or malformed
-            (the message names the file and the problem).
+        ReportError: when the directory does not exist, a table is unreadable or malformed
+            (the message names the file and the problem), or a tournament is unfinished.
+        analysis.tournament_store.ResultsDirectoryError: when a tournament's file is missing
+            or corrupt (naming it).
     """
-    results = load_results(results_dir)
-    return write_document(results.directory, _blocks(results))
+    from analysis.tournament_store import MANIFEST  # only the tournament's file name
+
+    directory = Path(results_dir)
+    if (directory / MANIFEST).is_file():
+        from analysis.tournament_report import write_tournament_report
+
+        return write_tournament_report(directory, name=name)
+    results = load_results(directory)
+    return write_document(results.directory, _blocks(results, name or results.directory.name))

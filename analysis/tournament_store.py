@@ -144,18 +144,17 @@ def _difference(there: Mapping[str, Any], here: Mapping[str, Any]) -> str:
     return "; ".join(changed) or "the files its scenarios read have changed since"
 
 
-def games_frame(prepared: Sequence[Prepared]) -> pd.DataFrame:
-    """The scenarios' games as one tidy frame (the schema of ``games.parquet``)."""
+def games_frame(games: Mapping[str, MatrixGame]) -> pd.DataFrame:
+    """The scenarios' games (scenario name -> game) as one tidy frame (``games.parquet``'s)."""
     frames = []
-    for ready in prepared:
-        game = ready.game
+    for name, game in games.items():
         m, n = game.shape
         rows, cols = np.meshgrid(np.arange(m), np.arange(n), indexing="ij")
         se = game.standard_errors if game.standard_errors is not None else np.full((m, n), np.nan)
         frames.append(
             pd.DataFrame(
                 {
-                    "scenario": ready.name,
+                    "scenario": name,
                     "row_index": rows.ravel().astype(np.int64),
                     "col_index": cols.ravel().astype(np.int64),
                     "row": np.asarray(game.row_names, dtype=object)[rows.ravel()],
@@ -402,7 +401,7 @@ class TournamentStore:
         return done
 
     def _save_games(self, prepared: Sequence[Prepared]) -> None:
-        frame = games_frame(prepared)
+        frame = games_frame({ready.name: ready.game for ready in prepared})
         path = self.directory / _GAMES
         if path.exists():
             before = _read_parquet(path, "the games")

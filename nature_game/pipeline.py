@@ -576,7 +576,7 @@ def reproduce(
             (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
             from analysis.report import write_report
 
-            write_report(tmp)
+            write_report(tmp, name=out.name)  # not the temporary folder's name
             timings["report"] = time.perf_counter() - started
         (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
         return commit_output(tmp, out)

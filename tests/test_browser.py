@@ -19,6 +19,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from test_report import write_tables
+from test_tournament_report import FIGURE_KINDS as TOURNAMENT_FIGURES
+from test_tournament_report import road_tournament
 
 from analysis.browser import (
     BROWSER_VARIABLE,
@@ -77,11 +79,11 @@ def alts(page: Path) -> list[str]:
 # --- in the browser ---------------------------------------------------------------------------
 
 
-def test_every_figure_of_a_report_renders(checked, report_page):
-    assert checked.page == report_page.resolve()
-    assert len(checked.images) == checked.figures == FIGURES
+def assert_every_image_shows(checked: BrowserCheck, page: Path, figures: int) -> None:
+    assert checked.page == page.resolve()
+    assert len(checked.images) == checked.figures == figures
     assert checked.broken == [] and checked.ok
-    assert [image.alt for image in checked.images] == alts(report_page)
+    assert [image.alt for image in checked.images] == alts(page)
     for image in checked.images:
         assert image.loaded and image.source.startswith("data:image/png;base64,")
         assert min(image.natural) >= 100, image
@@ -89,7 +91,25 @@ def test_every_figure_of_a_report_renders(checked, report_page):
         assert 0 < image.shown[0] <= WIDTH
         ratio = image.natural[0] / image.natural[1]
         assert image.shown[0] / image.shown[1] == pytest.approx(ratio, rel=0.02)
-    assert checked.width == WIDTH and checked.height > 3000  # eight figures and nine tables
+    assert checked.width == WIDTH
+
+
+def test_every_figure_of_a_report_renders(checked, report_page):
+    assert_every_image_shows(checked, report_page, FIGURES)
+    assert checked.height > 3000  # eight figures and nine tables
+
+
+@pytest.fixture(scope="module")
+def tournament_page(tmp_path_factory) -> Path:
+    plt.close("all")
+    return write_report(road_tournament(tmp_path_factory.mktemp("tournament")))
+
+
+def test_every_figure_of_a_tournament_report_renders(chromium, tournament_page):
+    checked = check_in_browser(tournament_page, width=WIDTH)
+    assert_every_image_shows(checked, tournament_page, 8)
+    assert alts(tournament_page) == [f"{kind}_R3" for kind in ("leaderboard", *TOURNAMENT_FIGURES)]
+    assert checked.height > 3000  # eight figures and four tables
 
 
 def test_the_screenshot_is_a_png_of_the_page(checked):

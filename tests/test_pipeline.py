@@ -74,6 +74,9 @@ def test_the_quick_run_writes_every_table_with_its_schema(quick_run):
     assert run["seed"] == 3 and run["quick"] is True
     assert set(run["stages"]) >= {"demonstrate", "train", "compose", "assess"}
     assert not list(quick_run.parent.glob(".*partial*"))  # nothing left over
+    # the report names the results directory, not the temporary one it was written in
+    markdown = (quick_run / "report.md").read_text(encoding="utf-8")
+    assert "the results in `quick`." in markdown and "partial" not in markdown
 
 
 def test_the_tables_hold_what_spec_says(quick_run):
