@@ -101,7 +101,13 @@ def _write_atomic(path: Path, write) -> None:
 
 
 def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
-    _write_atomic(path, lambda file: frame.to_parquet(file, index=False))
+    """``frame`` as Parquet, dictionary-encoding the labels and counters but not the floats.
+
+    Payoffs, regrets and probabilities are nearly all distinct: trying a dictionary for them
+    (pyarrow's default for every column) doubles the time of writing the large tables.
+    """
+    labels = [str(column) for column in frame.columns if frame[column].dtype.kind != "f"]
+    _write_atomic(path, lambda file: frame.to_parquet(file, index=False, use_dictionary=labels))
 
 
 def _write_json(data: Mapping[str, Any], path: Path) -> None:
