@@ -19,6 +19,10 @@ of ``T`` rounds a match) run match by match, 64 matches. The figure compared is
 iterations (match-rounds) per second. A last line times the play alone
 (``play_unit`` of every unit, in memory), to show what writing the files and
 joining the tables add.
+
+Every figure is the best of ``--repeat`` runs (3 by default), after one small
+tournament that warms up the imports and the Parquet writer, so that a
+momentary load on this shared machine does not decide a ratio.
 """
 
 from __future__ import annotations
@@ -34,22 +38,35 @@ from analysis.tournament import Scenario, Tournament, play_unit
 from analysis.tournament_run import run_tournament
 
 
-def openspiel_rate(matrix: np.ndarray, iterations: int, matches: int) -> float | None:
+def best_time(run, repeat: int) -> float:
+    """The shortest of ``repeat`` wall-clock times of ``run()``."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def openspiel_rate(matrix: np.ndarray, iterations: int, matches: int, repeat: int) -> float | None:
     """Iterations per second of OpenSpiel's regret matching, ``matches`` matches one by one."""
     try:
         from open_spiel.python.algorithms import regret_matching
     except ImportError:
         return None
-    start = time.perf_counter()
-    for _ in range(matches):
-        regret_matching.regret_matching([matrix, -matrix], iterations=iterations)
-    return matches * iterations / (time.perf_counter() - start)
+
+    def run() -> None:
+        for _ in range(matches):
+            regret_matching.regret_matching([matrix, -matrix], iterations=iterations)
+
+    return matches * iterations / best_time(run, repeat)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=1000)
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=3, help="best of this many runs")
     args = parser.parse_args()
     matrix = np.random.default_rng(0).random((8, 6))
     with tempfile.TemporaryDirectory() as folder:
@@ -61,7 +78,11 @@ def main() -> None:
             seeds=args.seeds,
         )
         matches = len(base.plan())
-        reference = openspiel_rate(matrix, args.iterations, 64)
+        # warm-up: the imports, the learners' first calls, the first Parquet files
+        run_tournament(
+            Tournament(**{**base.__dict__, "iterations": 10, "seeds": 1}), Path(folder) / "warm"
+        )
+        reference = openspiel_rate(matrix, args.iterations, 64, args.repeat)
         modes = {
             "serial, match by match (--batch 1)": (1, 1),
             "--jobs 2, match by match": (1, 2),
@@ -89,18 +110,23 @@ def main() -> None:
             ratio = f"{rate / reference:12.2f}x" if reference else ""
             print(f"{what:40s} {matches / seconds:10,.1f} {rate:14,.0f} {ratio}")
 
-        for number, (what, (batch, jobs)) in enumerate(modes.items()):
+        runs = iter(range(10**6))
+        for what, (batch, jobs) in modes.items():
             tournament = Tournament(**{**base.__dict__, "batch": batch})
-            start = time.perf_counter()
-            run_tournament(tournament, Path(folder) / f"run{number}", jobs=jobs)
-            show(what, time.perf_counter() - start)
+
+            def run(tournament=tournament, jobs=jobs) -> None:
+                run_tournament(tournament, Path(folder) / f"run{next(runs)}", jobs=jobs)
+
+            show(what, best_time(run, args.repeat))
         # the play alone, in memory: what the files and the joining cost on top of it
         tournament = Tournament(**{**base.__dict__, "batch": matches})
         (ready,) = tournament.prepare()
-        start = time.perf_counter()
-        for unit in tournament.units():
-            play_unit(tournament, ready, unit)
-        show(f"(the play alone, --batch {matches}, no files)", time.perf_counter() - start)
+
+        def play() -> None:
+            for unit in tournament.units():
+                play_unit(tournament, ready, unit)
+
+        show(f"(the play alone, --batch {matches}, no files)", best_time(play, args.repeat))
 
 
 if __name__ == "__main__":
