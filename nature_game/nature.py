@@ -36,6 +36,7 @@ Example:
 from __future__ import annotations
 
 import abc
+import itertools
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
@@ -63,6 +64,7 @@ __all__ = [
     "TerrainStrategy",
     "TwoCars",
     "nature_policy",
+    "spawn_sets",
 ]
 
 
@@ -79,6 +81,29 @@ def choose_one(candidates: np.ndarray, u: np.ndarray) -> np.ndarray:
     counts = candidates.sum(axis=1)
     k = (u * counts).astype(np.int64) + 1
     return candidates & (np.cumsum(candidates, axis=1) == k[:, None])
+
+
+def spawn_sets(lanes: int, size: int) -> tuple[tuple[int, ...], ...]:
+    """The lane sets of at most ``size`` lanes, in nature's action order.
+
+    Sets by size, and sets of one size in lexicographic order: the first
+    entries of :attr:`nature_game.rules.Rules.lane_sets` whenever
+    ``size <= max_spawn``. The columns of :meth:`CarStrategy.probabilities`.
+    """
+    return tuple(
+        combo for k in range(size + 1) for combo in itertools.combinations(range(lanes), k)
+    )
+
+
+def _one_lane(candidates: np.ndarray, p: float, size: int) -> np.ndarray:
+    """``p`` spread uniformly over each row's candidate lanes, the rest on "no car"."""
+    batch, lanes = candidates.shape
+    out = np.zeros((batch, len(spawn_sets(lanes, size))))
+    counts = candidates.sum(axis=1)
+    share = np.divide(p, counts, out=np.zeros(batch), where=counts > 0)
+    out[:, 1 : 1 + lanes] = candidates * share[:, None]
+    out[:, 0] = 1.0 - out[:, 1 : 1 + lanes].sum(axis=1)
+    return out
 
 
 # -- car strategies -------------------------------------------------------------
@@ -101,6 +126,27 @@ class CarStrategy(abc.ABC):
             paved: bool ``(B, W)``, whether each lane is paved at the spawn row.
             rng: the nature policy's generator.
         """
+
+    def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
+        """The distribution of :meth:`spawn`'s lane set, float ``(B, len(spawn_sets(W, n)))``.
+
+        Column ``k`` is the probability that :meth:`spawn` puts cars in exactly
+        the lanes of ``spawn_sets(W, needs_spawn)[k]`` (nature's action order,
+        see :func:`spawn_sets`). :meth:`spawn` is the source of truth, the rule
+        the game plays by; this is derived from it by hand, for exact models
+        (:mod:`nature_game.exact`), and tests check the two agree.
+
+        Args:
+            free: bool ``(B, W)``, the lanes that hold no car.
+            paved: bool ``(B, W)``, whether each lane is paved at the spawn row.
+
+        Raises:
+            NotImplementedError: for a user's strategy that does not say.
+        """
+        raise NotImplementedError(
+            f"{type(self).__name__} does not give its spawn probabilities; define "
+            "probabilities(free, paved) for an exact model"
+        )
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -131,6 +177,10 @@ class NoCars(CarStrategy):
         """No lane, in every game."""
         return np.zeros_like(free)
 
+    def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
+        """No car, with probability 1 (see :meth:`CarStrategy.probabilities`)."""
+        return np.ones((len(free), 1))
+
 
 class RandomLane(_Spawning):
     """``random_lane``: with probability ``p``, one car in a uniformly chosen free lane."""
@@ -141,6 +191,14 @@ class RandomLane(_Spawning):
         """See the class docstring."""
         on = self._on(rng, len(free))
         return choose_one(free, rng.random(len(free))) & on[:, None]
+
+    def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
+        """``p / n`` on each of the ``n`` free lanes; no car with ``1 - p`` (or 1 if none is free).
+
+        Derived from :meth:`spawn` (the source of truth); see
+        :meth:`CarStrategy.probabilities`.
+        """
+        return _one_lane(np.asarray(free, dtype=bool), self.p, self.needs_spawn)
 
 
 class RandomPavedLane(_Spawning):
@@ -155,6 +213,18 @@ class RandomPavedLane(_Spawning):
         candidates[~candidates.any(axis=1)] = free[~candidates.any(axis=1)]
         return choose_one(candidates, rng.random(len(free))) & on[:, None]
 
+    def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
+        """``p / n`` on each of the ``n`` free paved lanes, or on the free lanes if none is paved.
+
+        Derived from :meth:`spawn` (the source of truth); see
+        :meth:`CarStrategy.probabilities`.
+        """
+        free = np.asarray(free, dtype=bool)
+        candidates = free & np.asarray(paved, dtype=bool)
+        none = ~candidates.any(axis=1)
+        candidates[none] = free[none]
+        return _one_lane(candidates, self.p, self.needs_spawn)
+
 
 class TwoCars(_Spawning):
     """``two_cars``: two cars in two distinct free lanes (one if only one is free)."""
@@ -168,6 +238,26 @@ class TwoCars(_Spawning):
         first = choose_one(free, rng.random(len(free)))
         second = choose_one(free & ~first, rng.random(len(free)))
         return (first | second) & on[:, None]
+
+    def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
+        """``p`` spread evenly over the pairs of free lanes (on the lane, if one is free).
+
+        The first lane is uniform over the ``n`` free lanes and the second
+        uniform over the other ``n - 1``, so each unordered pair has
+        ``2 / (n (n - 1))`` of ``p``. Derived from :meth:`spawn` (the source
+        of truth); see :meth:`CarStrategy.probabilities`.
+        """
+        free = np.asarray(free, dtype=bool)
+        batch, lanes = free.shape
+        sets = spawn_sets(lanes, self.needs_spawn)
+        out = _one_lane(free & (free.sum(axis=1) == 1)[:, None], self.p, self.needs_spawn)
+        pairs = np.array([s for s in sets if len(s) == 2], dtype=np.int64).reshape(-1, 2)
+        counts = free.sum(axis=1)
+        share = np.divide(2 * self.p, counts * (counts - 1), out=np.zeros(batch), where=counts > 1)
+        both = free[:, pairs[:, 0]] & free[:, pairs[:, 1]]
+        out[:, 1 + lanes :] = both * share[:, None]
+        out[:, 0] = 1.0 - out[:, 1:].sum(axis=1)
+        return out
 
 
 class Mixture(CarStrategy):
@@ -201,6 +291,19 @@ class Mixture(CarStrategy):
         options = np.stack([c.spawn(free, paved, rng) for c in self.components])
         pick = rng.integers(0, len(self.components), size=len(free))
         return options[pick, np.arange(len(free))]
+
+    def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
+        """The mean of the components' distributions (the pick is uniform and independent).
+
+        Derived from :meth:`spawn` (the source of truth); see
+        :meth:`CarStrategy.probabilities`.
+        """
+        size = self.needs_spawn
+        out = np.zeros((len(free), len(spawn_sets(np.shape(free)[1], size))))
+        for component in self.components:
+            part = component.probabilities(free, paved)
+            out[:, : part.shape[1]] += part
+        return out / len(self.components)
 
     def __repr__(self) -> str:
         return f"Mixture({list(self.components)!r})"
@@ -332,6 +435,28 @@ class Nature(Policy):
         entering = terrain_mask[:, AS_GIVEN + 1 :].any(axis=1)
         terrain = self.terrain.choose(entering, rules.terrain, self.rng)
         return np.stack([spawn, terrain], axis=1)
+
+    def spawn_probabilities(self, observation: np.ndarray) -> np.ndarray:
+        """The distribution of :meth:`act_batch`'s spawn action, float ``(B, n_lane_sets)``.
+
+        The protocol of exact models (:mod:`nature_game.exact`): a bound nature
+        policy that defines ``spawn_probabilities(observation)``, taking
+        nature's state observation (int ``(B, 2 + W)``: row, lane, distance per
+        lane, without the mask) and giving a distribution over ``rules.lane_sets``
+        per row, can be modelled exactly. Here it is the car strategy's
+        :meth:`CarStrategy.probabilities`, judged as :meth:`act_batch` judges:
+        free lanes before the world advances, paved at :meth:`Rules.spawn_row`.
+        """
+        rules = self.rules
+        if rules is None:
+            raise RuntimeError("bind the nature policy to a game first")
+        state = np.atleast_2d(np.asarray(observation))
+        free = state[:, 2:] > rules.horizon
+        paved = rules.road.paved[rules.spawn_row(state[:, 0])]
+        part = self.cars.probabilities(free, paved)
+        out = np.zeros((len(state), rules.n_lane_sets))
+        out[:, : part.shape[1]] = part
+        return out
 
     def __repr__(self) -> str:
         return f"Nature(cars={self.cars!r}, terrain={self.terrain!r}, seed={self.seed!r})"
