@@ -85,12 +85,13 @@ from nature_game.metagame import MatrixGame
 from nature_game.nature import CarStrategy, Nature, nature_policy, spawn_sets
 from nature_game.policy import DRIVER, NATURE, Policy, RandomDriver
 from nature_game.rules import Rules
-from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
+from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy, sample_actions
 
 __all__ = [
     "DEFAULT_MAX_STATES",
     "Evaluation",
     "ExactModel",
+    "FullStatePolicy",
     "ModelTooLargeError",
     "ValueIterationResult",
     "action_table",
@@ -395,7 +396,8 @@ def build_model(
         raise ModelTooLargeError(
             f"the exact model of a road of {rules.road.length} rows and {rules.lanes} lanes with "
             f"horizon {rules.horizon} against {name} (up to {cap} cars a step) has {states:,} "
-            f"states (about {nbytes / 2**30:.2f} GiB); the limit is max_states={max_states:,}",
+            f"states (at most about {nbytes / 2**30:.2f} GiB); the limit is "
+            f"max_states={max_states:,}",
             states=states,
             limit=max_states,
             nbytes=nbytes,
@@ -433,7 +435,12 @@ def build_model(
         nature_obs[:, 0] = row[chunk]
         nature_obs[:, 1] = lane[chunk]
         nature_obs[:, 2:] = distance[config[chunk]]
-        probs = np.asarray(spawn_probabilities(nature_obs), dtype=np.float64)
+        try:
+            probs = np.asarray(spawn_probabilities(nature_obs), dtype=np.float64)
+        except NotImplementedError as err:
+            raise ParameterError(
+                f"an exact model of {name} needs its probabilities: {err}"
+            ) from None
         _check_probabilities(probs, nature_obs, rules, set_lanes, set_size, cap, name)
         where, k = np.nonzero(probs > 0)
         s = chunk[where]
@@ -850,6 +857,40 @@ def observation_policy(
     seen = total > 0
     out[seen] = mass[seen] / total[seen, None]
     return TabularPolicy(out, space, metadata={"source": "nature_game.exact"})
+
+
+class FullStatePolicy(Policy):
+    """A full-state table over a model's states as a driver policy that plays the game.
+
+    It reads the driver's row from ``info["row"]`` (the engine and the
+    environment give it, SPEC section 7) beside its observation, so it can
+    play what :func:`value_iteration` finds on a road of several regions,
+    where no observation policy may act the same.
+
+    Args:
+        model: the model whose states ``table`` covers.
+        table: float ``(S, 3)``, an action distribution per state.
+        seed: seeds the policy's generator.
+    """
+
+    agent = DRIVER
+
+    def __init__(self, model: ExactModel, table: np.ndarray, *, seed: Any = None) -> None:
+        super().__init__(seed=seed)
+        self.model = model
+        self.table = action_table(model, np.asarray(table, dtype=np.float64))
+
+    def _bind(self, rules: Rules) -> None:
+        if rules != self.model.rules:
+            raise ParameterError("a FullStatePolicy plays only the game of its model")
+
+    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Draw each game's action from its full state's distribution."""
+        if "row" not in info:
+            raise ParameterError("a FullStatePolicy needs the driver's row in info['row']")
+        observation = np.asarray(observation)
+        state = self.model.index(np.asarray(info["row"]), observation[:, 0], observation[:, 2:])
+        return sample_actions(self.table[state], self.rng)
 
 
 def meta_game(

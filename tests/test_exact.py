@@ -384,6 +384,12 @@ def test_value_iteration_on_a_feature_reward_and_a_road_of_several_regions():
     projected = exact.observation_policy(model, best.table, occupancy)
     v_projected = start @ exact.policy_values(model, projected, reward, gamma=0.9)
     assert v_projected <= v_star + 1e-9
+    # played in the engine (the row from info), it scores what the model says
+    player = exact.FullStatePolicy(model, best.table)
+    frame = rollout(player, "random_paved_lane", rules, games=1500, steps=60, seed=8)
+    per_game = frame["reward"].to_numpy() / 60
+    want = exact.evaluate(model, best.table, steps=60).reward_per_step
+    assert abs(per_game.mean() - want) < 4.5 * per_game.std(ddof=1) / math.sqrt(1500)
     # w . mu = w . phi(s_0) + gamma V(s_0): row 0 of fig4 is paved, so w . phi(s_0) = 1
     mu = exact.feature_expectations(model, best.table, "lanes+terrain", gamma=0.9, steps=400)
     assert w @ mu.mean == pytest.approx(1.0 + 0.9 * v_star, abs=1e-6)
@@ -394,7 +400,7 @@ def test_value_iteration_on_a_feature_reward_and_a_road_of_several_regions():
 
 def test_too_large_a_model_is_refused_with_its_size():
     rules = Rules(Road(np.ones((10, 12)), region_length=5), horizon=6)
-    with pytest.raises(exact.ModelTooLargeError, match=r"states \(about .* GiB\)") as err:
+    with pytest.raises(exact.ModelTooLargeError, match=r"states \(at most about .* GiB\)") as err:
         exact.build_model(rules, "mixture")
     states = 10 * 12 * exact.config_count(12, 6, 2)
     assert err.value.states == states and f"{states:,}" in str(err.value)
@@ -424,3 +430,15 @@ def test_refusals():
         exact.evaluate(model, np.ones((3, 3)) / 3)
     with pytest.raises(ParameterError, match="outside the model"):
         model.index([0], [0], [[1, 1, 3, 3, 3]])  # two cars at one distance: random_lane cannot
+
+
+def test_a_strategy_without_probabilities_is_refused_by_name():
+    class Secret(RandomLane):
+        name = "secret"
+
+        def probabilities(self, free, paved):
+            return super(RandomLane, self).probabilities(free, paved)  # the base: not defined
+
+    rules = Rules(scenarios.get("R1"), horizon=2)
+    with pytest.raises(ParameterError, match="needs its probabilities"):
+        exact.build_model(rules, Mixture([Secret(0.5), RandomLane(0.5)]))
