@@ -270,6 +270,16 @@ class ExactModel:
         return len(self.codes)
 
     @property
+    def observation_is_state(self) -> bool:
+        """Whether the driver's observation identifies the state: a road of one region.
+
+        Then every full-state policy (value iteration's too) is an observation
+        policy, exactly (:func:`observation_policy`); on a longer road the
+        observation omits ``row div region_length`` and it need not be.
+        """
+        return self.rules.road.length == self.rules.road.region_length
+
+    @property
     def distance(self) -> np.ndarray:
         """Each state's car distance per lane (``H + 1`` for none), int ``(S, W)``."""
         return np.tile(_digits(self.codes, self.rules.lanes, self.rules.horizon), (self._cells, 1))

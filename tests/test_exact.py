@@ -363,6 +363,7 @@ def test_value_iteration_beats_every_tested_policy_and_projects_exactly_on_one_r
     greedy = exact.policy_values(model, best.table, gamma=gamma)
     np.testing.assert_allclose(greedy, best.values, atol=1e-7)
     # one region: every state has its own observation, so the projection is the same policy
+    assert model.observation_is_state
     tabular = exact.observation_policy(model, best.table)
     np.testing.assert_allclose(exact.policy_values(model, tabular, gamma=gamma), greedy, atol=1e-7)
     # and the finite-horizon optimum bounds every driver's per-step payoff
@@ -375,6 +376,7 @@ def test_value_iteration_beats_every_tested_policy_and_projects_exactly_on_one_r
 def test_value_iteration_on_a_feature_reward_and_a_road_of_several_regions():
     rules = Rules(scenarios.get("fig4"), horizon=3)
     model = exact.build_model(rules, "random_paved_lane")
+    assert not model.observation_is_state
     w = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5])  # on_paved, no_collision
     reward = model.feature_reward(w, "lanes+terrain")
     best = exact.value_iteration(model, reward, gamma=0.9)
