@@ -36,6 +36,7 @@ Example:
 from __future__ import annotations
 
 import abc
+import functools
 import itertools
 from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
@@ -44,7 +45,7 @@ import numpy as np
 
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.policy import NATURE, Policy, SeedLike, load_policy
-from nature_game.rules import Rules
+from nature_game.rules import MAX_LANES, Rules
 from nature_game.terrain import AS_GIVEN, TerrainCatalogue
 
 __all__ = [
@@ -68,19 +69,58 @@ __all__ = [
 ]
 
 
-def choose_one(candidates: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """One of each row's candidate lanes, uniformly, by the uniform draws ``u``.
+#: Lane ``l``'s bit in a lane bitmask (the engine's and the rules' encoding of a lane set).
+LANE_BITS = 1 << np.arange(MAX_LANES, dtype=np.int64)
+
+
+@functools.cache
+def _bit_tables(lanes: int) -> tuple[np.ndarray, np.ndarray]:
+    """For every bitmask of ``lanes`` lanes: how many lanes it holds, and which, in order.
+
+    ``count[m]`` is the number of set bits of ``m``; ``order[m, j]`` the ``j``-th
+    set bit's lane (lowest first) for ``j < count[m]``. 2**16 masks at most.
+    """
+    masks = np.arange(1 << lanes, dtype=np.int64)
+    bits = (masks[:, None] >> np.arange(lanes)) & 1
+    order = np.argsort(1 - bits, axis=1, kind="stable").astype(np.int64)
+    return bits.sum(axis=1), order
+
+
+def pack_lanes(lanes: np.ndarray) -> np.ndarray:
+    """Bool ``(B, W)`` lanes as bitmasks, int ``(B,)``."""
+    lanes = np.asarray(lanes, dtype=bool)
+    return lanes @ LANE_BITS[: lanes.shape[1]]
+
+
+def unpack_lanes(bits: np.ndarray, lanes: int) -> np.ndarray:
+    """Bitmasks int ``(B,)`` as bool ``(B, W)`` lanes (the inverse of :func:`pack_lanes`)."""
+    return (np.asarray(bits)[:, None] & LANE_BITS[:lanes]) != 0
+
+
+def choose_bit(candidates: np.ndarray, u: np.ndarray, lanes: int) -> np.ndarray:
+    """One of each game's candidate lanes, uniformly, by the uniform draws ``u``.
+
+    The ``j``-th candidate (lowest lane first) with ``j = floor(u n)`` for a row of
+    ``n`` candidates: with ``u`` uniform in ``[0, 1)``, each with probability ``1 / n``.
 
     Args:
-        candidates: bool ``(B, W)``, the lanes to choose from.
+        candidates: int ``(B,)`` bitmasks of the lanes to choose from.
         u: float ``(B,)`` in ``[0, 1)``.
+        lanes: ``W``.
 
     Returns:
-        bool ``(B, W)`` with one lane set per row, none where a row had no candidate.
+        int ``(B,)`` bitmasks of one lane each, 0 where a game had no candidate.
     """
-    counts = candidates.sum(axis=1)
-    k = (u * counts).astype(np.int64) + 1
-    return candidates & (np.cumsum(candidates, axis=1) == k[:, None])
+    count, order = _bit_tables(lanes)
+    n = count[candidates]
+    lane = order[candidates, (u * n).astype(np.int64)]
+    return np.where(n > 0, LANE_BITS[lane], 0)
+
+
+def choose_one(candidates: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """:func:`choose_bit` on bool ``(B, W)`` candidates: bool ``(B, W)``, one lane a row or none."""
+    lanes = np.shape(candidates)[1]
+    return unpack_lanes(choose_bit(pack_lanes(candidates), u, lanes), lanes)
 
 
 def spawn_sets(lanes: int, size: int) -> tuple[tuple[int, ...], ...]:
@@ -127,6 +167,23 @@ class CarStrategy(abc.ABC):
             rng: the nature policy's generator.
         """
 
+    def spawn_bits(
+        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """:meth:`spawn` on lane bitmasks: int ``(B,)`` in, int ``(B,)`` out (what nature plays).
+
+        The built-in strategies define this, and their :meth:`spawn` is it on bool
+        arrays; a user's strategy need only define :meth:`spawn`, which this calls.
+
+        Args:
+            free: int ``(B,)``, the bitmask of the lanes that hold no car.
+            paved: int ``(B,)``, the bitmask of the lanes paved at the spawn row.
+            lanes: ``W``.
+            rng: the nature policy's generator.
+        """
+        chosen = self.spawn(unpack_lanes(free, lanes), unpack_lanes(paved, lanes), rng)
+        return pack_lanes(chosen)
+
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """The distribution of :meth:`spawn`'s lane set, float ``(B, len(spawn_sets(W, n)))``.
 
@@ -152,7 +209,22 @@ class CarStrategy(abc.ABC):
         return f"{type(self).__name__}()"
 
 
-class _Spawning(CarStrategy):
+class _Bitwise(CarStrategy):
+    """A built-in strategy, written on bitmasks (:meth:`spawn_bits`); :meth:`spawn` wraps it."""
+
+    @abc.abstractmethod
+    def spawn_bits(
+        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """See :meth:`CarStrategy.spawn_bits`."""
+
+    def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """:meth:`spawn_bits` on bool ``(B, W)`` lanes (see :meth:`CarStrategy.spawn`)."""
+        lanes = np.shape(free)[1]
+        return unpack_lanes(self.spawn_bits(pack_lanes(free), pack_lanes(paved), lanes, rng), lanes)
+
+
+class _Spawning(_Bitwise):
     """A car strategy that spawns with probability ``p`` per step."""
 
     def __init__(self, p: float = 0.5) -> None:
@@ -167,15 +239,17 @@ class _Spawning(CarStrategy):
         return f"{type(self).__name__}(p={self.p})"
 
 
-class NoCars(CarStrategy):
+class NoCars(_Bitwise):
     """``none``: nature spawns no car."""
 
     name = "none"
     needs_spawn = 0
 
-    def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def spawn_bits(
+        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
+    ) -> np.ndarray:
         """No lane, in every game."""
-        return np.zeros_like(free)
+        return np.zeros(len(free), dtype=np.int64)
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """No car, with probability 1 (see :meth:`CarStrategy.probabilities`)."""
@@ -187,10 +261,12 @@ class RandomLane(_Spawning):
 
     name = "random_lane"
 
-    def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """See the class docstring."""
+    def spawn_bits(
+        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """See the class docstring; draws ``on`` then the lane, one uniform each per game."""
         on = self._on(rng, len(free))
-        return choose_one(free, rng.random(len(free))) & on[:, None]
+        return choose_bit(free, rng.random(len(free)), lanes) * on
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """``p / n`` on each of the ``n`` free lanes; no car with ``1 - p`` (or 1 if none is free).
@@ -206,12 +282,14 @@ class RandomPavedLane(_Spawning):
 
     name = "random_paved_lane"
 
-    def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """See the class docstring."""
+    def spawn_bits(
+        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """See the class docstring; draws ``on`` then the lane, one uniform each per game."""
         on = self._on(rng, len(free))
         candidates = free & paved
-        candidates[~candidates.any(axis=1)] = free[~candidates.any(axis=1)]
-        return choose_one(candidates, rng.random(len(free))) & on[:, None]
+        candidates = np.where(candidates == 0, free, candidates)
+        return choose_bit(candidates, rng.random(len(free)), lanes) * on
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """``p / n`` on each of the ``n`` free paved lanes, or on the free lanes if none is paved.
@@ -232,12 +310,14 @@ class TwoCars(_Spawning):
     name = "two_cars"
     needs_spawn = 2
 
-    def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """See the class docstring."""
+    def spawn_bits(
+        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """See the class docstring; draws ``on``, the first lane, then the second."""
         on = self._on(rng, len(free))
-        first = choose_one(free, rng.random(len(free)))
-        second = choose_one(free & ~first, rng.random(len(free)))
-        return (first | second) & on[:, None]
+        first = choose_bit(free, rng.random(len(free)), lanes)
+        second = choose_bit(free & ~first, rng.random(len(free)), lanes)
+        return (first | second) * on
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """``p`` spread evenly over the pairs of free lanes (on the lane, if one is free).
@@ -260,7 +340,7 @@ class TwoCars(_Spawning):
         return out
 
 
-class Mixture(CarStrategy):
+class Mixture(_Bitwise):
     """``mixture``: each step and game, one of ``components`` chosen uniformly.
 
     Args:
@@ -286,9 +366,11 @@ class Mixture(CarStrategy):
         """The largest ``max_spawn`` any component needs."""
         return max(c.needs_spawn for c in self.components)
 
-    def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Every component draws; each game keeps the one picked for it."""
-        options = np.stack([c.spawn(free, paved, rng) for c in self.components])
+    def spawn_bits(
+        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Every component draws, in order; then each game keeps the one picked for it."""
+        options = np.stack([c.spawn_bits(free, paved, lanes, rng) for c in self.components])
         pick = rng.integers(0, len(self.components), size=len(free))
         return options[pick, np.arange(len(free))]
 
@@ -416,7 +498,8 @@ class Nature(Policy):
                 f"the {self.terrain.name} terrain strategy needs a game with terrain control "
                 "on (terrain_control=True)"
             )
-        self._lane_bits = 1 << np.arange(rules.lanes, dtype=np.int64)
+        self._lane_bits = LANE_BITS[: rules.lanes]
+        self._paved_bits = pack_lanes(rules.road.paved)  # per road row
         self._set_index = rules.set_index()
 
     def act_batch(
@@ -425,10 +508,9 @@ class Nature(Policy):
         """Spawn actions ``(B,)``, or ``(B, 2)`` spawn and terrain actions with terrain control."""
         rules = self.rules
         state = np.asarray(observation["observation"])
-        free = state[:, 2:] > rules.horizon
-        paved = rules.road.paved[rules.spawn_row(state[:, 0])]
-        lanes = self.cars.spawn(free, paved, self.rng)
-        spawn = self._set_index[lanes @ self._lane_bits]
+        free = (state[:, 2:] > rules.horizon) @ self._lane_bits
+        paved = self._paved_bits[rules.spawn_row(state[:, 0])]
+        spawn = self._set_index[self.cars.spawn_bits(free, paved, rules.lanes, self.rng)]
         if not rules.terrain_control:
             return spawn
         terrain_mask = np.asarray(observation["action_mask"][1])
