@@ -7,8 +7,8 @@ Subcommands:
 * ``nature-game play ROAD --nature STRATEGY [--steps N] [--seed S] [--png FILE]``
   shows an episode of a driver against a nature strategy as text, and writes
   its frames as one image where asked;
-* ``nature-game reproduce --out DIR [--quick] [--seed N] [--jobs N] [--primitives DIR]``
-  runs the paper's whole procedure (:mod:`nature_game.pipeline`);
+* ``nature-game reproduce --out DIR [--quick] [--seed N] [--jobs N] [--primitives DIR]
+  [--solver mc|exact]`` runs the paper's whole procedure (:mod:`nature_game.pipeline`);
 * ``nature-game train``, ``nature-game compose ROAD`` and ``nature-game assess``
   run its stages one at a time;
 * ``nature-game equilibrium --payoffs FILE`` and ``nature-game metagame ROAD`` solve and
@@ -121,7 +121,7 @@ def _settings(args: argparse.Namespace):
 
     base = QUICK if args.quick else Settings()
     changes = {"seed": args.seed, "features": args.features, "nature": args.nature_strategy}
-    for option in ("driver_learner", "nature_learner"):
+    for option in ("driver_learner", "nature_learner", "solver"):
         if getattr(args, option, None) is not None:
             changes[option] = getattr(args, option)
     if getattr(args, "mode", None):
@@ -504,6 +504,13 @@ def build_parser() -> argparse.ArgumentParser:
                 metavar="N",
                 help="processes for the parallel stages (results do not depend on it)",
             )
+        sub.add_argument(
+            "--solver",
+            metavar="SOLVER",
+            help="MWAL's inner solver: mc (Monte Carlo control, the paper's; the default) or "
+            "exact (value iteration on the exact model, exact feature expectations; also exact "
+            "state occupancies for the mixture composite)",
+        )
         sub.add_argument("--force", action="store_true", help="replace earlier results in --out")
         sub.add_argument("--no-progress", action="store_true", help="no progress bars")
 

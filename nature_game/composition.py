@@ -37,6 +37,14 @@ The composite policy drives a whole road in one of two modes:
   ``p~_kj = sum_i w_i p^i_kj p^i_k`` normalised over the actions ``j``, where
   ``p^i_kj`` is primitive ``i``'s probability of action ``j`` in state ``k``
   and ``p^i_k`` its probability of being in state ``k`` on the region.
+
+``p^i_k`` comes by default from the visit counts of the games that estimate the
+payoffs (:func:`sample_payoffs`). With ``occupancy="exact"``,
+:func:`compose_road` computes it instead on the exact model of each region
+(:mod:`nature_game.exact`; :func:`exact_occupancy`): the expected visits of each
+state in a game of ``steps`` steps against nature, where the model can be built
+(a stationary nature, terrain control off), and falls back to the counts where
+it cannot (:attr:`Composition.occupancy_from` says which).
 """
 
 from __future__ import annotations
@@ -64,6 +72,7 @@ __all__ = [
     "Payoffs",
     "compose",
     "compose_road",
+    "exact_occupancy",
     "mixture_table",
     "region_rules",
     "reward_scale",
@@ -72,6 +81,8 @@ __all__ = [
 
 #: The composite policy's modes.
 MODES = ("switch", "mixture")
+#: Where :func:`compose_road` takes the mixture's state occupancies ``p^i_k`` from.
+OCCUPANCIES = ("sampled", "exact")
 
 
 def reward_scale(rules: Rules) -> tuple[float, float]:
@@ -169,6 +180,42 @@ def sample_payoffs(
     scaled = (reward / steps - low) / (high - low)
     rewards = scaled.reshape(iterations, n, m, games).mean(axis=3)
     return Payoffs(rewards[:, :, 0] if single else rewards, visits.reshape(n, space.n_states))
+
+
+def exact_occupancy(
+    primitives: Sequence[TabularPolicy],
+    rules: Rules,
+    nature: Policy | Sequence[Policy],
+    *,
+    steps: int,
+) -> np.ndarray:
+    """The expected visits of each state by each primitive in a game of ``steps`` steps.
+
+    What :func:`sample_payoffs` counts (per game, and summed over nature's
+    strategies when there are several, which it plays equally often), computed
+    on the exact model (:func:`nature_game.exact.evaluate`): from row 0, a
+    uniform lane and no cars, against each nature policy.
+
+    Returns:
+        float ``(N, n_states)`` over the primitives' state space.
+
+    Raises:
+        ParameterError: where the model cannot be built (the model's own error).
+    """
+    from nature_game import exact
+
+    single = isinstance(nature, Policy)
+    natures = [nature] if single else list(nature)
+    space = primitives[0].space
+    space.check(rules, what="the primitives")
+    out = np.zeros((len(primitives), space.n_states))
+    for opponent in natures:
+        model = exact.build_model(rules, opponent)
+        index = space.index(model.observations())
+        for i, primitive in enumerate(primitives):
+            visits = exact.evaluate(model, primitive, steps=steps).occupancy
+            out[i] += np.bincount(index, weights=visits, minlength=space.n_states)
+    return out
 
 
 def _player(
@@ -390,12 +437,15 @@ class Composition:
         road: the road's label.
         names: the primitives' names.
         weights: each region's final weights ``w(T+1)``, float ``(n_regions, N)``.
-        occupancy: each region's state visits per primitive, float ``(n_regions, N, n_states)``.
+        occupancy: each region's state visits per primitive, float ``(n_regions, N, n_states)``:
+            counted in the games (``"sampled"``) or expected per game (``"exact"``).
         log: one row per region, iteration and primitive: ``road``, ``region``,
             ``iteration``, ``primitive``, ``weight`` (``w(t)``) and
             ``game_value`` (``E[R(psi~(t), Q)]``).
         nature_log: when nature learns, the same for its strategies (a
             ``strategy`` column in place of ``primitive``), else ``None``.
+        occupancy_from: per region, where its occupancy came from:
+            ``"sampled"`` or ``"exact"``.
     """
 
     road: str
@@ -404,6 +454,7 @@ class Composition:
     occupancy: np.ndarray
     log: pd.DataFrame
     nature_log: pd.DataFrame | None = None
+    occupancy_from: list[str] | None = None
 
     def policy(
         self,
@@ -436,6 +487,7 @@ def compose_road(
     driver_learner: str | Learner = "mw",
     nature_learner: str | Learner | None = None,
     nature_strategies: Mapping[str, Callable[[], Policy]] | None = None,
+    occupancy: str = "sampled",
 ) -> Composition:
     """Run Algorithm 2 on every region of ``rules.road``.
 
@@ -454,22 +506,29 @@ def compose_road(
             nature plays ``nature()`` and does not learn.
         nature_strategies: name -> a maker of nature's pure strategies (needed
             with a nature learner).
+        occupancy: the mixture mode's ``p^i_k``: ``"sampled"``, the visit
+            counts of the payoff games, or ``"exact"``, the expected visits on
+            each region's exact model where it can be built (the counts
+            elsewhere; see :attr:`Composition.occupancy_from`).
     """
+    if occupancy not in OCCUPANCIES:
+        raise ParameterError(f"occupancy must be one of {OCCUPANCIES}, not {occupancy!r}")
     names = list(primitives)
     policies = [primitives[name] for name in names]
     if nature_learner is not None and not nature_strategies:
         raise ParameterError("a nature learner needs the nature strategies it mixes")
     strategy_names = list(nature_strategies or {})
-    weights, occupancy, frames, nature_frames = [], [], [], []
+    weights, occupancies, sources, frames, nature_frames = [], [], [], [], []
     for region, region_seed in enumerate(seed.spawn(rules.road.n_regions)):
         opponent = (
             nature()
             if nature_learner is None
             else [nature_strategies[name]() for name in strategy_names]
         )
+        game = region_rules(rules, region)
         payoffs = sample_payoffs(
             policies,
-            region_rules(rules, region),
+            game,
             opponent,
             iterations=iterations,
             games=games,
@@ -480,7 +539,15 @@ def compose_road(
             payoffs.rewards, driver=driver_learner, nature=nature_learner, seed=region_seed
         )
         weights.append(run.weights[-1])
-        occupancy.append(payoffs.occupancy)
+        visits, source = payoffs.occupancy, "sampled"
+        if occupancy == "exact":
+            try:
+                visits = exact_occupancy(policies, game, opponent, steps=steps)
+                source = "exact"
+            except ParameterError:  # no exact model of this region: keep the counts
+                pass
+        occupancies.append(visits)
+        sources.append(source)
         frames.append(_log(road, region, names, run.weights[:-1], run.values, "primitive"))
         if run.nature_weights is not None:
             nature_frames.append(
@@ -491,9 +558,10 @@ def compose_road(
         road,
         names,
         np.array(weights),
-        np.array(occupancy),
+        np.array(occupancies),
         pd.concat(frames, ignore_index=True),
         nature_log,
+        sources,
     )
 
 

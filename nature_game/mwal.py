@@ -31,6 +31,11 @@ composition needs, since it mixes primitives state by state. In a state that
 none of the ``pi(t)`` visits, any action distribution gives the same feature
 expectations; there it is the plain average of the ``pi(t)``, so that what the
 solver learned for similar states carries over to new roads.
+
+Each ``mu(t)`` and the occupancy behind :attr:`MWALResult.policy` are by default
+estimated from ``games`` rollouts against ``nature``. Given an ``evaluator``
+(an :class:`Evaluator`, such as :class:`nature_game.exact_solver.ExactSolver`),
+they are its values instead: exact, where the evaluator is.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import pandas as pd
@@ -57,7 +63,31 @@ from nature_game.policy import Policy
 from nature_game.rules import Rules
 from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
 
-__all__ = ["MWALResult", "game_matrix_entry", "mwal"]
+__all__ = ["Evaluator", "MWALResult", "PolicyEvaluation", "game_matrix_entry", "mwal"]
+
+
+@dataclass(frozen=True)
+class PolicyEvaluation:
+    """What MWAL needs to know of each iteration's policy.
+
+    Attributes:
+        mu: its discounted feature expectations, float ``(k,)``.
+        occupancy: its discounted occupancy ``sum_t gamma^t Pr(o_t = o)`` of each
+            driver observation ``o`` (:class:`~nature_game.tabular.StateSpace`),
+            float ``(n_states,)``; any positive multiple will do (MWAL mixes
+            the policies by the ratios of their occupancies).
+    """
+
+    mu: np.ndarray
+    occupancy: np.ndarray
+
+
+class Evaluator(Protocol):
+    """An evaluator of MWAL's policies in place of its rollouts (e.g. an exact one)."""
+
+    def evaluate(self, policy: TabularPolicy) -> PolicyEvaluation:
+        """``mu`` and the occupancy of ``policy`` (against the solver's nature)."""
+        ...
 
 
 def game_matrix_entry(mu: np.ndarray, mu_expert: np.ndarray, gamma: float) -> np.ndarray:
@@ -91,6 +121,37 @@ class MWALResult:
         return self.mu.mean(axis=0)
 
 
+def _estimate(
+    policy: TabularPolicy,
+    nature: Policy,
+    rules: Rules,
+    fmap: FeatureMap,
+    space: StateSpace,
+    gamma: float,
+    games: int,
+    steps: int,
+    seed: np.random.SeedSequence,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``mu`` and the discounted visit counts of ``policy``, from ``games`` rollouts."""
+    occupancy = np.zeros(space.n_states)
+
+    def visit(observation: np.ndarray, discount: float) -> None:
+        occupancy[:] += np.bincount(space.index(observation), minlength=space.n_states) * discount
+
+    totals = discounted_rollout(
+        policy,
+        nature,
+        rules,
+        fmap,
+        gamma=gamma,
+        games=games,
+        steps=steps,
+        seed=seed,
+        on_state=visit,
+    )
+    return totals.mean(axis=0), occupancy
+
+
 def mwal(
     solver: Solver,
     expert: FeatureExpectations,
@@ -105,6 +166,7 @@ def mwal(
     learner: str | Learner = "mw",
     keep_policies: bool = False,
     on_iteration: Callable[[int], None] | None = None,
+    evaluator: Evaluator | None = None,
 ) -> MWALResult:
     """Run Algorithm 1 for ``iterations`` (``T``) rounds.
 
@@ -116,12 +178,16 @@ def mwal(
         features: the feature map (as the solver's).
         iterations: ``T``.
         gamma: the discount (as the solver's and the expert's).
-        games: rollouts per estimate of ``mu(t)``.
+        games: rollouts per estimate of ``mu(t)`` (not used with an ``evaluator``).
         seed: seeds the estimates (and the learner).
         learner: the reward weights' learner, a name or a learner; ``"mw"`` is
             the paper's, with ``beta`` from ``k`` and ``T``.
         keep_policies: keep every ``pi(t)`` (they take memory) as well as the stationary one.
         on_iteration: called with ``t`` after each iteration (for progress bars).
+        evaluator: gives each ``mu(t)`` and occupancy instead of the rollouts
+            (:class:`Evaluator`; e.g. the exact
+            :class:`~nature_game.exact_solver.ExactSolver`). ``nature`` and
+            ``games`` are then unused; the seeds are drawn as without it.
     """
     fmap = feature_map(features)
     names = fmap.names(rules.lanes)
@@ -144,25 +210,19 @@ def mwal(
     for t, estimate_seed in enumerate(estimate_seeds, start=1):
         w = player.strategy()
         policy = solver.solve(w)
-        occupancy = np.zeros(space.n_states)
-
-        def visit(observation: np.ndarray, discount: float, occupancy=occupancy) -> None:
-            occupancy[:] += (
-                np.bincount(space.index(observation), minlength=space.n_states) * discount
+        if evaluator is not None:
+            evaluation = evaluator.evaluate(policy)
+            mu = np.asarray(evaluation.mu, dtype=np.float64)
+            occupancy = np.asarray(evaluation.occupancy, dtype=np.float64)
+            if mu.shape != (k,) or occupancy.shape != (space.n_states,):
+                raise ParameterError(
+                    f"the evaluator gave mu {mu.shape} and occupancy {occupancy.shape}, not "
+                    f"({k},) and ({space.n_states},)"
+                )
+        else:
+            mu, occupancy = _estimate(
+                policy, nature, rules, fmap, space, gamma, games, steps, estimate_seed
             )
-
-        totals = discounted_rollout(
-            policy,
-            nature,
-            rules,
-            fmap,
-            gamma=gamma,
-            games=games,
-            steps=steps,
-            seed=estimate_seed,
-            on_state=visit,
-        )
-        mu = totals.mean(axis=0)
         game = game_matrix_entry(mu, expert.mean, gamma)
         # the apprentice's shortfall; for mw, W(t+1)(i) = W(t)(i) * beta ** G(i, mu(t))
         learn_from(player, -(1 - gamma) * (mu - expert.mean))

@@ -3,8 +3,10 @@
 1. **demonstrate**: the expert drives each basis road ``R1`` .. ``R8`` against the
    paper's nature; its trajectories are recorded (``demonstrations.parquet``).
 2. **train**: MWAL (Algorithm 1) learns a primitive per basis road from the
-   expert's feature expectations, with MC control as its inner solver; the
-   primitives and what was measured of them form a library (``primitives/``).
+   expert's feature expectations, with MC control as its inner solver (or,
+   with ``solver="exact"``, value iteration on the exact model, and exact
+   feature expectations); the primitives and what was measured of them form a
+   library (``primitives/``).
 3. **compose**: Algorithm 2 mixes the primitives region by region on ``fig4``,
    ``fig5`` and the assessment roads ``a`` .. ``k`` (``composition.parquet``).
 4. **assess**: the eight primitives and each road's composite drive the
@@ -40,6 +42,7 @@ from nature_game import demonstrations as demos
 from nature_game.assessment import assess
 from nature_game.composition import Composition, compose_road
 from nature_game.errors import NatureGameError, ParameterError
+from nature_game.exact_solver import SOLVERS, ExactSolver
 from nature_game.expert import Expert
 from nature_game.features import feature_expectations, feature_map
 from nature_game.mc_control import MonteCarloControl
@@ -83,6 +86,13 @@ class Settings:
     composition's learner (the paper's ``mw``); with a ``nature_learner``,
     nature learns too, over the paper's three car strategies, instead of playing
     ``nature`` at every step.
+
+    ``solver`` is MWAL's inner solver: ``"mc"``, the paper's Monte Carlo control
+    with ``mu`` estimated from ``mu_games`` rollouts, or ``"exact"``, value
+    iteration on the exact model (:class:`~nature_game.exact_solver.ExactSolver`,
+    epsilon-soft with ``epsilon``) with exact ``mu``; with ``"exact"``
+    composition's action-mixture mode also uses exact state occupancies. The
+    ``mc_*`` settings are MC control's, unused by ``"exact"``.
     """
 
     seed: int = 0
@@ -93,6 +103,7 @@ class Settings:
     demo_games: int = 256
     demo_steps: int = 90
     mwal_iterations: int = 30
+    solver: str = "mc"
     epsilon: float = 0.1
     mc_games: int = 2048
     mc_credit: int = 60
@@ -112,6 +123,10 @@ class Settings:
     assess_seeds: int = 10
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ParameterError(
+                f"unknown solver {self.solver!r}: choose one of {', '.join(SOLVERS)}"
+            )
         feature_map(self.features)
         nature_policy(self.nature)
         learner_class(self.driver_learner)
@@ -242,6 +257,20 @@ def demonstrate(
     return frame
 
 
+def _exact_solver(settings: Settings, rules: Rules, road: str) -> ExactSolver:
+    """The exact solver of ``road``, or the model's own error, naming the road."""
+    try:
+        return ExactSolver(
+            rules,
+            nature_policy(settings.nature),
+            settings.features,
+            gamma=settings.gamma,
+            epsilon=settings.epsilon,
+        )
+    except ParameterError as err:
+        raise ParameterError(f"--solver exact cannot model road {road}: {err}") from None
+
+
 def _train_one(shared: dict[str, Any], index: int, road: str) -> dict[str, Any]:
     settings: Settings = shared["settings"]
     frame: pd.DataFrame = shared["demonstrations"]
@@ -251,19 +280,25 @@ def _train_one(shared: dict[str, Any], index: int, road: str) -> dict[str, Any]:
     expert_mu = demos.expert_feature_expectations(
         frame, road, rules, settings.features, gamma=settings.gamma, source=shared["source"]
     )
-    solver = MonteCarloControl(
-        rules,
-        nature_policy(settings.nature),
-        settings.features,
-        gamma=settings.gamma,
-        epsilon=settings.epsilon,
-        games=settings.mc_games,
-        credit=settings.mc_credit,
-        sweeps=settings.mc_sweeps,
-        warm_sweeps=settings.mc_warm_sweeps,
-        resolution=settings.mc_resolution,
-        seed=solver_seed,
-    )
+    evaluator = None
+    if settings.solver == "exact":
+        solver = evaluator = _exact_solver(settings, rules, road)
+        learned_by = "MWAL (Algorithm 1), value iteration on the exact model"
+    else:
+        solver = MonteCarloControl(
+            rules,
+            nature_policy(settings.nature),
+            settings.features,
+            gamma=settings.gamma,
+            epsilon=settings.epsilon,
+            games=settings.mc_games,
+            credit=settings.mc_credit,
+            sweeps=settings.mc_sweeps,
+            warm_sweeps=settings.mc_warm_sweeps,
+            resolution=settings.mc_resolution,
+            seed=solver_seed,
+        )
+        learned_by = "MWAL (Algorithm 1), MC control"
     result = mwal(
         solver,
         expert_mu,
@@ -274,18 +309,23 @@ def _train_one(shared: dict[str, Any], index: int, road: str) -> dict[str, Any]:
         gamma=settings.gamma,
         games=settings.mu_games,
         seed=mwal_seed,
+        evaluator=evaluator,
     )
     policy = result.policy
-    policy.metadata.update({"road": road, "learned_by": "MWAL (Algorithm 1), MC control"})
-    apprentice_mu = feature_expectations(
-        policy,
-        nature_policy(settings.nature),
-        rules,
-        settings.features,
-        gamma=settings.gamma,
-        games=settings.mu_games,
-        seed=eval_seed.spawn(1)[0],
-    )
+    policy.metadata.update({"road": road, "learned_by": learned_by})
+    mu_seed = eval_seed.spawn(1)[0]  # drawn either way: the rollouts below see the same seeds
+    if evaluator is not None:
+        apprentice_mu = evaluator.feature_expectations(policy)  # exact: se 0
+    else:
+        apprentice_mu = feature_expectations(
+            policy,
+            nature_policy(settings.nature),
+            rules,
+            settings.features,
+            gamma=settings.gamma,
+            games=settings.mu_games,
+            seed=mu_seed,
+        )
     # lane use and collisions "when being executed for 100 iterations on that road" (figure 3)
     usage = {}
     for driver, player, child in zip(
@@ -370,6 +410,7 @@ def _compose_one(shared: dict[str, Any], index: int, road: str) -> Composition:
         driver_learner=settings.driver_learner,
         nature_learner=settings.nature_learner,
         nature_strategies={name: partial(nature_policy, name) for name in PAPER_STRATEGIES},
+        occupancy="exact" if settings.solver == "exact" else "sampled",
     )
 
 
