@@ -24,17 +24,28 @@ as tidy tables instead of nested lists.
   strategies;
 * ``env``: play in the environment itself: the same strategies, but every
   round's payoffs are the rewards of that round's own episodes
-  (:func:`nature_game.metagame.sample_rounds`); the estimated meta-game is
-  the game in which NashConv is measured.
+  (:func:`nature_game.metagame.sample_rounds`); the meta-game is the game in
+  which NashConv is measured.
+
+**A road's meta-game** (:attr:`Scenario.metagame`) is ``"estimate"`` (the
+default: rollouts, with standard errors), ``"exact"`` (:func:`exact_game`: the
+finite MDP of :mod:`nature_game.exact` against each of nature's stationary
+strategies, no standard errors; refused with the model's own
+:class:`~nature_game.exact.ModelTooLargeError` when a model would exceed
+:data:`~nature_game.exact.DEFAULT_MAX_STATES` states) or ``"auto"`` (exact
+when every model fits, else the estimate). ``"auto"`` is settled when the
+scenario is made, so the manifest and the fingerprint record what was done,
+``"exact"`` or ``"estimate"``. In ``env`` the rounds are episodes either way;
+only the game NashConv is measured in is exact.
 
 **Seeds.** Everything is drawn from ``SeedSequence(seed)``'s spawn tree: match
 ``i`` (in the order of :meth:`Tournament.plan`) is seeded by child ``(0, i)``,
-scenario ``s``'s estimate by ``(1, s, 0)`` and its episodes for repetition ``r``
-by ``(1, s, 1, r)``. Matches are played in units of at most ``batch`` matches of
-one scenario, vectorised across matches (:func:`analysis.selfplay.play_matches`);
-the units are fixed by the tournament, not by how or where they run, so
-results are the same serial, on processes or on a Dask cluster
-(:mod:`analysis.tournament_run`).
+scenario ``s``'s estimate by ``(1, s, 0)`` (an exact game draws nothing) and
+its episodes for repetition ``r`` by ``(1, s, 1, r)``. Matches are played in
+units of at most ``batch`` matches of one scenario, vectorised across matches
+(:func:`analysis.selfplay.play_matches`); the units are fixed by the
+tournament, not by how or where they run, so results are the same serial, on
+processes or on a Dask cluster (:mod:`analysis.tournament_run`).
 """
 
 from __future__ import annotations
@@ -62,12 +73,16 @@ from nature_game.seeding import child
 __all__ = [
     "DEFAULT_LEARNERS",
     "KINDS",
+    "METAGAME_METHODS",
     "Entrant",
     "Prepared",
     "Scenario",
     "Tournament",
     "TournamentError",
     "Unit",
+    "exact_game",
+    "exact_refusal",
+    "expert_table",
     "parse_entrant",
     "parse_entrants",
     "play_unit",
@@ -75,6 +90,8 @@ __all__ = [
 
 #: The scenario kinds (see the module docstring).
 KINDS = ("payoffs", "metagame", "env")
+#: How a road scenario's meta-game is found (:attr:`Scenario.metagame`).
+METAGAME_METHODS = ("estimate", "exact", "auto")
 #: The default entrants on both sides: eight learners of :mod:`agents`.
 DEFAULT_LEARNERS = (
     "hedge",
@@ -203,6 +220,13 @@ class Scenario:
         games: roads: the games per pair that estimate the meta-game.
         steps: roads: the steps of each game (and of each round's episodes).
         name: the scenario's name in the tables (default: the file's stem or the road).
+        metagame: roads: ``"estimate"`` (the default), ``"exact"`` or ``"auto"`` (see the
+            module docstring); ``"auto"`` becomes ``"exact"`` or ``"estimate"`` here. A
+            payoff file's game is read: None.
+
+    Raises:
+        ModelTooLargeError: ``metagame="exact"`` for a road whose exact model of one of
+            nature's strategies is over the limit (the model's own error, with its size).
     """
 
     kind: str
@@ -211,6 +235,7 @@ class Scenario:
     games: int = 256
     steps: int = 200
     name: str = ""
+    metagame: str | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -225,6 +250,44 @@ class Scenario:
             )
         if not self.name:
             object.__setattr__(self, "name", Path(self.source).stem)
+        if self.kind == "payoffs":
+            if self.metagame is not None:
+                raise ParameterError(
+                    "a payoff-file scenario's game is read from the file: it takes no metagame "
+                    f"(estimate, exact or auto), not {self.metagame!r}"
+                )
+            return
+        method = "estimate" if self.metagame is None else self.metagame
+        if method not in METAGAME_METHODS:
+            raise ParameterError(
+                f"metagame must be one of {', '.join(METAGAME_METHODS)}, not {self.metagame!r}"
+            )
+        if method != "estimate":
+            refusal = exact_refusal(self.rules())
+            if method == "exact" and refusal is not None:
+                raise refusal
+            method = "exact" if refusal is None else "estimate"
+        object.__setattr__(self, "metagame", method)
+
+    def rules(self):
+        """The road's game (:class:`~nature_game.rules.Rules`, its defaults)."""
+        import scenarios
+        from nature_game.rules import Rules
+
+        if self.kind == "payoffs":
+            raise ParameterError("a payoff-file scenario has no road")
+        return Rules(scenarios.resolve(self.source))
+
+    def identity(self) -> dict[str, Any]:
+        """The scenario as the fingerprint hashes it: its fields, but the default metagame left out.
+
+        So a tournament of estimated games has the fingerprint it had before the
+        field existed, and an exact one another.
+        """
+        data = json.loads(json.dumps(asdict(self)))
+        if data["metagame"] in (None, "estimate"):
+            del data["metagame"]
+        return data
 
     def digest(self) -> str:
         """A hash of what the scenario reads (file contents, road, primitives)."""
@@ -248,13 +311,11 @@ class Scenario:
         """Read or estimate the scenario's game (``seed``: its branch of the spawn tree)."""
         if self.kind == "payoffs":
             return Prepared(self.name, read_payoffs(self.source))
-        import scenarios
         from nature_game.nature import CAR_STRATEGIES, nature_policy
         from nature_game.primitives import load_library
         from nature_game.rollout import driver_policy
-        from nature_game.rules import Rules
 
-        rules = Rules(scenarios.resolve(self.source))
+        rules = self.rules()
         drivers: dict[str, Policy] = {
             name: driver_policy(name, seed=0) for name in ("random", "expert")
         }
@@ -263,12 +324,110 @@ class Scenario:
             library.check_fits(rules, self.name)
             drivers.update(library.primitives)
         natures = {name: nature_policy(name) for name in CAR_STRATEGIES}
-        game = estimate(
-            drivers, natures, rules, games=self.games, steps=self.steps, seed=child(seed, 0)
-        )
+        if self.metagame == "exact":
+            game = exact_game(drivers, natures, rules, steps=self.steps)
+        else:
+            game = estimate(
+                drivers, natures, rules, games=self.games, steps=self.steps, seed=child(seed, 0)
+            )
         if self.kind == "metagame":
             return Prepared(self.name, game)
         return Prepared(self.name, game, rules, drivers, natures, self.steps, child(seed, 1))
+
+
+def exact_refusal(rules: Any) -> NatureGameError | None:
+    """Why the exact meta-game of ``rules`` cannot be built, or None when every model fits.
+
+    The error is :func:`nature_game.exact.build_model`'s own for the first of nature's car
+    strategies whose model is over :data:`~nature_game.exact.DEFAULT_MAX_STATES` states
+    (asked only when its size, :func:`~nature_game.exact.model_size`, says so: the check
+    builds nothing).
+    """
+    from nature_game import exact
+    from nature_game.nature import CAR_STRATEGIES, nature_policy
+
+    if rules.terrain_control:
+        return ParameterError("an exact meta-game needs terrain control off")
+    for name in CAR_STRATEGIES:
+        nature = nature_policy(name)
+        states, _ = exact.model_size(rules, min(nature.cars.needs_spawn, rules.max_spawn))
+        if states > exact.DEFAULT_MAX_STATES or (rules.horizon + 1) ** rules.lanes >= 2**62:
+            try:
+                exact.build_model(rules, nature)
+            except NatureGameError as err:
+                return err
+            raise AssertionError(
+                f"the model of {name} was expected to be refused"
+            )  # pragma: no cover
+    return None
+
+
+def exact_game(
+    drivers: Mapping[str, Policy],
+    natures: Mapping[str, Policy],
+    rules: Any,
+    *,
+    steps: int = 200,
+) -> MatrixGame:
+    """The exact meta-game of a road scenario, in :func:`nature_game.metagame.estimate`'s units.
+
+    As :func:`nature_game.exact.meta_game` (one model per nature, every driver evaluated on
+    it: the mean reward per step of episodes of ``steps`` steps from row 0, a uniform lane and
+    no cars), and the expert too: its action distribution in every full state is that of its
+    if-then rules (:func:`expert_table`).
+
+    Returns:
+        The zero-sum game, without standard errors.
+    """
+    from nature_game import exact
+    from nature_game.expert import Expert
+
+    payoff = np.empty((len(drivers), len(natures)))
+    for j, nature in enumerate(natures.values()):
+        model = exact.build_model(rules, nature)
+        for i, driver in enumerate(drivers.values()):
+            policy = expert_table(model, driver) if isinstance(driver, Expert) else driver
+            payoff[i, j] = exact.evaluate(model, policy, steps=steps).reward_per_step
+    return MatrixGame.zero_sum(payoff, list(drivers), list(natures))
+
+
+def expert_table(model: Any, expert: Any) -> np.ndarray:
+    """The expert's action distribution in every state of ``model``, float ``(S, 3)``.
+
+    The rules of :class:`nature_game.expert.Expert`, in probabilities: with ``epsilon`` a
+    uniform action; otherwise the action of the lowest score (each comparison's weight
+    outweighs every later one, so the score orders by hit, unpaved, close, steer); among the
+    lowest, staying (a move clipped at the road's edge stays too, and ``argmin`` takes the
+    first) beats moving, and a tie between left and right is even (the random tie-break).
+    """
+    from nature_game.expert import _CLOSE, _HIT, _STEER, _UNPAVED
+
+    rules = model.rules
+    expert.bind(rules)
+    road = rules.road
+    lanes = np.arange(road.lanes)
+    gaps = np.abs(lanes[:, None] - lanes[None, :])
+    steer = np.where(road.paved[:, None, :], gaps[None], road.lanes).min(axis=2)  # (rows, l)
+    lane, row = model.lane, model.row
+    target = np.clip(lane[:, None] + np.arange(3)[None, :] - 1, 0, road.lanes - 1)
+    ahead = np.take_along_axis(model.distance, target, axis=1)
+    following, after = (row + 1) % road.length, (row + 2) % road.length
+    base = (
+        _HIT * (ahead == 1)
+        + _UNPAVED * ~road.paved[following[:, None], target]
+        + _CLOSE * (ahead == 2)
+        + _STEER * steer[after[:, None], target]
+    )
+    moves = target != lane[:, None]
+    key = 2 * base + moves  # the base first, then staying before moving
+    best = key == key.min(axis=1, keepdims=True)
+    stays = best & ~moves
+    greedy = best.astype(np.float64)
+    stay = stays.any(axis=1)
+    greedy[stay] = 0.0
+    greedy[stay, stays[stay].argmax(axis=1)] = 1.0
+    greedy /= greedy.sum(axis=1, keepdims=True)
+    return expert.epsilon / 3 + (1 - expert.epsilon) * greedy
 
 
 def _read_bytes(path: Path, what: str) -> bytes:
@@ -408,6 +567,7 @@ class Tournament:
     def fingerprint(self) -> str:
         """A hash of the tournament and of what its scenarios read: equal means the same results."""
         data = self.as_dict()
+        data["scenarios"] = [s.identity() for s in self.scenarios]
         data["digests"] = [s.digest() for s in self.scenarios]
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 

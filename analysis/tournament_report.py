@@ -272,16 +272,32 @@ def _scenario_words(scenario: Scenario, game: MatrixGame) -> str:
     if scenario.kind == "payoffs":
         return f"{scenario.name}: the payoff file {scenario.source} ({shape})"
     primitives = f", the primitives of {scenario.primitives}" if scenario.primitives else ""
-    estimated = (
-        f"road {scenario.source}'s meta-game{primitives}, estimated from {scenario.games} games "
-        f"of {scenario.steps} steps per pair ({shape})"
-    )
+    if scenario.metagame == "exact":
+        found = (
+            f"road {scenario.source}'s exact meta-game (the MDP of nature_game.exact){primitives}, "
+            f"episodes of {scenario.steps} steps ({shape})"
+        )
+    else:
+        found = (
+            f"road {scenario.source}'s meta-game{primitives}, estimated from {scenario.games} "
+            f"games of {scenario.steps} steps per pair ({shape})"
+        )
     if scenario.kind == "env":
         return (
             f"{scenario.name}: play in the environment of road {scenario.source}, every round's "
-            f"payoffs its own episodes of {scenario.steps} steps; NashConv in the {estimated}"
+            f"payoffs its own episodes of {scenario.steps} steps; NashConv in the {found}"
         )
-    return f"{scenario.name}: {estimated}"
+    return f"{scenario.name}: {found}"
+
+
+def _game_caption(scenario: Scenario, game: MatrixGame) -> str:
+    """How the heatmap's game was found: exact, estimated (its largest standard error), read."""
+    if game.standard_errors is not None:
+        largest = number(float(np.max(game.standard_errors)))
+        return f"; estimated, the largest standard error {largest}."
+    if scenario.metagame == "exact":
+        return "; exact (the MDP of nature_game.exact), with no sampling error."
+    return "."
 
 
 def _run_blocks(result: TournamentResult) -> list[Block]:
@@ -491,13 +507,7 @@ def _scenario_blocks(
         draw_figure(
             f"game_{slug}",
             f"{name}: the driver's payoff of every pair of pure strategies (rows: the driver's, "
-            "columns: nature's)"
-            + (
-                "; estimated, the largest standard error "
-                f"{number(float(np.max(game.standard_errors)))}."
-                if game.standard_errors is not None
-                else "."
-            ),
+            "columns: nature's)" + _game_caption(scenario, game),
             lambda: game_heatmap(games, name),
         ),
         Heading(3, "Equilibrium and the learners' final strategies", f"equilibrium-{slug}"),

@@ -1,12 +1,14 @@
 """A tournament's results directory: written unit by unit, resumable, checked when read.
 
 ==========================  ===================================================================
-``tournament.json``         the manifest: ``format``, ``version``, ``kind``, ``tournament``
-                            (:meth:`Tournament.as_dict`), ``fingerprint``, ``matches``,
-                            ``units``, ``complete``
+``tournament.json``         the manifest: ``format``, ``version`` (2; 1 is read too),
+                            ``kind``, ``tournament`` (:meth:`Tournament.as_dict`: each
+                            road scenario's ``metagame``, ``estimate`` or ``exact``),
+                            ``fingerprint``, ``matches``, ``units``, ``complete``
 ``games.parquet``           every scenario's game, one row per (scenario, row, column):
                             ``scenario``, ``row_index``, ``col_index``, ``row``, ``col``,
-                            ``row_payoff``, ``col_payoff``, ``standard_error`` (NaN if none)
+                            ``row_payoff``, ``col_payoff``, ``standard_error`` (NaN if none:
+                            a payoff file's or an exact game)
 ``parts/NNNNN.*.parquet``   unit ``NNNNN``'s ``log``, ``strategies`` and, last, ``summary``
 ``summary.parquet``         one row per match: ``match``, ``scenario``, ``seed``, ``driver``,
                             ``nature``, ``iterations``, ``value`` (the driver's mean payoff),
@@ -63,7 +65,10 @@ __all__ = [
 ]
 
 FORMAT = "nature-game tournament"
-VERSION = 1
+#: The manifest's format version: 2 records each road scenario's ``metagame`` (estimate or
+#: exact); version 1, written before it, is read too (its road games were all estimated).
+VERSION = 2
+_READABLE = (1, 2)
 MANIFEST = "tournament.json"
 _PARTS = "parts"
 _GAMES = "games.parquet"
@@ -130,10 +135,10 @@ def _read_manifest(directory: Path) -> dict[str, Any]:
         raise ResultsDirectoryError(f"{path}: the manifest cannot be read ({err})") from err
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise ResultsDirectoryError(f"{path}: not a nature-game tournament's manifest")
-    if manifest.get("version") != VERSION:
+    if manifest.get("version") not in _READABLE:
         raise ResultsDirectoryError(
-            f"{path}: written by format version {manifest.get('version')!r}; this is version "
-            f"{VERSION}"
+            f"{path}: written by format version {manifest.get('version')!r}; this nature-game "
+            f"reads versions {', '.join(map(str, _READABLE))}"
         )
     for key in ("tournament", "fingerprint", "matches", "units", "complete"):
         if key not in manifest:

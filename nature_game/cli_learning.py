@@ -1,7 +1,8 @@
 """The ``nature-game`` commands for learners: ``tournament``, ``selfplay`` and ``report``.
 
-* ``nature-game tournament --out DIR [--payoffs A.csv | --road NAME] [--drivers L,...]
-  [--natures L,...] [--iterations T] [--seeds N] [--jobs N] [--scheduler ADDR] [--resume]``
+* ``nature-game tournament --out DIR [--payoffs A.csv | --road NAME [--exact | --metagame
+  estimate|exact|auto]] [--drivers L,...] [--natures L,...] [--iterations T] [--seeds N]
+  [--jobs N] [--scheduler ADDR] [--resume]``
   plays every driver entrant against every nature entrant
   (:mod:`analysis.tournament`), streams the matches to ``DIR``
   (:mod:`analysis.tournament_store`), prints the leaderboard and writes the
@@ -124,12 +125,26 @@ def _scenario_options(sub: argparse.ArgumentParser, positive: Callable[[str], in
         action="store_true",
         help="roads: play every round in the environment, its payoffs that round's episodes",
     )
+    method = sub.add_mutually_exclusive_group()
+    method.add_argument(
+        "--metagame",
+        choices=["estimate", "exact", "auto"],
+        help="roads: estimate the meta-game by rollouts (the default), compute it exactly on "
+        "the MDP of nature_game.exact (an error if a model is too big), or exact when it fits",
+    )
+    method.add_argument(
+        "--exact",
+        dest="metagame",
+        action="store_const",
+        const="exact",
+        help="roads: the same as --metagame exact",
+    )
     sub.add_argument(
         "--games",
         type=positive,
         default=256,
         metavar="N",
-        help="roads: games per pair estimating the meta-game (256)",
+        help="roads: games per pair estimating the meta-game (256; unused when exact)",
     )
     sub.add_argument(
         "--steps", type=positive, default=200, metavar="N", help="roads: steps per game (200)"
@@ -147,8 +162,10 @@ def _scenarios(args: argparse.Namespace) -> tuple:
     from analysis.tournament import Scenario
 
     if args.payoffs:
-        if args.primitives or args.in_env:
-            raise NatureGameError("--primitives and --in-env go with --road, not --payoffs")
+        if args.primitives or args.in_env or args.metagame:
+            raise NatureGameError(
+                "--primitives, --in-env, --metagame and --exact go with --road, not --payoffs"
+            )
         return tuple(Scenario("payoffs", str(path)) for path in args.payoffs)
     kind = "env" if args.in_env else "metagame"
     primitives = str(args.primitives) if args.primitives else None
@@ -156,7 +173,14 @@ def _scenarios(args: argparse.Namespace) -> tuple:
     if not roads:
         raise NatureGameError(f"--road {args.road!r} names no road")
     return tuple(
-        Scenario(kind, road, primitives=primitives, games=args.games, steps=args.steps)
+        Scenario(
+            kind,
+            road,
+            primitives=primitives,
+            games=args.games,
+            steps=args.steps,
+            metagame=args.metagame,
+        )
         for road in roads
     )
 
