@@ -222,11 +222,9 @@ class Scenario:
         name: the scenario's name in the tables (default: the file's stem or the road).
         metagame: roads: ``"estimate"`` (the default), ``"exact"`` or ``"auto"`` (see the
             module docstring); ``"auto"`` becomes ``"exact"`` or ``"estimate"`` here. A
-            payoff file's game is read: None.
-
-    Raises:
-        ModelTooLargeError: ``metagame="exact"`` for a road whose exact model of one of
-            nature's strategies is over the limit (the model's own error, with its size).
+            payoff file's game is read: None. An exact game too big to enumerate is
+            refused by :meth:`check` (and so by :meth:`prepare`), with the model's own
+            :class:`~nature_game.exact.ModelTooLargeError`.
     """
 
     kind: str
@@ -262,12 +260,20 @@ class Scenario:
             raise ParameterError(
                 f"metagame must be one of {', '.join(METAGAME_METHODS)}, not {self.metagame!r}"
             )
-        if method != "estimate":
-            refusal = exact_refusal(self.rules())
-            if method == "exact" and refusal is not None:
-                raise refusal
-            method = "exact" if refusal is None else "estimate"
+        if method == "auto":  # settled now, so the manifest records what is done
+            method = "exact" if exact_refusal(self.rules()) is None else "estimate"
         object.__setattr__(self, "metagame", method)
+
+    def check(self) -> None:
+        """Refuse, before anything is computed, an exact meta-game whose model is too big.
+
+        Raises:
+            ModelTooLargeError: the model's own error (the strategy, states, memory, limit).
+        """
+        if self.metagame == "exact":
+            refusal = exact_refusal(self.rules())
+            if refusal is not None:
+                raise refusal
 
     def rules(self):
         """The road's game (:class:`~nature_game.rules.Rules`, its defaults)."""
@@ -311,6 +317,7 @@ class Scenario:
         """Read or estimate the scenario's game (``seed``: its branch of the spawn tree)."""
         if self.kind == "payoffs":
             return Prepared(self.name, read_payoffs(self.source))
+        self.check()
         from nature_game.nature import CAR_STRATEGIES, nature_policy
         from nature_game.primitives import load_library
         from nature_game.rollout import driver_policy
@@ -609,7 +616,9 @@ class Tournament:
         return np.random.SeedSequence(self.seed, spawn_key=(_SEED_SCENARIOS, index))
 
     def prepare(self) -> list[Prepared]:
-        """Every scenario made ready (games read or estimated); entrants checked against them."""
+        """Every scenario made ready (games read, estimated or exact); entrants checked."""
+        for scenario in self.scenarios:
+            scenario.check()  # a game too big to enumerate is refused before any is computed
         prepared = [s.prepare(self.scenario_seed(i)) for i, s in enumerate(self.scenarios)]
         for ready in prepared:
             for side, entrants, names in (

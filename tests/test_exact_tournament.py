@@ -151,8 +151,11 @@ def test_auto_is_settled_when_the_scenario_is_made(tmp_path):
     assert Scenario("metagame", wide, metagame="auto").metagame == "estimate"
     assert Scenario("env", "R3", metagame="auto").metagame == "exact"
     assert Scenario("metagame", "R3").metagame == "estimate"
+    too_big = Scenario("metagame", wide, metagame="exact")  # made, and recorded as asked
     with pytest.raises(ModelTooLargeError, match=r"5,326,335 states.*max_states=2,000,000"):
-        Scenario("metagame", wide, metagame="exact")
+        too_big.prepare(np.random.SeedSequence(0))
+    with pytest.raises(ModelTooLargeError, match="two_cars"):
+        Tournament(scenarios=(Scenario("metagame", "R3"), too_big)).prepare()
     with pytest.raises(ParameterError, match="metagame must be one of"):
         Scenario("metagame", "R3", metagame="exactly")
     with pytest.raises(ParameterError, match="takes no metagame"):
