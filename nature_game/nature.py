@@ -75,15 +75,18 @@ LANE_BITS = 1 << np.arange(MAX_LANES, dtype=np.int64)
 
 @functools.cache
 def _bit_tables(lanes: int) -> tuple[np.ndarray, np.ndarray]:
-    """For every bitmask of ``lanes`` lanes: how many lanes it holds, and which, in order.
+    """For every bitmask of ``lanes`` lanes: how many lanes it holds, and each as a bitmask.
 
-    ``count[m]`` is the number of set bits of ``m``; ``order[m, j]`` the ``j``-th
-    set bit's lane (lowest first) for ``j < count[m]``. 2**16 masks at most.
+    ``count[m]`` is the number of set bits of ``m``; ``nth[m, j]`` the bitmask of its
+    ``j``-th set bit (lowest lane first) for ``j < count[m]``, and 0 in row 0 (no lane).
+    2**16 masks at most.
     """
     masks = np.arange(1 << lanes, dtype=np.int64)
     bits = (masks[:, None] >> np.arange(lanes)) & 1
-    order = np.argsort(1 - bits, axis=1, kind="stable").astype(np.int64)
-    return bits.sum(axis=1), order
+    order = np.argsort(1 - bits, axis=1, kind="stable")
+    nth = LANE_BITS[order]
+    nth[0] = 0
+    return bits.sum(axis=1), nth
 
 
 def pack_lanes(lanes: np.ndarray) -> np.ndarray:
@@ -111,10 +114,8 @@ def choose_bit(candidates: np.ndarray, u: np.ndarray, lanes: int) -> np.ndarray:
     Returns:
         int ``(B,)`` bitmasks of one lane each, 0 where a game had no candidate.
     """
-    count, order = _bit_tables(lanes)
-    n = count[candidates]
-    lane = order[candidates, (u * n).astype(np.int64)]
-    return np.where(n > 0, LANE_BITS[lane], 0)
+    count, nth = _bit_tables(lanes)
+    return nth[candidates, (u * count[candidates]).astype(np.int64)]
 
 
 def choose_one(candidates: np.ndarray, u: np.ndarray) -> np.ndarray:
