@@ -266,9 +266,9 @@ class ExactSolver:
         for _ in range(self.steps):
             occupancy += discount * x
             discount *= self.gamma
-            mu = mu + discount * (x @ phi_pi)
             x = backward @ x
-        return mu, occupancy
+        # sum_{t < n} gamma^{t+1} E[phi(step t)] = gamma (occupancy . phi_pi): one product
+        return mu + self.gamma * (occupancy @ phi_pi), occupancy
 
     def evaluate(self, policy: Policy | TabularPolicy | np.ndarray) -> PolicyEvaluation:
         """A policy's exact ``mu`` and its discounted occupancy of the driver's observations.
