@@ -82,7 +82,6 @@ __all__ = [
     "Unit",
     "exact_game",
     "exact_refusal",
-    "expert_table",
     "parse_entrant",
     "parse_entrants",
     "play_unit",
@@ -378,63 +377,16 @@ def exact_game(
 ) -> MatrixGame:
     """The exact meta-game of a road scenario, in :func:`nature_game.metagame.estimate`'s units.
 
-    As :func:`nature_game.exact.meta_game` (one model per nature, every driver evaluated on
-    it: the mean reward per step of episodes of ``steps`` steps from row 0, a uniform lane and
-    no cars), and the expert too: its action distribution in every full state is that of its
-    if-then rules (:func:`expert_table`).
+    :func:`nature_game.exact.meta_game`: one model per nature, every driver (the expert too,
+    by :meth:`~nature_game.expert.Expert.probabilities`) evaluated on it: the mean reward per
+    step of episodes of ``steps`` steps from row 0, a uniform lane and no cars.
 
     Returns:
         The zero-sum game, without standard errors.
     """
     from nature_game import exact
-    from nature_game.expert import Expert
 
-    payoff = np.empty((len(drivers), len(natures)))
-    for j, nature in enumerate(natures.values()):
-        model = exact.build_model(rules, nature)
-        for i, driver in enumerate(drivers.values()):
-            policy = expert_table(model, driver) if isinstance(driver, Expert) else driver
-            payoff[i, j] = exact.evaluate(model, policy, steps=steps).reward_per_step
-    return MatrixGame.zero_sum(payoff, list(drivers), list(natures))
-
-
-def expert_table(model: Any, expert: Any) -> np.ndarray:
-    """The expert's action distribution in every state of ``model``, float ``(S, 3)``.
-
-    The rules of :class:`nature_game.expert.Expert`, in probabilities: with ``epsilon`` a
-    uniform action; otherwise the action of the lowest score (each comparison's weight
-    outweighs every later one, so the score orders by hit, unpaved, close, steer); among the
-    lowest, staying (a move clipped at the road's edge stays too, and ``argmin`` takes the
-    first) beats moving, and a tie between left and right is even (the random tie-break).
-    """
-    from nature_game.expert import _CLOSE, _HIT, _STEER, _UNPAVED
-
-    rules = model.rules
-    expert.bind(rules)
-    road = rules.road
-    lanes = np.arange(road.lanes)
-    gaps = np.abs(lanes[:, None] - lanes[None, :])
-    steer = np.where(road.paved[:, None, :], gaps[None], road.lanes).min(axis=2)  # (rows, l)
-    lane, row = model.lane, model.row
-    target = np.clip(lane[:, None] + np.arange(3)[None, :] - 1, 0, road.lanes - 1)
-    ahead = np.take_along_axis(model.distance, target, axis=1)
-    following, after = (row + 1) % road.length, (row + 2) % road.length
-    base = (
-        _HIT * (ahead == 1)
-        + _UNPAVED * ~road.paved[following[:, None], target]
-        + _CLOSE * (ahead == 2)
-        + _STEER * steer[after[:, None], target]
-    )
-    moves = target != lane[:, None]
-    key = 2 * base + moves  # the base first, then staying before moving
-    best = key == key.min(axis=1, keepdims=True)
-    stays = best & ~moves
-    greedy = best.astype(np.float64)
-    stay = stays.any(axis=1)
-    greedy[stay] = 0.0
-    greedy[stay, stays[stay].argmax(axis=1)] = 1.0
-    greedy /= greedy.sum(axis=1, keepdims=True)
-    return expert.epsilon / 3 + (1 - expert.epsilon) * greedy
+    return exact.meta_game(drivers, natures, rules, steps=steps)
 
 
 def _read_bytes(path: Path, what: str) -> bytes:

@@ -71,6 +71,7 @@ Example:
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -531,7 +532,9 @@ def action_table(model: ExactModel, driver: Policy | np.ndarray | Any) -> np.nda
         driver: a table ``(S, 3)`` over the model's states (a full-state policy);
             the built-in :class:`~nature_game.policy.RandomDriver`; or any object
             with ``probabilities(observation) -> (B, 3)`` over the driver's
-            observations (as :class:`~nature_game.tabular.TabularPolicy`).
+            observations (as :class:`~nature_game.tabular.TabularPolicy`), or
+            ``probabilities(observation, info)`` when it also reads the driver's
+            ``info`` (``row`` and ``lane``; as :class:`~nature_game.expert.Expert`).
     """
     if isinstance(driver, np.ndarray):
         table = np.asarray(driver, dtype=np.float64)
@@ -553,7 +556,12 @@ def action_table(model: ExactModel, driver: Policy | np.ndarray | Any) -> np.nda
             if driver.agent != DRIVER:
                 raise ParameterError(f"{driver!r} acts for {driver.agent}, not for the driver")
             driver.bind(model.rules)
-        table = np.asarray(probabilities(model.observations()), dtype=np.float64)
+        observations = model.observations()
+        if "info" in inspect.signature(probabilities).parameters:  # it reads its row, too
+            table = probabilities(observations, {"row": model.row, "lane": model.lane})
+        else:
+            table = probabilities(observations)
+        table = np.asarray(table, dtype=np.float64)
         if table.shape != (model.n_states, N_ACTIONS):
             raise ParameterError(
                 f"{driver!r}.probabilities gave shape {table.shape}, not ({model.n_states}, 3)"

@@ -75,34 +75,59 @@ class Expert(Policy):
         self._paved = road.paved
         self._length = road.length
 
-    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
-        """The expert's action in each game (it needs ``info["row"]``)."""
+    def _scores(
+        self, observation: np.ndarray, info: Mapping[str, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Comparisons a-d of each game's three actions, int ``(B, 3)``, and which ones move."""
         if "row" not in info:
             raise ParameterError(
                 "the expert sees the terrain: give it the driver's info, with the row "
                 "(env.last() and engine.driver_info() have it)"
             )
-        rules = self.rules
         observation = np.asarray(observation)
-        games = len(observation)
         lane = observation[:, 0]
         distance = observation[:, 2:]
         row = np.asarray(info["row"], dtype=np.int64)
-        target = np.clip(lane[:, None] + _MOVES[None, :], 0, rules.lanes - 1)  # (B, 3)
+        target = np.clip(lane[:, None] + _MOVES[None, :], 0, self.rules.lanes - 1)  # (B, 3)
         next_row = (row + 1) % self._length
         after = (row + 2) % self._length
         ahead = np.take_along_axis(distance, target, axis=1)
-        score = (
+        base = (
             _HIT * (ahead == 1)
             + _UNPAVED * ~self._paved[next_row[:, None], target]
             + _CLOSE * (ahead == 2)
             + _STEER * self._steer[after[:, None], target]
-            + (_MOVE + 0.5 * self.rng.random((games, 3))) * (target != lane[:, None])
         )
+        return base, target != lane[:, None]
+
+    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The expert's action in each game (it needs ``info["row"]``)."""
+        base, moves = self._scores(observation, info)
+        games = len(base)
+        score = base + (_MOVE + 0.5 * self.rng.random((games, 3))) * moves
         best = score.argmin(axis=1)
         explore = self.rng.random(games) < self.epsilon
         random_action = self.rng.integers(0, 3, size=games)
         return np.where(explore, random_action, best)
+
+    def probabilities(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The distribution of :meth:`act_batch`'s action in each game, float ``(B, 3)``.
+
+        For exact models (:mod:`nature_game.exact`, which passes the row in ``info``).
+        With ``epsilon``, uniform; otherwise the action of the best comparisons a-d, and
+        among equals (rule e), the first staying action (``argmin`` takes the first, and a
+        move clipped at the road's edge stays), else left and right with 1/2 each (the
+        random tie-break, whose draws are uniform and independent).
+        """
+        base, moves = self._scores(observation, info)
+        key = 2 * base + moves  # the comparisons first (whole numbers), then staying
+        best = key == key.min(axis=1, keepdims=True)
+        stays = best & ~moves
+        first_stay = np.zeros_like(best)
+        first_stay[np.arange(len(best)), stays.argmax(axis=1)] = True
+        greedy = np.where(stays.any(axis=1)[:, None], first_stay, best).astype(np.float64)
+        greedy /= greedy.sum(axis=1, keepdims=True)
+        return self.epsilon / 3 + (1 - self.epsilon) * greedy
 
     def __repr__(self) -> str:
         return f"Expert(epsilon={self.epsilon}, seed={self.seed!r})"

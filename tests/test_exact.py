@@ -247,6 +247,7 @@ def test_rates_agree_with_rollouts(road, horizon):
         "random": RandomDriver(),
         "eps": _epsilon_greedy(rules, seed=3),
         "dodger": _dodger(rules),
+        "expert": Expert(),  # reads its row: several regions on fig4
     }
     games, steps = 1500, 60
     worst = 0.0
@@ -272,6 +273,25 @@ def test_rates_agree_with_rollouts(road, horizon):
             se = lane_use.std(axis=0, ddof=1) / math.sqrt(games) + 1e-12
             assert np.all(np.abs(lane_use.mean(axis=0) - want.lane_use) < 4.5 * se + 1e-9)
     print(f"{road}: largest |z| = {worst:.2f}")
+
+
+def test_the_experts_probabilities_are_how_it_acts():
+    """Expert.probabilities in every state of a model against the expert's own draws."""
+    rules = Rules(scenarios.get("fig4"))  # three regions: the expert reads its row
+    model = exact.build_model(rules, "two_cars")
+    expert = Expert(seed=3)
+    table = exact.action_table(model, expert)
+    states = np.random.default_rng(0).choice(model.n_states, size=200, replace=False)
+    draws = 400
+    state = np.repeat(states, draws)
+    observation = model.observations()[state]
+    actions = expert.act_batch(observation, {"row": model.row[state]}).reshape(len(states), draws)
+    counts = np.stack([(actions == a).sum(axis=1) for a in range(3)], axis=1)
+    p = table[states]
+    se = np.sqrt(np.maximum(p * (1 - p), 1e-12) / draws)
+    z = np.abs(counts / draws - p) / se
+    assert z.max() < 5, z.max()
+    assert np.all(counts[p == 0] == 0)
 
 
 def test_meta_game_agrees_with_the_estimate():
@@ -417,8 +437,13 @@ def test_refusals():
     with pytest.raises(ParameterError, match="terrain control"):
         exact.build_model(Rules(scenarios.get("R1"), terrain_control=True), "mixture")
     model = exact.build_model(rules, "random_lane")
+
+    class OpaqueDriver(Policy):
+        def act_batch(self, observation, info):
+            return np.ones(len(observation), dtype=np.int64)
+
     with pytest.raises(ParameterError, match="probabilities"):
-        exact.evaluate(model, Expert())
+        exact.evaluate(model, OpaqueDriver())
     with pytest.raises(ParameterError, match="spawn_probabilities"):
 
         class Opaque(Policy):

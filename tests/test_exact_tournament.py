@@ -18,7 +18,7 @@ import pytest
 
 import scenarios
 from analysis.report import write_report
-from analysis.tournament import Scenario, Tournament, exact_game, expert_table
+from analysis.tournament import Scenario, Tournament, exact_game
 from analysis.tournament_run import run_tournament
 from analysis.tournament_store import ResultsDirectoryError, load_tournament
 from nature_game import Road, Rules, exact
@@ -87,25 +87,6 @@ def test_the_exact_game_agrees_with_the_estimate(runs):
     assert se is not None and np.all(se > 0)
     z = np.abs(exact_game_.row_payoffs - estimated.row_payoffs) / se
     assert z.max() < 4.5, z
-
-
-def test_the_experts_table_is_how_it_acts():
-    """The expert's exact action distribution against its own draws in the engine's terms."""
-    rules = Rules(scenarios.get("fig4"))  # three regions: the expert reads its row
-    model = exact.build_model(rules, "two_cars")
-    expert = driver_policy("expert", seed=3)
-    table = expert_table(model, expert)
-    states = np.random.default_rng(0).choice(model.n_states, size=200, replace=False)
-    draws = 400
-    state = np.repeat(states, draws)
-    observation = model.observations()[state]
-    actions = expert.act_batch(observation, {"row": model.row[state]}).reshape(len(states), draws)
-    counts = np.stack([(actions == a).sum(axis=1) for a in range(3)], axis=1)
-    p = table[states]
-    se = np.sqrt(np.maximum(p * (1 - p), 1e-12) / draws)
-    z = np.abs(counts / draws - p) / se
-    assert z.max() < 5, z.max()
-    assert np.all(counts[p == 0] == 0)
 
 
 def test_exact_and_estimate_are_different_tournaments(runs, tmp_path):
