@@ -132,11 +132,17 @@ def _estimate(
     steps: int,
     seed: np.random.SeedSequence,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``mu`` and the discounted visit counts of ``policy``, from ``games`` rollouts."""
-    occupancy = np.zeros(space.n_states)
+    """``mu`` and the discounted visit counts of ``policy``, from ``games`` rollouts.
+
+    The occupancy of state ``s`` is ``sum_t gamma^t n_t(s)``, ``n_t(s)`` the games in ``s``
+    at step ``t``, summed in step order. The counts of each (step, state) pair that occurs
+    are taken at the end, with one sort, rather than a count over every state at every step.
+    """
+    indices, discounts = [], []
 
     def visit(observation: np.ndarray, discount: float) -> None:
-        occupancy[:] += np.bincount(space.index(observation), minlength=space.n_states) * discount
+        indices.append(space.index(observation))
+        discounts.append(discount)
 
     totals = discounted_rollout(
         policy,
@@ -148,6 +154,12 @@ def _estimate(
         steps=steps,
         seed=seed,
         on_state=visit,
+    )
+    step_of = np.repeat(np.arange(len(indices)), [len(i) for i in indices])
+    keys, counts = np.unique(step_of * space.n_states + np.concatenate(indices), return_counts=True)
+    step, state = np.divmod(keys, space.n_states)  # by step, then state: in step order
+    occupancy = np.bincount(
+        state, weights=counts * np.array(discounts)[step], minlength=space.n_states
     )
     return totals.mean(axis=0), occupancy
 
