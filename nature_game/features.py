@@ -68,13 +68,15 @@ class FeatureMap:
             collision: whether the step into it was a collision, bool ``(B,)``.
             lanes: ``W``.
         """
-        columns = []
+        lane = np.asarray(lane)
+        first = lanes if self.lanes else 0  # the column of the next feature
+        out = np.zeros((len(lane), first + self.paved + 1))
         if self.lanes:
-            columns.append(np.asarray(lane)[:, None] == np.arange(lanes)[None, :])
+            out[np.arange(len(lane)), lane] = 1.0
         if self.paved:
-            columns.append(np.asarray(on_paved, dtype=bool)[:, None])
-        columns.append(~np.asarray(collision, dtype=bool)[:, None])
-        return np.concatenate(columns, axis=1).astype(np.float64)
+            out[:, first] = np.asarray(on_paved, dtype=bool)
+        out[:, -1] = ~np.asarray(collision, dtype=bool)
+        return out
 
 
 #: The built-in feature maps by name.
