@@ -72,17 +72,26 @@ class _Aggregation:
         )
         self._of_state: np.ndarray | None = None
 
-    def index(self, observation: np.ndarray) -> np.ndarray:
-        obs = np.asarray(observation, dtype=np.int64)
-        grouped = obs.copy()
+    def _group(self, observation: np.ndarray) -> np.ndarray:
+        grouped = np.asarray(observation, dtype=np.int64).copy()
         np.minimum(grouped[:, 2:], self._cap, out=grouped[:, 2:])
         grouped[:, 2:] -= 1
         return grouped @ self._strides
 
-    def expand(self, table: np.ndarray) -> np.ndarray:
+    @property
+    def of_state(self) -> np.ndarray:
+        """The group of every observation, by its state index (computed once)."""
         if self._of_state is None:
-            self._of_state = self.index(self.space.observation(np.arange(self.space.n_states)))
-        return table[self._of_state]
+            self._of_state = self._group(self.space.observation(np.arange(self.space.n_states)))
+        return self._of_state
+
+    def index(self, observation: np.ndarray) -> np.ndarray:
+        """The group of each observation, int ``(B,)``."""
+        return self.of_state[self.space.index(observation)]
+
+    def expand(self, table: np.ndarray) -> np.ndarray:
+        """A table over the groups as one over every observation."""
+        return table[self.of_state]
 
 
 class MonteCarloControl:
