@@ -1,6 +1,7 @@
 """How the cost of composition and assessment grows with the road, the primitives and the horizon.
 
-Run: ``python benchmarks/bench_growth.py [--iterations T] [--out FILE.png]``
+Run: ``python benchmarks/bench_growth.py [--iterations T] [--out FILE.png] [--table FILE.csv]``
+(``--replot`` redraws the plot from the table of an earlier run)
 
 Three sweeps, each varying one size and holding the others at the full run's values (road
 length 25 rows, 8 primitives, horizon 5):
@@ -199,11 +200,18 @@ def plot(frame: pd.DataFrame, out: str) -> None:
             height=2.6,
             aspect=1.3,
         )
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
     grid.set(xscale="log", yscale="log")
+    words = {"length": "road rows", "primitives": "primitives", "horizon": "states (H = 3..6)"}
     for (kind, varied), ax in grid.axes_dict.items():
-        words = {"length": "road rows", "primitives": "primitives", "horizon": "states (H = 3..6)"}
         ax.set_xlabel(words[varied])
+        ax.set_ylabel(kind)
         ax.set_title(f"{kind} against {words[varied]}", size=9)
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_minor_formatter(NullFormatter())
+    grid.figure.subplots_adjust(hspace=0.45, wspace=0.3)
     grid.figure.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(grid.figure)
 
@@ -212,8 +220,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=1000, help="Algorithm 2's T")
     parser.add_argument("--out", default="benchmarks/growth.png", help="the plot")
+    parser.add_argument("--table", default="benchmarks/growth.csv", help="the figures, as CSV")
+    parser.add_argument("--replot", action="store_true", help="redraw the plot from --table")
     args = parser.parse_args()
-    frame = growth(args.iterations)
+    if args.replot:
+        frame = pd.read_csv(args.table)
+    else:
+        frame = growth(args.iterations)
+        frame.to_csv(args.table, index=False)
     columns = ["varied", "length", "primitives", "horizon", "states", "regions"]
     shown = frame[[*columns, "compose_s", "compose_mib", "assess_s", "assess_mib"]]
     print(markdown(shown))
