@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from support import roads
 
 import scenarios
 from nature_game import Engine, Road, Rules, exact
@@ -30,7 +31,6 @@ from nature_game.nature import (
 from nature_game.policy import NATURE, Policy, RandomDriver
 from nature_game.rollout import rollout
 from nature_game.tabular import StateSpace, TabularPolicy
-from tests.support import roads
 
 NATURES = ("random_lane", "random_paved_lane", "two_cars", "mixture", "none")
 
