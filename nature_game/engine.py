@@ -35,7 +35,7 @@ import numpy as np
 
 from nature_game.errors import IllegalActionError, ParameterError
 from nature_game.road import PAVED_THRESHOLD
-from nature_game.rules import Rules
+from nature_game.rules import LANE_BITS, Rules
 from nature_game.terrain import AS_GIVEN
 
 __all__ = ["Engine", "Step"]
@@ -127,7 +127,7 @@ class Engine:
         self._horizon = rules.horizon
         self._no_car = rules.no_car
         self._set_lanes = rules.set_lanes()
-        self._lane_bits = 1 << np.arange(self._lanes, dtype=np.int64)
+        self._lane_bits = LANE_BITS[: self._lanes]
         self._set_bits = self._set_lanes @ self._lane_bits
         # the legal spawn actions for every bitmask of occupied lanes
         self._legal_sets = (

@@ -45,7 +45,7 @@ import numpy as np
 
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.policy import NATURE, Policy, SeedLike, load_policy
-from nature_game.rules import MAX_LANES, Rules
+from nature_game.rules import LANE_BITS, Rules
 from nature_game.terrain import AS_GIVEN, TerrainCatalogue
 
 __all__ = [
@@ -67,10 +67,6 @@ __all__ = [
     "nature_policy",
     "spawn_sets",
 ]
-
-
-#: Lane ``l``'s bit in a lane bitmask (the engine's and the rules' encoding of a lane set).
-LANE_BITS = 1 << np.arange(MAX_LANES, dtype=np.int64)
 
 
 @functools.cache

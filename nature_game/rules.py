@@ -26,10 +26,13 @@ from nature_game.errors import ParameterError
 from nature_game.road import Road
 from nature_game.terrain import TerrainCatalogue
 
-__all__ = ["MAX_LANES", "Rules"]
+__all__ = ["LANE_BITS", "MAX_LANES", "Rules"]
 
 #: Lanes a game may have: nature's action table has an entry per lane set.
 MAX_LANES = 16
+#: Lane ``l``'s bit in a lane set's bitmask (:meth:`Rules.set_index`, the engine, nature).
+LANE_BITS = 1 << np.arange(MAX_LANES, dtype=np.int64)
+LANE_BITS.flags.writeable = False
 
 _DRIVER_ACTIONS = ("left", "stay", "right")
 
