@@ -44,7 +44,9 @@ observation of ``s``; then the driver moves to ``l' = clip(l + a - 1)`` and
 ``r' = (r + 1) mod L``, every car comes one row closer, a car reaching 0 in
 lane ``l'`` is a collision, cars at 0 leave, and nature's cars appear at ``H``.
 The step's reward, deviation, collision and features depend on ``(s, a)``
-only; nature's draw only moves the next state.
+only; nature's draw only moves the next state. All of it is computed by
+stepping the engine itself (:class:`~nature_game.engine.Engine`) from every
+state and every spawn, so the rules stay written in one place.
 
 **Nature's probabilities** come from the strategies' ``probabilities`` methods
 (:meth:`nature_game.nature.CarStrategy.probabilities`), derived from their
@@ -80,6 +82,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from nature_game.engine import Engine, Step
 from nature_game.errors import ParameterError
 from nature_game.features import FeatureExpectations, FeatureMap, feature_map, truncation_steps
 from nature_game.metagame import MatrixGame
@@ -247,6 +250,11 @@ class ExactModel:
         next_lane: the lane the step moves into, int ``(S, 3)``.
         paved: whether the cell moved into is paved, bool ``(S, 3)``.
         collision: whether the step is a collision, bool ``(S, 3)``.
+        reward: the driver's reward of the step (SPEC section 2, step 4), float ``(S, 3)``.
+
+    The step's outcomes and the successor configurations are the engine's
+    (:class:`~nature_game.engine.Engine`, stepped from every state), so the model
+    and the game cannot disagree.
     """
 
     rules: Rules
@@ -259,6 +267,7 @@ class ExactModel:
     next_lane: np.ndarray
     paved: np.ndarray
     collision: np.ndarray
+    reward: np.ndarray
 
     @property
     def n_states(self) -> int:
@@ -288,13 +297,6 @@ class ExactModel:
     @property
     def _cells(self) -> int:
         return self.rules.road.length * self.rules.lanes
-
-    @property
-    def reward(self) -> np.ndarray:
-        """The driver's reward of each step (SPEC section 2, step 4), float ``(S, 3)``."""
-        rules = self.rules
-        cell = np.where(self.paved, rules.paved_reward, rules.unpaved_reward)
-        return cell + self.collision * rules.collision_reward
 
     @property
     def deviation(self) -> np.ndarray:
@@ -425,20 +427,24 @@ def build_model(
     cell, config = np.divmod(state, n_configs)
     row, lane = np.divmod(cell, lanes)
     distance = _digits(codes, lanes, horizon)
-    # the step's deterministic part: the new lane and row, the collision, the cell
-    shift = np.arange(N_ACTIONS) - 1
-    next_lane = np.clip(lane[:, None] + shift[None, :], 0, lanes - 1)
-    next_row = (row + 1) % length
-    paved = rules.road.paved[next_row[:, None], next_lane]
-    collision = distance[config[:, None], next_lane] == 1
-    # cars come closer (the code of the configuration before nature's cars appear)
-    weights = (horizon + 1) ** np.arange(lanes, dtype=np.int64)
-    closer = np.where(distance == 1, horizon + 1, np.maximum(distance - 1, 1))
-    closer[distance == horizon + 1] = horizon + 1
-    closer_code = (closer - 1) @ weights
+    # the step itself is the engine's (the one place its rules are written): what each
+    # driver action does from each state (nature's cars come after the collision and the
+    # cell), and what each lane set nature may spawn makes of each car configuration
+    next_row = np.empty(len(state), dtype=np.int64)
+    next_lane = np.empty((len(state), N_ACTIONS), dtype=np.int64)
+    paved = np.empty((len(state), N_ACTIONS), dtype=bool)
+    collision = np.empty((len(state), N_ACTIONS), dtype=bool)
+    reward = np.empty((len(state), N_ACTIONS))
+    for start in range(0, len(state), _CHUNK):
+        chunk = state[start : start + _CHUNK]
+        for a in range(N_ACTIONS):
+            step, _ = _engine_step(rules, row[chunk], lane[chunk], distance[config[chunk]], 0, a)
+            next_row[chunk] = step.row
+            next_lane[chunk, a], paved[chunk, a] = step.lane, ~step.deviation
+            collision[chunk, a], reward[chunk, a] = step.collision, step.reward
     set_lanes = rules.set_lanes()
-    set_weight = set_lanes @ weights  # a new car at H lowers that lane's digit by one
     set_size = set_lanes.sum(axis=1)
+    successor = _successors(rules, codes, distance, len(spawn_sets(lanes, cap)))
     pieces: list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = [[] for _ in range(N_ACTIONS)]
     for start in range(0, len(state), _CHUNK):
         chunk = state[start : start + _CHUNK]
@@ -455,10 +461,7 @@ def build_model(
         _check_probabilities(probs, nature_obs, rules, set_lanes, set_size, cap, name)
         where, k = np.nonzero(probs > 0)
         s = chunk[where]
-        target = closer_code[config[s]] - set_weight[k]
-        rank = np.searchsorted(codes, target)
-        if np.any(codes[np.minimum(rank, n_configs - 1)] != target):  # pragma: no cover
-            raise AssertionError("a successor configuration outside the model")
+        rank = successor[config[s], k]
         for a in range(N_ACTIONS):
             column = (next_row[s] * lanes + next_lane[s, a]) * n_configs + rank
             pieces[a].append((s, column, probs[where, k]))
@@ -484,7 +487,45 @@ def build_model(
         next_lane,
         paved,
         collision,
+        reward,
     )
+
+
+def _engine_step(
+    rules: Rules,
+    row: int | np.ndarray,
+    lane: int | np.ndarray,
+    distance: np.ndarray,
+    spawn: int | np.ndarray,
+    action: int,
+) -> tuple[Step, np.ndarray]:
+    """One step of the engine from the given states: the step, and the car distances after it."""
+    games = len(distance)
+    engine = Engine(rules, batch_size=games)
+    engine.set_state(row=row, lane=lane, distance=distance)
+    spawns = np.broadcast_to(np.asarray(spawn, dtype=np.int64), (games,))
+    step = engine.step((spawns, None), np.full(games, action, dtype=np.int64), validate=False)
+    return step, engine.distance
+
+
+def _successors(rules: Rules, codes: np.ndarray, distance: np.ndarray, outcomes: int) -> np.ndarray:
+    """The configuration after a step from each configuration and spawn, int ``(n, outcomes)``.
+
+    By the engine's step, for every lane set nature may spawn (the first ``outcomes`` of
+    ``rules.lane_sets``) on the configuration's free lanes; -1 where a set touches a car.
+    """
+    n_configs, lanes = distance.shape
+    weights = (rules.horizon + 1) ** np.arange(lanes, dtype=np.int64)
+    config, spawn = np.divmod(np.arange(n_configs * outcomes), outcomes)
+    legal = ~np.any(rules.set_lanes()[spawn] & (distance[config] <= rules.horizon), axis=1)
+    _, after = _engine_step(rules, 0, 0, distance[config[legal]], spawn[legal], 1)
+    target = (after - 1) @ weights
+    rank = np.searchsorted(codes, target)
+    if np.any(codes[np.minimum(rank, n_configs - 1)] != target):  # pragma: no cover
+        raise AssertionError("a successor configuration outside the model")
+    successor = np.full(n_configs * outcomes, -1, dtype=np.int64)
+    successor[legal] = rank
+    return successor.reshape(n_configs, outcomes)
 
 
 def _check_probabilities(
