@@ -344,27 +344,18 @@ class Scenario:
 def exact_refusal(rules: Any) -> NatureGameError | None:
     """Why the exact meta-game of ``rules`` cannot be built, or None when every model fits.
 
-    The error is :func:`nature_game.exact.build_model`'s own for the first of nature's car
-    strategies whose model is over :data:`~nature_game.exact.DEFAULT_MAX_STATES` states
-    (asked only when its size, :func:`~nature_game.exact.model_size`, says so: the check
-    builds nothing).
+    :func:`nature_game.exact.check_model`'s own error for the first of nature's car
+    strategies whose model it refuses (over :data:`~nature_game.exact.DEFAULT_MAX_STATES`
+    states, say); nothing is built.
     """
     from nature_game import exact
     from nature_game.nature import CAR_STRATEGIES, nature_policy
 
-    if rules.terrain_control:
-        return ParameterError("an exact meta-game needs terrain control off")
     for name in CAR_STRATEGIES:
-        nature = nature_policy(name)
-        states, _ = exact.model_size(rules, min(nature.cars.needs_spawn, rules.max_spawn))
-        if states > exact.DEFAULT_MAX_STATES or (rules.horizon + 1) ** rules.lanes >= 2**62:
-            try:
-                exact.build_model(rules, nature)
-            except NatureGameError as err:
-                return err
-            raise AssertionError(
-                f"the model of {name} was expected to be refused"
-            )  # pragma: no cover
+        try:
+            exact.check_model(rules, nature_policy(name))
+        except NatureGameError as err:
+            return err
     return None
 
 

@@ -101,6 +101,7 @@ __all__ = [
     "action_table",
     "backward_induction",
     "build_model",
+    "check_model",
     "config_count",
     "evaluate",
     "feature_expectations",
@@ -371,6 +372,55 @@ class ExactModel:
         return out
 
 
+def check_model(
+    rules: Rules,
+    nature: str | CarStrategy | Policy | Any = "mixture",
+    *,
+    p: float = 0.5,
+    max_states: int = DEFAULT_MAX_STATES,
+) -> int:
+    """What :func:`build_model` would refuse, refused without building anything.
+
+    The same arguments and errors as :func:`build_model` (but the checks of nature's
+    probabilities, which need the states); cheap, for asking first.
+
+    Returns:
+        The model's number of states.
+    """
+    _, _, cap = _checked(rules, nature, p, max_states)
+    return model_size(rules, cap)[0]
+
+
+def _checked(
+    rules: Rules, nature: str | CarStrategy | Policy | Any, p: float, max_states: int
+) -> tuple[str, SpawnProbabilities, int]:
+    """Nature's side (:func:`_nature_side`) of a model that can be built, else the error."""
+    if not isinstance(rules, Rules):
+        raise ParameterError(f"build_model needs Rules, not {type(rules).__name__}")
+    if rules.terrain_control:
+        raise ParameterError(
+            "the exact model covers games with terrain control off: with terrain control "
+            "nature's terrain choices make the road part of the state (terrain_control=False)"
+        )
+    name, spawn_probabilities, cap = _nature_side(nature, rules, p)
+    states, nbytes = model_size(rules, cap)
+    if states > max_states:
+        raise ModelTooLargeError(
+            f"the exact model of a road of {rules.road.length} rows and {rules.lanes} lanes with "
+            f"horizon {rules.horizon} against {name} (up to {cap} cars a step) has {states:,} "
+            f"states (at most about {nbytes / 2**30:.2f} GiB); the limit is "
+            f"max_states={max_states:,}",
+            states=states,
+            limit=max_states,
+            nbytes=nbytes,
+        )
+    if (rules.horizon + 1) ** rules.lanes >= 2**62:
+        raise ParameterError(
+            f"{rules.lanes} lanes with horizon {rules.horizon} are too many to number the states"
+        )
+    return name, spawn_probabilities, cap
+
+
 def build_model(
     rules: Rules,
     nature: str | CarStrategy | Policy | Any = "mixture",
@@ -396,29 +446,7 @@ def build_model(
         ModelTooLargeError: when the model would have more than ``max_states``
             states; the message gives the count and a memory estimate.
     """
-    if not isinstance(rules, Rules):
-        raise ParameterError(f"build_model needs Rules, not {type(rules).__name__}")
-    if rules.terrain_control:
-        raise ParameterError(
-            "the exact model covers games with terrain control off: with terrain control "
-            "nature's terrain choices make the road part of the state (terrain_control=False)"
-        )
-    name, spawn_probabilities, cap = _nature_side(nature, rules, p)
-    states, nbytes = model_size(rules, cap)
-    if states > max_states:
-        raise ModelTooLargeError(
-            f"the exact model of a road of {rules.road.length} rows and {rules.lanes} lanes with "
-            f"horizon {rules.horizon} against {name} (up to {cap} cars a step) has {states:,} "
-            f"states (at most about {nbytes / 2**30:.2f} GiB); the limit is "
-            f"max_states={max_states:,}",
-            states=states,
-            limit=max_states,
-            nbytes=nbytes,
-        )
-    if (rules.horizon + 1) ** rules.lanes >= 2**62:
-        raise ParameterError(
-            f"{rules.lanes} lanes with horizon {rules.horizon} are too many to number the states"
-        )
+    name, spawn_probabilities, cap = _checked(rules, nature, p, max_states)
     lanes, horizon, length = rules.lanes, rules.horizon, rules.road.length
     codes = _configs(lanes, horizon, cap)
     n_configs = len(codes)

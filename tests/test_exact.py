@@ -426,10 +426,13 @@ def test_too_large_a_model_is_refused_with_its_size():
         exact.build_model(rules, "mixture")
     states = 10 * 12 * exact.config_count(12, 6, 2)
     assert err.value.states == states and f"{states:,}" in str(err.value)
+    with pytest.raises(exact.ModelTooLargeError, match=f"{states:,}"):
+        exact.check_model(rules, "mixture")  # the same refusal, nothing built
     small = Rules(scenarios.get("R3"))
     with pytest.raises(exact.ModelTooLargeError, match="max_states=1,000"):
         exact.build_model(small, "mixture", max_states=1000)
     assert exact.build_model(small, "none", max_states=1000).n_states == 25
+    assert exact.check_model(small, "mixture") == exact.build_model(small, "mixture").n_states
 
 
 def test_refusals():
