@@ -73,16 +73,16 @@ __all__ = [
 def _bit_tables(lanes: int) -> tuple[np.ndarray, np.ndarray]:
     """For every bitmask of ``lanes`` lanes: how many lanes it holds, and each as a bitmask.
 
-    ``count[m]`` is the number of set bits of ``m``; ``nth[m, j]`` the bitmask of its
-    ``j``-th set bit (lowest lane first) for ``j < count[m]``, and 0 in row 0 (no lane).
-    2**16 masks at most.
+    ``count[m]`` is the number of set bits of ``m``; ``nth[m * lanes + j]`` the bitmask of
+    its ``j``-th set bit (lowest lane first) for ``j < count[m]``, and 0 for ``m = 0`` (no
+    lane): flat, for one ``take``. 2**16 masks at most.
     """
     masks = np.arange(1 << lanes, dtype=np.int64)
     bits = (masks[:, None] >> np.arange(lanes)) & 1
     order = np.argsort(1 - bits, axis=1, kind="stable")
     nth = LANE_BITS[order]
     nth[0] = 0
-    return bits.sum(axis=1), nth
+    return bits.sum(axis=1), nth.ravel()
 
 
 def pack_lanes(lanes: np.ndarray) -> np.ndarray:
@@ -111,7 +111,7 @@ def choose_bit(candidates: np.ndarray, u: np.ndarray, lanes: int) -> np.ndarray:
         int ``(B,)`` bitmasks of one lane each, 0 where a game had no candidate.
     """
     count, nth = _bit_tables(lanes)
-    return nth[candidates, (u * count[candidates]).astype(np.int64)]
+    return nth.take(candidates * lanes + (u * count.take(candidates)).astype(np.int64))
 
 
 def choose_one(candidates: np.ndarray, u: np.ndarray) -> np.ndarray:
