@@ -41,6 +41,7 @@ from nature_game.terrain import AS_GIVEN
 __all__ = ["Engine", "Step"]
 
 _LEFT, _STAY, _RIGHT = 0, 1, 2
+_N_ACTIONS = _RIGHT + 1  # the columns of the next-lane table
 _INTEGERS = (int, np.integer)
 #: The largest table of legal spawn actions per occupancy the engine keeps (entries).
 _MAX_MASK_TABLE = 1 << 22
@@ -137,6 +138,7 @@ class Engine:
         )
         self._occupied: np.ndarray | None = None
         self._games = np.arange(self.batch_size)
+        self._game_rows = self._games * self._lanes  # game b's first entry in the flat distances
         # The rules of a step as lookup tables, so that a step is a few gathers:
         # the lane after each action, the next row, a car's distance after one
         # step (a car at distance 1 leaves), and the reward of each cell.
@@ -154,6 +156,10 @@ class Engine:
         self._unpaved_reward = float(rules.unpaved_reward)
         self._collision_reward = float(rules.collision_reward)
         self._cell_reward = np.where(road.paved, self._paved_reward, self._unpaved_reward)
+        # the same tables flat, read with one take each (fancy indexing is several times slower)
+        self._next_lane_flat = self._next_lane.ravel()
+        self._paved_flat = self._paved.ravel()
+        self._cell_reward_flat = self._cell_reward.ravel()
         self._terrain_table = rules.terrain.table(road) if rules.terrain is not None else None
         self._np_random: np.random.Generator | None = None
         self._row = np.zeros(self.batch_size, dtype=np.int64)
@@ -456,20 +462,21 @@ class Engine:
         else:
             spawn, terrain = nature
         # 1. the driver moves one lane (or stays) and one row
-        lane = self._next_lane[self._lane, driver]
+        lane = self._next_lane_flat.take(self._lane * _N_ACTIONS + driver)
         row = self._next_row.take(self._row)
         if self._navigability is not None:
             self._apply_terrain(row, terrain)
         # 2. cars come one row closer; one that reaches the driver's lane collides
-        collision = self._distance[self._games, lane] == 1
+        collision = self._distance.ravel().take(self._game_rows + lane) == 1
         dist = self._closer.take(self._distance)
         # 3. nature's new cars appear at the horizon
         spawned = self._set_lanes.take(spawn, axis=0)
         np.putmask(dist, spawned, self._horizon)
         # 4. the reward of the cell moved into
         if self._navigability is None:
-            paved = self._paved[row, lane]
-            reward = self._cell_reward[row, lane]
+            cell = row * self._lanes + lane
+            paved = self._paved_flat.take(cell)
+            reward = self._cell_reward_flat.take(cell)
         else:
             paved = self._navigability[self._games, row, lane] >= PAVED_THRESHOLD
             reward = np.where(paved, self._paved_reward, self._unpaved_reward)

@@ -16,7 +16,7 @@ import numpy as np
 from nature_game.errors import ParameterError
 from nature_game.policy import DRIVER, Policy, SeedLike
 from nature_game.rules import Rules
-from nature_game.tabular import StateSpace, sample_actions
+from nature_game.tabular import StateSpace, sample_actions, table_rows
 
 __all__ = ["Assigned", "AssignedTables"]
 
@@ -104,4 +104,5 @@ class AssignedTables(Policy):
 
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """Each game's action from its own table."""
-        return sample_actions(self.tables[self.which, self.space.index(observation)], self.rng)
+        state = self.space.index(observation)
+        return sample_actions(table_rows(self.tables, state, self.which), self.rng)

@@ -115,6 +115,20 @@ class StateSpace:
             )
 
 
+def table_rows(
+    tables: np.ndarray, state: np.ndarray, which: np.ndarray | None = None
+) -> np.ndarray:
+    """``tables[state]``, or ``tables[which, state]`` of a stack of tables: float ``(B, 3)``.
+
+    One ``take`` over the flattened rows: the same rows as fancy indexing, in a
+    fraction of its time (this runs at every step of every tabular policy).
+    """
+    if which is None:
+        return tables.take(state, axis=0)
+    n_states, width = tables.shape[1], tables.shape[-1]
+    return tables.reshape(-1, width).take(which * n_states + state, axis=0)
+
+
 def sample_actions(probabilities: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One action per row of ``probabilities`` (float ``(B, 3)``), drawn with ``rng``.
 
@@ -198,11 +212,11 @@ class TabularPolicy(Policy):
 
     def probabilities(self, observation: np.ndarray) -> np.ndarray:
         """The action distribution for each observation, float ``(B, 3)``."""
-        return self.table[self.space.index(np.atleast_2d(observation))]
+        return table_rows(self.table, self.space.index(np.atleast_2d(observation)))
 
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """Draw each game's action from its state's distribution."""
-        return sample_actions(self.table[self.space.index(observation)], self.rng)
+        return sample_actions(table_rows(self.table, self.space.index(observation)), self.rng)
 
     # -- files ---------------------------------------------------------------
 
