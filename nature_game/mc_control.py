@@ -87,11 +87,11 @@ class _Aggregation:
 
     def index(self, observation: np.ndarray) -> np.ndarray:
         """The group of each observation, int ``(B,)``."""
-        return self.of_state[self.space.index(observation)]
+        return self.of_state.take(self.space.index(observation))
 
     def expand(self, table: np.ndarray) -> np.ndarray:
         """A table over the groups as one over every observation."""
-        return table[self.of_state]
+        return table.take(self.of_state, axis=0)
 
 
 class MonteCarloControl:
@@ -227,7 +227,7 @@ class MonteCarloControl:
         _, first = np.unique(keys, return_index=True)
         pair = pairs.ravel()[first]
         game, t = np.divmod(first, self.credit)
-        gains = credited[t, game]
+        gains = credited.reshape(-1, self.n_features).take(t * games + game, axis=0)
         self.visits_ += np.bincount(pair, minlength=n_pairs)
         for k in range(self.n_features):
             self.return_sums_[:, k] += np.bincount(pair, weights=gains[:, k], minlength=n_pairs)
