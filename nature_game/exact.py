@@ -217,17 +217,32 @@ def _nature_side(
             nature.spawn_probabilities,
             min(nature.cars.needs_spawn, rules.max_spawn),
         )
-    spawn_probabilities = getattr(nature, "spawn_probabilities", None)
-    if not callable(spawn_probabilities):
-        raise ParameterError(
-            f"an exact model needs nature's spawn probabilities: {nature!r} is not a built-in "
-            "strategy and has no spawn_probabilities(observation) method (see docs/exact.md)"
-        )
-    if isinstance(nature, Policy):
-        if nature.agent != NATURE:
-            raise ParameterError(f"{nature!r} acts for {nature.agent}, not for nature")
-        nature.bind(rules)
+    spawn_probabilities = _bound_method(
+        nature,
+        "spawn_probabilities",
+        NATURE,
+        rules,
+        f"an exact model needs nature's spawn probabilities: {nature!r} is not a built-in "
+        "strategy and has no spawn_probabilities(observation) method (see docs/exact.md)",
+    )
     return type(nature).__name__, spawn_probabilities, rules.max_spawn
+
+
+def _bound_method(
+    policy: Any, name: str, agent: str, rules: Rules, missing: str
+) -> Callable[..., np.ndarray]:
+    """``policy``'s method ``name`` (refused with ``missing``), a policy bound to ``rules`` first.
+
+    A :class:`~nature_game.policy.Policy` must act for ``agent``.
+    """
+    method = getattr(policy, name, None)
+    if not callable(method):
+        raise ParameterError(missing)
+    if isinstance(policy, Policy):
+        if policy.agent != agent:
+            raise ParameterError(f"{policy!r} acts for {policy.agent}, not for {agent}")
+        policy.bind(rules)
+    return method
 
 
 # -- the model --------------------------------------------------------------------
@@ -615,16 +630,14 @@ def action_table(model: ExactModel, driver: Policy | np.ndarray | Any) -> np.nda
     elif isinstance(driver, RandomDriver):
         table = np.full((model.n_states, N_ACTIONS), 1 / N_ACTIONS)
     else:
-        probabilities = getattr(driver, "probabilities", None)
-        if not callable(probabilities):
-            raise ParameterError(
-                f"an exact evaluation needs the driver's action probabilities: {driver!r} has no "
-                "probabilities(observation) method (see docs/exact.md)"
-            )
-        if isinstance(driver, Policy):
-            if driver.agent != DRIVER:
-                raise ParameterError(f"{driver!r} acts for {driver.agent}, not for the driver")
-            driver.bind(model.rules)
+        probabilities = _bound_method(
+            driver,
+            "probabilities",
+            DRIVER,
+            model.rules,
+            f"an exact evaluation needs the driver's action probabilities: {driver!r} has no "
+            "probabilities(observation) method (see docs/exact.md)",
+        )
         observations = model.observations()
         if "info" in inspect.signature(probabilities).parameters:  # it reads its row, too
             table = probabilities(observations, {"row": model.row, "lane": model.lane})
