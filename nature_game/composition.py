@@ -42,9 +42,9 @@ The composite policy drives a whole road in one of two modes:
 payoffs (:func:`sample_payoffs`). With ``occupancy="exact"``,
 :func:`compose_road` computes it instead on the exact model of each region
 (:mod:`nature_game.exact`; :func:`exact_occupancy`): the expected visits of each
-state in a game of ``steps`` steps against nature, where the model can be built
-(a stationary nature, terrain control off), and falls back to the counts where
-it cannot (:attr:`Composition.occupancy_from` says which).
+state in a game of ``steps`` steps against nature; that needs a model of every
+region (a stationary nature, terrain control off), and a region without one is
+an error (:attr:`Composition.occupancy_from` records the source).
 """
 
 from __future__ import annotations
@@ -508,8 +508,8 @@ def compose_road(
             with a nature learner).
         occupancy: the mixture mode's ``p^i_k``: ``"sampled"``, the visit
             counts of the payoff games, or ``"exact"``, the expected visits on
-            each region's exact model where it can be built (the counts
-            elsewhere; see :attr:`Composition.occupancy_from`).
+            each region's exact model (a region whose model cannot be built is
+            an error, never a silent fallback to the counts).
     """
     if occupancy not in OCCUPANCIES:
         raise ParameterError(f"occupancy must be one of {OCCUPANCIES}, not {occupancy!r}")
@@ -539,15 +539,17 @@ def compose_road(
             payoffs.rewards, driver=driver_learner, nature=nature_learner, seed=region_seed
         )
         weights.append(run.weights[-1])
-        visits, source = payoffs.occupancy, "sampled"
-        if occupancy == "exact":
+        visits = payoffs.occupancy
+        if occupancy == "exact":  # asked for: a region without an exact model is an error
             try:
                 visits = exact_occupancy(policies, game, opponent, steps=steps)
-                source = "exact"
-            except ParameterError:  # no exact model of this region: keep the counts
-                pass
+            except ParameterError as err:
+                raise ParameterError(
+                    f"road {road}, region {region}: no exact occupancy ({err}); compose with "
+                    "the sampled occupancy (--solver mc) instead"
+                ) from err
         occupancies.append(visits)
-        sources.append(source)
+        sources.append(occupancy)
         frames.append(_log(road, region, names, run.weights[:-1], run.values, "primitive"))
         if run.nature_weights is not None:
             nature_frames.append(

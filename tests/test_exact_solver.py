@@ -39,6 +39,7 @@ from nature_game.mc_control import MonteCarloControl
 from nature_game.mwal import mwal
 from nature_game.nature import nature_policy
 from nature_game.pipeline import Settings
+from nature_game.policy import NATURE, Policy
 from nature_game.tabular import StateSpace, TabularPolicy
 
 GAMMA = 0.9
@@ -241,6 +242,25 @@ def test_exact_occupancies_are_what_the_payoff_games_count():
     )
     first = mixture_table(mixed.tables, composition.weights[0], composition.occupancy[0])
     np.testing.assert_allclose(mixed._mixtures[0], first)
+
+    class Opaque(Policy):  # a nature that gives no probabilities: no exact model
+        agent = NATURE
+
+        def act_batch(self, observation, info):
+            return np.zeros(len(observation["observation"]), dtype=np.int64)
+
+    with pytest.raises(ParameterError, match="road fig4, region 0: no exact occupancy"):
+        compose_road(
+            dict(zip(["uniform", "solved"], primitives, strict=True)),
+            road,
+            Opaque,
+            road="fig4",
+            iterations=2,
+            games=2,
+            steps=5,
+            seed=np.random.SeedSequence(1),
+            occupancy="exact",
+        )
 
 
 def test_train_with_the_exact_solver_runs_and_records_it(tmp_path):
