@@ -29,6 +29,7 @@ everything else follows from the actions.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from typing import NamedTuple
 
 import numpy as np
@@ -294,7 +295,7 @@ class Engine:
         obs[:, 2:] = self._distance
         return obs
 
-    def nature_view(self, game: int | None = None) -> dict[str, object]:
+    def nature_view(self, game: int | None = None) -> Mapping[str, object]:
         """Nature's observation in the environment's format: of every game, or of one.
 
         Args:
@@ -305,13 +306,19 @@ class Engine:
             ``{"observation": int (B, 2 + W), "action_mask": int8 (B, n_lane_sets)}``;
             with terrain control, ``action_mask`` is the pair
             ``(spawn mask (B, n_lane_sets), terrain mask (B, n_terrain))``. Without
-            the batch axis for one game.
+            the batch axis for one game. The batch's view is a read-only mapping that
+            makes the mask when it is first read (nature's built-in strategies never
+            read it: they keep to free lanes by themselves).
         """
-        pick = slice(None) if game is None else game
-        mask: object = self.nature_mask()[pick].view(np.int8)  # bool and int8 share a layout
+        if game is None:
+            return _NatureView(self)
+        return {"observation": self.nature_observation()[game], "action_mask": self._mask(game)}
+
+    def _mask(self, game: int | slice) -> object:
+        mask: object = self.nature_mask()[game].view(np.int8)  # bool and int8 share a layout
         if self.rules.terrain_control:
-            mask = (mask, self.terrain_mask()[pick].view(np.int8))
-        return {"observation": self.nature_observation()[pick], "action_mask": mask}
+            mask = (mask, self.terrain_mask()[game].view(np.int8))
+        return mask
 
     def driver_info(self) -> dict[str, np.ndarray]:
         """Where each driver is: ``{"row": (B,), "lane": (B,)}`` (copies)."""
@@ -325,9 +332,12 @@ class Engine:
 
     def nature_mask(self) -> np.ndarray:
         """Which spawn actions are legal, bool ``(B, n_lane_sets)``: sets of free lanes only."""
+        return self._spawn_mask(self._occupied_bits())
+
+    def _spawn_mask(self, occupied: np.ndarray) -> np.ndarray:
         if self._legal_sets is None:  # too many lanes for a table
-            return (self._set_bits[None, :] & self._occupied_bits()[:, None]) == 0
-        return self._legal_sets[self._occupied_bits()]
+            return (self._set_bits[None, :] & occupied[:, None]) == 0
+        return self._legal_sets[occupied]
 
     def entering_region(self) -> np.ndarray:
         """Whether the driver's next row starts a region, bool ``(B,)``."""
@@ -496,3 +506,30 @@ class Engine:
             self.batch_size, -1, self._region_length, self._lanes
         )
         by_region[entering, region] = self._terrain_table[region, terrain[entering]]
+
+
+class _NatureView(Mapping):
+    """The batch's nature observation (:meth:`Engine.nature_view`), of the state it was made in.
+
+    Without terrain control the spawn mask is made from that state's occupied lanes when it
+    is first read; with terrain control both masks are made at once.
+    """
+
+    def __init__(self, engine: Engine) -> None:
+        self._engine = engine
+        self._items: dict[str, object] = {"observation": engine.nature_observation()}
+        if engine.rules.terrain_control:
+            self._items["action_mask"] = engine._mask(slice(None))
+        else:
+            self._occupied = engine._occupied_bits()
+
+    def __getitem__(self, key: str) -> object:
+        if key == "action_mask" and key not in self._items:
+            self._items[key] = self._engine._spawn_mask(self._occupied).view(np.int8)
+        return self._items[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(("observation", "action_mask"))
+
+    def __len__(self) -> int:
+        return 2

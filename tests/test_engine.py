@@ -84,6 +84,21 @@ def test_the_mask_rules_out_lanes_that_hold_a_car():
     assert engine.steps == 1 and engine.distance.tolist() == [[3, 2, 3, 3, 3]]
 
 
+def test_the_batch_view_is_of_the_state_it_was_made_in():
+    """nature_view() makes its mask only when read, but of the state it was made in."""
+    engine = r3_engine()
+    view = engine.nature_view()
+    before = engine.nature_mask().view(np.int8).copy()
+    observation = view["observation"].copy()
+    engine.step([engine.rules.action_of((1,))], [STAY])  # a car in lane 1 now
+    np.testing.assert_array_equal(view["action_mask"], before)  # read after the step
+    np.testing.assert_array_equal(view["observation"], observation)
+    assert sorted(view) == ["action_mask", "observation"] and len(view) == 2
+    later = engine.nature_view()
+    assert not later["action_mask"][0, engine.rules.action_of((1,))]
+    assert dict(later).keys() == {"observation", "action_mask"}
+
+
 def test_a_car_at_distance_one_still_masks_its_lane():
     # SPEC: the mask rules out lanes that *hold* a car when nature acts
     engine = r3_engine(horizon=1)
