@@ -375,7 +375,9 @@ def play_matches(
     uniforms = _Uniforms([seeds[slot_of[i]] for i in drawers]) if drawers.size else None
     last_action = sizes_int - 1
     actions = np.zeros(count, dtype=np.int64)
-    gains = np.zeros((count, width))
+    # each player's gains this round; with stacked payoffs, a view of the product they are
+    # written to, so a round's product is one matmul and no copy
+    gains = payoffs_of.gains if payoffs_of.stacked else np.zeros((count, width))
     # full information on expected payoffs: each batch learns from a fixed view of the gains
     feeds = [(batch.learn, gains[rows, :w]) for batch, rows, w, b in batches if not b]
     # every pure strategy's gains summed over the rounds; when the game is the same every
@@ -391,12 +393,13 @@ def play_matches(
     shape = (len(logged), k)
     value, conv, regret = np.zeros(shape), np.zeros(shape), np.zeros((*shape, 2))
     current_log, average_log = np.zeros((*shape, 2, width)), np.zeros((*shape, 2, width))
-    vecdot, apply = np.vecdot, payoffs_of.apply
+    vecdot, apply, changing = np.vecdot, payoffs_of.apply, payoffs_of.changing
+    advance = payoffs_of.advance if payoffs_of.stacked else lambda mixes: apply(mixes, gains)
     line, next_log, row = 0, logged[0], 0
     for t in range(1, iterations + 1):
-        if payoffs_of.changing:
+        if changing:
             payoffs_of.next_round(t)
-        apply(current, gains)
+        advance(current)
         vecdot(current, gains, out=block[row])
         if not derived:
             gain_sum += gains
@@ -507,7 +510,9 @@ class _Payoffs:
             for rows, raw, scaled in zip(self.rows, self.raw, self.scaled, strict=True):
                 self.stack[rows], self.raw_stack[rows] = scaled, raw
             self.single = count == 2
-            self.product = np.zeros((count, width, 1))
+            self.product = np.zeros((count, width, 1))  # the scaled gains, written in place
+            self.gains = self.product[:, :, 0]
+            self.scratch = np.zeros((count, width, 1))  # for the raw products (NashConv)
             self.everyone = np.arange(count)
 
     def next_round(self, t: int) -> None:
@@ -522,14 +527,19 @@ class _Payoffs:
         """``out[i] = M_i @ vectors[partner[i]]``: each player's gains against its partner's mix."""
         if self.stacked:
             against = vectors[::-1] if self.single else vectors[self.partner]
-            np.matmul(self.raw_stack if raw else self.stack, against[:, :, None], out=self.product)
-            out[...] = self.product[:, :, 0]
+            np.matmul(self.raw_stack if raw else self.stack, against[:, :, None], out=self.scratch)
+            out[...] = self.scratch[:, :, 0]
             return out
         for rows, partners, matrix in zip(
             self.rows, self.class_partners, self.raw if raw else self.scaled, strict=True
         ):
             out[rows] = vectors[partners] @ matrix.T
         return out
+
+    def advance(self, strategies: np.ndarray) -> None:
+        """Stacked only: this round's scaled gains into :attr:`gains`, one matmul in place."""
+        against = strategies[::-1] if self.single else strategies[self.partner]
+        np.matmul(self.stack, against[:, :, None], out=self.product)
 
     def column(self, actions: np.ndarray) -> np.ndarray:
         """Each player's scaled gains against its partner's drawn action."""
