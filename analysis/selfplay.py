@@ -393,14 +393,23 @@ def play_matches(
     shape = (len(logged), k)
     value, conv, regret = np.zeros(shape), np.zeros(shape), np.zeros((*shape, 2))
     current_log, average_log = np.zeros((*shape, 2, width)), np.zeros((*shape, 2, width))
-    vecdot, apply, changing = np.vecdot, payoffs_of.apply, payoffs_of.changing
+    vecdot, matmul, apply, changing = np.vecdot, np.matmul, payoffs_of.apply, payoffs_of.changing
     advance = payoffs_of.advance if payoffs_of.stacked else lambda mixes: apply(mixes, gains)
+    # one match (self-play): the partner's strategies are a fixed view of the strategies,
+    # updated in place, so a round's product is one matmul on buffers made once
+    single = payoffs_of.stacked and payoffs_of.single
+    if single:
+        stack, product, against = payoffs_of.stack, payoffs_of.product, current[::-1, :, None]
+    block_rows = list(block)  # views, made once
     line, next_log, row = 0, logged[0], 0
     for t in range(1, iterations + 1):
         if changing:
             payoffs_of.next_round(t)
-        advance(current)
-        vecdot(current, gains, out=block[row])
+        if single:
+            matmul(stack, against, out=product)
+        else:
+            advance(current)
+        vecdot(current, gains, out=block_rows[row])
         if not derived:
             gain_sum += gains
         if uniforms is not None:
