@@ -74,6 +74,7 @@ __all__ = [
     "DEFAULT_LEARNERS",
     "KINDS",
     "METAGAME_METHODS",
+    "SUMMARY_MEASURES",
     "Entrant",
     "Prepared",
     "Scenario",
@@ -575,8 +576,9 @@ class Tournament:
 
 # -- playing a unit ----------------------------------------------------------------------------
 
-_SUMMARY_COLUMNS = [
-    "match",
+#: A unit's summary columns beside its match number (the schema of ``summary.parquet``
+#: puts the scenario, seed, driver and nature beside them).
+SUMMARY_MEASURES = (
     "iterations",
     "value",
     "nature_value",
@@ -584,7 +586,7 @@ _SUMMARY_COLUMNS = [
     "exploitability",
     "driver_regret",
     "nature_regret",
-]
+)
 
 
 def play_unit(tournament: Tournament, ready: Prepared, unit: Unit) -> dict[str, pd.DataFrame]:
@@ -638,7 +640,7 @@ def _frames(played: Played, ids: np.ndarray, iterations: int) -> dict[str, pd.Da
             "driver_regret": played.regret[last, :, 0],
             "nature_regret": played.regret[last, :, 1],
         }
-    )[_SUMMARY_COLUMNS]
+    )[["match", *SUMMARY_MEASURES]]
     log = played.log_frame()
     log["match"] = ids[log["match"].to_numpy()]
     log["t"] = log["t"].astype(np.int64)

@@ -50,7 +50,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from analysis.tournament import Prepared, Tournament, Unit
+from analysis.tournament import SUMMARY_MEASURES, Prepared, Tournament, Unit
 from nature_game.errors import NatureGameError
 from nature_game.metagame import MatrixGame
 
@@ -492,16 +492,7 @@ def load_tournament(directory: str | os.PathLike[str]) -> TournamentResult:
         raise ResultsDirectoryError(f"{directory / MANIFEST}: {err}") from err
     tables = {}
     required = {
-        "summary": [
-            *_LABELS,
-            "iterations",
-            "value",
-            "nature_value",
-            "nash_conv",
-            "exploitability",
-            "driver_regret",
-            "nature_regret",
-        ],
+        "summary": [*_LABELS, *SUMMARY_MEASURES],
         "log": [
             *_LABELS,
             "t",
