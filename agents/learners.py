@@ -32,6 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from agents.base import Learner
+from agents.kernels import add_advantages, exp_weights, positive_part, softmax
 from nature_game.errors import ParameterError
 
 __all__ = [
@@ -54,18 +55,6 @@ def paper_beta(n: int, rounds: int) -> float:
     if n < 1 or rounds < 1:
         raise ParameterError(f"beta needs n >= 1 strategies and T >= 1 rounds, not {n}, {rounds}")
     return 1.0 / (1.0 + math.sqrt(2.0 * math.log(n) / rounds))
-
-
-def _softmax(logits: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """Row-wise softmax of ``(k, n)`` logits into ``out`` (which may be ``logits``).
-
-    ``-inf`` entries get probability 0. Written with ``out=`` ufuncs, since it
-    runs at every round of every learner that uses it.
-    """
-    np.subtract(logits, np.maximum.reduce(logits, axis=1, keepdims=True), out=out)
-    np.exp(out, out=out)
-    np.divide(out, np.add.reduce(out, axis=1, keepdims=True), out=out)
-    return out
 
 
 def _argmax_uniform(values: np.ndarray) -> np.ndarray:
@@ -138,7 +127,7 @@ class MultiplicativeWeights(Learner):
         return {"log_w": _zeros(valid), "log_beta": log_beta}  # W(1)(i) = 1
 
     def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
-        return _softmax(state["log_w"], out)
+        return softmax(state["log_w"], out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["log_w"] += (1.0 - gains) * state["log_beta"]
@@ -168,16 +157,16 @@ class Hedge(Learner):
             _positive("eta", self.eta)
 
     def _initial(self, valid: np.ndarray) -> dict:
-        scale = np.sqrt(8 * np.log(np.maximum(_sizes(valid), 2)))
-        return {"cumulative": _zeros(valid), "t": 0, "anytime_scale": scale}
-
-    def _rate(self, state: dict) -> np.ndarray | float:
-        if self.eta == "anytime":
-            return state["anytime_scale"] * (1.0 / math.sqrt(state["t"] + 1))
-        return float(self.eta)
+        if self.eta == "anytime":  # eta_t = sqrt(8 ln n) * (1 / sqrt(t + 1))
+            scale = np.sqrt(8 * np.log(np.maximum(_sizes(valid)[:, 0], 2)))
+        else:
+            scale = np.full(len(valid), float(self.eta))
+        # "extra" is added to the cumulative gains before the softmax: 0 here
+        return {"cumulative": _zeros(valid), "t": 0, "scale": scale, "extra": np.zeros(valid.shape)}
 
     def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
-        return _softmax(np.multiply(state["cumulative"], self._rate(state), out=out), out)
+        multiplier = 1.0 / math.sqrt(state["t"] + 1) if self.eta == "anytime" else 1.0
+        return exp_weights(state["cumulative"], state["extra"], state["scale"], multiplier, out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["cumulative"] += gains
@@ -209,18 +198,9 @@ class OptimisticHedge(Hedge):
     def __init__(self, *, eta: float | str = 1.0, seed=None) -> None:
         super().__init__(eta=eta, seed=seed)
 
-    def _initial(self, valid: np.ndarray) -> dict:
-        state = super()._initial(valid)
-        state["last"] = np.zeros(valid.shape)
-        return state
-
-    def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
-        np.add(state["cumulative"], state["last"], out=out)
-        return _softmax(np.multiply(out, self._rate(state), out=out), out)
-
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         super()._learn(state, gains, played, valid)
-        state["last"] = gains.copy()
+        state["extra"][...] = gains  # the last gains, counted twice by the policy
 
     def regret_bound(self, rounds: int) -> float:
         """The RVU bound for ``|g_t - g_{t-1}| <= 1``: ``ln n / eta + eta T`` (Syrgkanis et al.)."""
@@ -240,6 +220,7 @@ class RegretMatching(Learner):
     """
 
     name = "regret_matching"
+    _floor = False  # regret matching+ floors the regrets at 0 after each round
 
     def __init__(self, *, seed=None) -> None:
         super().__init__(seed=seed)
@@ -248,16 +229,11 @@ class RegretMatching(Learner):
         return {"regrets": np.zeros(valid.shape)}
 
     def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
-        positive = np.maximum(state["regrets"], 0.0, out=out)
-        total = np.add.reduce(positive, axis=1, keepdims=True)
-        if total.min() > 0:
-            return np.divide(positive, total, out=out)
-        out[...] = np.where(total > 0, positive / np.where(total > 0, total, 1.0), _uniform(valid))
-        return out
+        return positive_part(state["regrets"], valid, out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         # masked strategies get gain 0 (Batch's contract), so their regret never turns positive
-        state["regrets"] += gains - np.vecdot(gains, played)[:, None]
+        add_advantages(state["regrets"], gains, np.vecdot(gains, played), self._floor)
 
     def regret_bound(self, rounds: int) -> float:
         """``sqrt(n T)`` for gains in [0, 1] (Cesa-Bianchi & Lugosi 2006, section 2.4)."""
@@ -274,6 +250,7 @@ class RegretMatchingPlus(RegretMatching):
     """
 
     name = "regret_matching_plus"
+    _floor = True
 
     def __init__(self, *, averaging: str = "linear", seed=None) -> None:
         super().__init__(seed=seed)
@@ -285,10 +262,6 @@ class RegretMatchingPlus(RegretMatching):
 
     def _average_weight(self, round_number: int) -> float:
         return float(round_number) if self.averaging == "linear" else 1.0
-
-    def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
-        super()._learn(state, gains, played, valid)
-        np.maximum(state["regrets"], 0.0, out=state["regrets"])
 
 
 class FictitiousPlay(Learner):
@@ -369,7 +342,7 @@ class Exp3(Learner):
         return {"log_w": _zeros(valid), "sizes": _sizes(valid)}
 
     def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
-        _softmax(state["log_w"], out)
+        softmax(state["log_w"], out)
         out *= 1 - self.gamma
         out += self.gamma * _uniform(valid)
         return out

@@ -29,6 +29,7 @@ floating-point rounding where games of different shapes share a stack):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -457,6 +458,19 @@ def play_matches(
     )
 
 
+def _aligned_zeros(shape: tuple[int, ...]) -> np.ndarray:
+    """Zeros whose first byte is on a 64-byte cache line.
+
+    OpenBLAS's matrix-vector products run about 30% faster on aligned payoff
+    matrices (6.7 against 9.5 microseconds for two 200x200 products here), and
+    numpy only promises 16-byte alignment.
+    """
+    size = math.prod(shape)
+    spare = np.zeros(size + 8)
+    start = (-spare.ctypes.data % 64) // 8
+    return spare[start : start + size].reshape(shape)
+
+
 class _Payoffs:
     """Every player's payoffs against its partner's strategies, by class of players sharing them.
 
@@ -494,11 +508,11 @@ class _Payoffs:
             low, span = lows[first], spans[first]
             game = match.game.payoffs[side]
             own = game if side == 0 else game.T
-            raw = np.zeros((width, width))
+            raw = _aligned_zeros((width, width))
             raw[: own.shape[0], : own.shape[1]] = own
             self.rows.append(np.array(rows))
             self.raw.append(raw)
-            scaled = np.zeros((width, width))
+            scaled = _aligned_zeros((width, width))
             scaled[: own.shape[0], : own.shape[1]] = (own - low) / span
             self.scaled.append(scaled)
             if match.rounds is None:
@@ -514,8 +528,8 @@ class _Payoffs:
         self.class_partners = [self.partner[rows] for rows in self.rows]
         self.stacked = 4 * len(self.rows) > count  # few players per class
         if self.stacked:
-            self.stack = np.zeros((count, width, width))
-            self.raw_stack = np.zeros((count, width, width))
+            self.stack = _aligned_zeros((count, width, width))
+            self.raw_stack = _aligned_zeros((count, width, width))
             for rows, raw, scaled in zip(self.rows, self.raw, self.scaled, strict=True):
                 self.stack[rows], self.raw_stack[rows] = scaled, raw
             self.single = count == 2

@@ -1,0 +1,206 @@
+"""Compiled inner loops of the learners' softmax and regret-matching policies (numba).
+
+Self-play and tournaments call a learner's rule once per round on a small
+batch of copies, where numpy's cost per call (about half a microsecond per
+ufunc) outweighs the arithmetic: a softmax took six array operations and a
+row-wise ``maximum.reduce``, which numpy does slowly over short rows. Here the
+row-wise passes are compiled, and ``exp`` stays numpy's (vectorised, several
+times faster on wide rows than a compiled loop of scalar ``exp``).
+
+**Bit for bit the numpy rules.** The kernels do the same floating-point
+operations in the same order as the numpy code they replace: the row sums
+follow numpy's own pairwise summation (:func:`_pairwise_sum`, its
+``pairwise_sum`` of ``numpy/_core/src/umath/loops_utils.h.src``; a sum is the
+only operation whose result depends on its order), so MWAL, the composition,
+self-play and tournaments give exactly the results they gave before (``tests/
+test_kernels.py`` checks the kernels against the numpy formulas with
+``array_equal``). ``benchmarks/bench_learners.py`` measures what they buy.
+
+Each rule still lives in one place: :mod:`agents.learners` calls these
+kernels from its ``_policy``, for a single learner and a batch alike. The
+kernels take float64 arrays of shape ``(k, n)`` (any strides) and write in
+place; ``-inf`` logits (strategies a copy does not have) get probability 0.
+Compiled code is cached beside this module (``cache=True``), so only the first
+run on a machine pays for compiling.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["add_advantages", "exp_weights", "positive_part", "softmax"]
+
+_BLOCK = 128  # numpy's PW_BLOCKSIZE: rows up to this long are summed with 8 accumulators
+
+
+@njit(cache=True, nogil=True)
+def _block_sum(a: np.ndarray, r: int, start: int, n: int) -> float:
+    """``a[r, start:start + n].sum()`` for ``n <= 128``, as numpy sums it (8 accumulators)."""
+    if n < 8:
+        total = 0.0
+        for j in range(start, start + n):
+            total += a[r, j]
+        return total
+    s0, s1, s2, s3 = a[r, start], a[r, start + 1], a[r, start + 2], a[r, start + 3]
+    s4, s5, s6, s7 = a[r, start + 4], a[r, start + 5], a[r, start + 6], a[r, start + 7]
+    j = start + 8
+    whole = start + n - n % 8
+    while j < whole:
+        s0 += a[r, j]
+        s1 += a[r, j + 1]
+        s2 += a[r, j + 2]
+        s3 += a[r, j + 3]
+        s4 += a[r, j + 4]
+        s5 += a[r, j + 5]
+        s6 += a[r, j + 6]
+        s7 += a[r, j + 7]
+        j += 8
+    total = ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
+    for i in range(j, start + n):
+        total += a[r, i]
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _pairwise_sum(a: np.ndarray, r: int, start: int, n: int) -> float:
+    """``a[r, start:start + n].sum()`` in numpy's pairwise order, so with numpy's rounding.
+
+    Longer than 128, numpy sums the halves (the first a multiple of 8 long) and
+    adds them. That recursion is walked here with a stack (numba cannot cache
+    recursive functions): a node is pushed, then its right and left halves;
+    a node seen again adds its halves' sums, the top two of ``sums``.
+    """
+    if n <= _BLOCK:
+        return _block_sum(a, r, start, n)
+    half = n // 2
+    half -= half % 8
+    if n - half <= _BLOCK:  # one split (rows of 129 to 256): no stack needed
+        return _block_sum(a, r, start, half) + _block_sum(a, r, start + half, n - half)
+    starts = np.empty(128, np.int64)
+    sizes = np.empty(128, np.int64)
+    again = np.zeros(128, np.bool_)
+    sums = np.empty(128)
+    top, done = 0, 0
+    starts[0], sizes[0] = start, n
+    while top >= 0:
+        s, m, seen = starts[top], sizes[top], again[top]
+        top -= 1
+        if m <= _BLOCK:
+            sums[done] = _block_sum(a, r, s, m)
+            done += 1
+        elif seen:
+            sums[done - 2] += sums[done - 1]
+            done -= 1
+        else:
+            half = m // 2
+            half -= half % 8
+            starts[top + 1], sizes[top + 1], again[top + 1] = s, m, True
+            starts[top + 2], sizes[top + 2], again[top + 2] = s + half, m - half, False
+            starts[top + 3], sizes[top + 3], again[top + 3] = s, half, False
+            top += 3
+    return sums[0]
+
+
+@njit(cache=True, nogil=True)
+def _normalise(out: np.ndarray) -> np.ndarray:
+    """Each row of ``out`` divided by its sum."""
+    k, n = out.shape
+    for r in range(k):
+        total = _pairwise_sum(out, r, 0, n)
+        for j in range(n):
+            out[r, j] /= total
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _subtract_row_max(out: np.ndarray) -> None:
+    k, n = out.shape
+    for r in range(k):
+        top = -np.inf
+        for j in range(n):
+            top = max(top, out[r, j])
+        for j in range(n):
+            out[r, j] -= top
+
+
+@njit(cache=True, nogil=True)
+def _scaled_logits(
+    values: np.ndarray, extra: np.ndarray, scale: np.ndarray, multiplier: float, out: np.ndarray
+) -> None:
+    """Row ``r``: ``out[r] = (values[r] + extra[r]) (scale[r] multiplier)``, less its maximum."""
+    k, n = values.shape
+    for r in range(k):
+        eta = scale[r] * multiplier
+        for j in range(n):
+            out[r, j] = (values[r, j] + extra[r, j]) * eta
+    _subtract_row_max(out)
+
+
+@njit(cache=True, nogil=True)
+def _copy(source: np.ndarray, out: np.ndarray) -> None:
+    k, n = source.shape
+    for r in range(k):
+        for j in range(n):
+            out[r, j] = source[r, j]
+
+
+def softmax(logits: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Row-wise softmax of ``logits`` into ``out`` (which may be ``logits``).
+
+    The row's largest logit is subtracted before ``exp``, so no logit can overflow.
+    """
+    if out is not logits:
+        _copy(logits, out)
+    _subtract_row_max(out)
+    np.exp(out, out=out)
+    return _normalise(out)
+
+
+def exp_weights(
+    values: np.ndarray,
+    extra: np.ndarray,
+    scale: np.ndarray,
+    multiplier: float,
+    out: np.ndarray,
+) -> np.ndarray:
+    """Row ``r``: ``out[r] = softmax((values[r] + extra[r]) eta_r)``, ``eta_r = scale[r] m``.
+
+    ``m`` is ``multiplier``: Hedge's ``p ∝ exp(eta G)`` with a learning rate per copy.
+    """
+    _scaled_logits(values, extra, scale, multiplier, out)
+    np.exp(out, out=out)
+    return _normalise(out)
+
+
+@njit(cache=True, nogil=True)
+def positive_part(regrets: np.ndarray, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Row ``r``: ``out[r]`` in proportion to ``max(regrets[r], 0)``; uniform on ``valid`` if 0."""
+    k, n = regrets.shape
+    for r in range(k):
+        for j in range(n):
+            out[r, j] = max(regrets[r, j], 0.0)
+        total = _pairwise_sum(out, r, 0, n)
+        if total > 0.0:
+            for j in range(n):
+                out[r, j] /= total
+        else:
+            count = 0
+            for j in range(n):
+                count += valid[r, j]
+            for j in range(n):
+                out[r, j] = valid[r, j] / count
+    return out
+
+
+@njit(cache=True, nogil=True)
+def add_advantages(regrets: np.ndarray, gains: np.ndarray, means: np.ndarray, floor: bool) -> None:
+    """Row ``r``: ``regrets[r] += gains[r] - means[r]``, then floored at 0 if ``floor``.
+
+    ``means`` is each copy's gain of the strategy it played (numpy's ``vecdot``).
+    """
+    k, n = regrets.shape
+    for r in range(k):
+        for j in range(n):
+            regret = regrets[r, j] + (gains[r, j] - means[r])
+            regrets[r, j] = max(regret, 0.0) if floor else regret

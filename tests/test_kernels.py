@@ -1,0 +1,112 @@
+"""The compiled kernels against the numpy formulas they replace: equal bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy.special import softmax as scipy_softmax
+
+from agents.kernels import _pairwise_sum, add_advantages, exp_weights, positive_part, softmax
+
+# rows up to 300 long: numpy's pairwise summation changes form at 8 and at 128
+SHAPES = st.tuples(st.integers(1, 4), st.sampled_from([1, 2, 5, 7, 8, 9, 16, 31, 128, 129, 300]))
+FINITE = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+def masks(shape: tuple[int, int]) -> st.SearchStrategy:
+    """Each copy has its first ``n_c >= 1`` strategies (as :class:`agents.base.Batch` lays out)."""
+    k, n = shape
+    return st.lists(st.integers(1, n), min_size=k, max_size=k).map(
+        lambda sizes: np.arange(n)[None, :] < np.array(sizes)[:, None]
+    )
+
+
+def numpy_softmax(logits: np.ndarray) -> np.ndarray:
+    """The numpy softmax the kernels replaced (agents/learners.py before numba)."""
+    out = np.subtract(logits, np.maximum.reduce(logits, axis=1, keepdims=True))
+    np.exp(out, out=out)
+    return np.divide(out, np.add.reduce(out, axis=1, keepdims=True), out=out)
+
+
+@settings(max_examples=60, deadline=None)
+@given(arrays(np.float64, st.integers(1, 700), elements=st.floats(-1e6, 1e6)))
+def test_the_pairwise_sum_is_numpys_to_the_last_bit(values):
+    rows = np.stack([values, values[::-1]])
+    for r in range(2):
+        assert _pairwise_sum(rows, r, 0, len(values)) == np.add.reduce(rows[r])
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.data())
+def test_exp_weights_is_hedges_numpy_softmax_to_the_last_bit(data):
+    shape = data.draw(SHAPES)
+    valid = data.draw(masks(shape))
+    values = np.where(valid, data.draw(arrays(np.float64, shape, elements=FINITE)), -np.inf)
+    extra = np.where(valid, data.draw(arrays(np.float64, shape, elements=FINITE)), 0.0)
+    scale = data.draw(arrays(np.float64, shape[0], elements=st.floats(1e-3, 10)))
+    multiplier = data.draw(st.floats(1e-3, 1.0))
+    out = np.full(shape, np.nan)
+    assert exp_weights(values, extra, scale, multiplier, out) is out
+    logits = np.add(values, extra) * (scale[:, None] * multiplier)
+    np.testing.assert_array_equal(out, numpy_softmax(logits))
+    # and the softmax it is (an independent oracle): zero where masked, rows summing to 1
+    np.testing.assert_allclose(out, scipy_softmax(logits, axis=1), rtol=1e-12, atol=1e-300)
+    assert (out[~valid] == 0).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_softmax_matches_numpy_in_place_and_into_a_strided_view(data):
+    shape = data.draw(SHAPES)
+    logits = data.draw(arrays(np.float64, shape, elements=FINITE))
+    expected = numpy_softmax(logits)
+    everyone = np.full((shape[0] + 1, shape[1] + 2), 7.0)
+    view = everyone[1:, : shape[1]]  # a batch's columns in everyone's strategies
+    softmax(logits, view)
+    np.testing.assert_array_equal(view, expected)
+    assert (everyone[0] == 7).all() and (everyone[:, shape[1] :] == 7).all()
+    softmax(logits, logits)
+    np.testing.assert_array_equal(logits, expected)
+
+
+def test_softmax_does_not_overflow_on_large_logits():
+    out = softmax(np.array([[1e6, 1e6 - 1.0, -np.inf]]), np.empty((1, 3)))
+    e = np.exp(-1.0)
+    np.testing.assert_allclose(out, [[1 / (1 + e), e / (1 + e), 0.0]])
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.data())
+def test_positive_part_is_regret_matchings_numpy_policy_to_the_last_bit(data):
+    shape = data.draw(SHAPES)
+    valid = data.draw(masks(shape))
+    regrets = np.where(valid, data.draw(arrays(np.float64, shape, elements=FINITE)), 0.0)
+    out = positive_part(regrets, valid, np.full(shape, np.nan))
+    positive = np.maximum(regrets, 0.0)
+    total = np.add.reduce(positive, axis=1, keepdims=True)
+    uniform = valid / valid.sum(axis=1, keepdims=True)
+    expected = np.where(total > 0, positive / np.where(total > 0, total, 1.0), uniform)
+    np.testing.assert_array_equal(out, expected)
+
+
+def test_positive_part_with_no_positive_regret_is_uniform_on_the_copys_strategies():
+    valid = np.array([[True, True, False], [True, True, True]])
+    out = positive_part(np.array([[-1.0, 0.0, 0.0], [0.0, 2.0, 6.0]]), valid, np.empty((2, 3)))
+    np.testing.assert_array_equal(out, [[0.5, 0.5, 0.0], [0.0, 0.25, 0.75]])
+
+
+@settings(max_examples=60, deadline=None)
+@given(data=st.data(), floor=st.booleans())
+def test_add_advantages_is_regret_matchings_numpy_update_to_the_last_bit(data, floor):
+    shape = data.draw(SHAPES)
+    regrets = data.draw(arrays(np.float64, shape, elements=FINITE))
+    gains = data.draw(arrays(np.float64, shape, elements=st.floats(0, 1)))
+    played = data.draw(arrays(np.float64, shape, elements=st.floats(0, 1)))
+    means = np.vecdot(gains, played)
+    expected = regrets + (gains - means[:, None])
+    if floor:  # regret matching+
+        expected = np.maximum(expected, 0.0)
+    add_advantages(regrets, gains, means, floor)
+    np.testing.assert_array_equal(regrets, expected)
