@@ -42,6 +42,7 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
+from agents.kernels import choose
 from nature_game.errors import ParameterError
 
 __all__ = ["FEEDBACK", "Batch", "Learner", "choose", "learn_from", "sample"]
@@ -254,12 +255,6 @@ def _keyword_only(function: Any) -> tuple[str, ...]:
         for p in inspect.signature(function).parameters.values()
         if p.kind is inspect.Parameter.KEYWORD_ONLY
     )
-
-
-def choose(strategies: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """The pure strategy of each row of ``strategies`` ``(k, n)`` that uniform ``u[row]`` picks."""
-    index = (np.cumsum(strategies, axis=1) <= u[:, None]).sum(axis=1)
-    return np.minimum(index, strategies.shape[1] - 1)
 
 
 def sample(strategies: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -29,12 +29,27 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["add_advantages", "exp_weights", "positive_part", "softmax"]
+__all__ = ["add_advantages", "choose", "exp_weights", "positive_part", "share_maxima", "softmax"]
 
 _BLOCK = 128  # numpy's PW_BLOCKSIZE: rows up to this long are summed with 8 accumulators
+# the types, any strides: float64 rows ``(k, n)`` and vectors, bool masks
+_TYPES = {"F2": "float64[:, :]", "F1": "float64[:]", "B2": "boolean[:, :]"}
 
 
-@njit(cache=True, nogil=True)
+def _compiled(signature: str):
+    """``numba.njit`` for ``signature`` only, compiled on import and cached on disk.
+
+    One signature with any strides, rather than numba's compiling on each new
+    combination of layouts it meets: nothing compiles in the middle of a run
+    (where a Ctrl-C could land inside the compiler), and an array of another
+    type is refused with a ``TypeError`` rather than compiled for.
+    """
+    for name, numba_type in _TYPES.items():
+        signature = signature.replace(name, numba_type)
+    return njit(signature, cache=True, nogil=True)
+
+
+@_compiled("float64(F2, int64, int64, int64)")
 def _block_sum(a: np.ndarray, r: int, start: int, n: int) -> float:
     """``a[r, start:start + n].sum()`` for ``n <= 128``, as numpy sums it (8 accumulators)."""
     if n < 8:
@@ -62,7 +77,7 @@ def _block_sum(a: np.ndarray, r: int, start: int, n: int) -> float:
     return total
 
 
-@njit(cache=True, nogil=True)
+@_compiled("float64(F2, int64, int64, int64)")
 def _pairwise_sum(a: np.ndarray, r: int, start: int, n: int) -> float:
     """``a[r, start:start + n].sum()`` in numpy's pairwise order, so with numpy's rounding.
 
@@ -102,7 +117,7 @@ def _pairwise_sum(a: np.ndarray, r: int, start: int, n: int) -> float:
     return sums[0]
 
 
-@njit(cache=True, nogil=True)
+@_compiled("F2(F2)")
 def _normalise(out: np.ndarray) -> np.ndarray:
     """Each row of ``out`` divided by its sum."""
     k, n = out.shape
@@ -113,7 +128,7 @@ def _normalise(out: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True, nogil=True)
+@_compiled("void(F2)")
 def _subtract_row_max(out: np.ndarray) -> None:
     k, n = out.shape
     for r in range(k):
@@ -124,7 +139,7 @@ def _subtract_row_max(out: np.ndarray) -> None:
             out[r, j] -= top
 
 
-@njit(cache=True, nogil=True)
+@_compiled("void(F2, F2, F1, float64, F2)")
 def _scaled_logits(
     values: np.ndarray, extra: np.ndarray, scale: np.ndarray, multiplier: float, out: np.ndarray
 ) -> None:
@@ -137,7 +152,7 @@ def _scaled_logits(
     _subtract_row_max(out)
 
 
-@njit(cache=True, nogil=True)
+@_compiled("void(F2, F2)")
 def _copy(source: np.ndarray, out: np.ndarray) -> None:
     k, n = source.shape
     for r in range(k):
@@ -173,7 +188,7 @@ def exp_weights(
     return _normalise(out)
 
 
-@njit(cache=True, nogil=True)
+@_compiled("F2(F2, B2, F2)")
 def positive_part(regrets: np.ndarray, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Row ``r``: ``out[r]`` in proportion to ``max(regrets[r], 0)``; uniform on ``valid`` if 0."""
     k, n = regrets.shape
@@ -193,7 +208,7 @@ def positive_part(regrets: np.ndarray, valid: np.ndarray, out: np.ndarray) -> np
     return out
 
 
-@njit(cache=True, nogil=True)
+@_compiled("void(F2, F2, F1, boolean)")
 def add_advantages(regrets: np.ndarray, gains: np.ndarray, means: np.ndarray, floor: bool) -> None:
     """Row ``r``: ``regrets[r] += gains[r] - means[r]``, then floored at 0 if ``floor``.
 
@@ -204,3 +219,39 @@ def add_advantages(regrets: np.ndarray, gains: np.ndarray, means: np.ndarray, fl
         for j in range(n):
             regret = regrets[r, j] + (gains[r, j] - means[r])
             regrets[r, j] = max(regret, 0.0) if floor else regret
+
+
+@_compiled("F2(F2, F2)")
+def share_maxima(values: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Row ``r``: probability shared equally among the entries within 1e-12 of the row's maximum."""
+    k, n = values.shape
+    for r in range(k):
+        top = -np.inf
+        for j in range(n):
+            top = max(top, values[r, j])
+        threshold = top - 1e-12
+        count = 0
+        for j in range(n):
+            count += values[r, j] >= threshold
+        for j in range(n):
+            out[r, j] = (values[r, j] >= threshold) / count
+    return out
+
+
+@_compiled("int64[:](F2, F1)")
+def choose(strategies: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Row ``r``: the pure strategy that uniform ``u[r]`` picks from ``strategies[r]``.
+
+    The number of cumulative probabilities (summed in order, as ``numpy.cumsum``)
+    at most ``u[r]``, capped at the last strategy.
+    """
+    k, n = strategies.shape
+    picks = np.empty(k, np.int64)
+    for r in range(k):
+        cumulative = 0.0
+        count = 0
+        for j in range(n):
+            cumulative += strategies[r, j]
+            count += cumulative <= u[r]
+        picks[r] = min(count, n - 1)
+    return picks

@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from agents.base import Learner
-from agents.kernels import add_advantages, exp_weights, positive_part, softmax
+from agents.kernels import add_advantages, exp_weights, positive_part, share_maxima, softmax
 from nature_game.errors import ParameterError
 
 __all__ = [
@@ -55,12 +55,6 @@ def paper_beta(n: int, rounds: int) -> float:
     if n < 1 or rounds < 1:
         raise ParameterError(f"beta needs n >= 1 strategies and T >= 1 rounds, not {n}, {rounds}")
     return 1.0 / (1.0 + math.sqrt(2.0 * math.log(n) / rounds))
-
-
-def _argmax_uniform(values: np.ndarray) -> np.ndarray:
-    """Row-wise: probability shared among the maxima (to 1e-12)."""
-    best = values >= values.max(axis=1, keepdims=True) - 1e-12
-    return best / best.sum(axis=1, keepdims=True)
 
 
 def _uniform(valid: np.ndarray) -> np.ndarray:
@@ -284,8 +278,7 @@ class FictitiousPlay(Learner):
         return {"cumulative": _zeros(valid)}
 
     def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
-        out[...] = _argmax_uniform(state["cumulative"])
-        return out
+        return share_maxima(state["cumulative"], out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["cumulative"] += gains
@@ -308,8 +301,7 @@ class BestResponse(Learner):
         return {"last": _zeros(valid)}
 
     def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
-        out[...] = _argmax_uniform(state["last"])
-        return out
+        return share_maxima(state["last"], out)
 
     def _learn(self, state: dict, gains: np.ndarray, played: np.ndarray, valid: np.ndarray) -> None:
         state["last"] = np.where(valid, gains, -np.inf)
@@ -339,12 +331,13 @@ class Exp3(Learner):
             raise ParameterError(f"gamma must be in (0, 1], not {self.gamma}")
 
     def _initial(self, valid: np.ndarray) -> dict:
-        return {"log_w": _zeros(valid), "sizes": _sizes(valid)}
+        explore = self.gamma * _uniform(valid)  # gamma / n on each copy's strategies
+        return {"log_w": _zeros(valid), "sizes": _sizes(valid), "explore": explore}
 
     def _policy(self, state: dict, valid: np.ndarray, out: np.ndarray) -> np.ndarray:
         softmax(state["log_w"], out)
         out *= 1 - self.gamma
-        out += self.gamma * _uniform(valid)
+        out += state["explore"]
         return out
 
     def _learn_bandit(

@@ -8,7 +8,15 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.special import softmax as scipy_softmax
 
-from agents.kernels import _pairwise_sum, add_advantages, exp_weights, positive_part, softmax
+from agents.kernels import (
+    _pairwise_sum,
+    add_advantages,
+    choose,
+    exp_weights,
+    positive_part,
+    share_maxima,
+    softmax,
+)
 
 # rows up to 300 long: numpy's pairwise summation changes form at 8 and at 128
 SHAPES = st.tuples(st.integers(1, 4), st.sampled_from([1, 2, 5, 7, 8, 9, 16, 31, 128, 129, 300]))
@@ -110,3 +118,34 @@ def test_add_advantages_is_regret_matchings_numpy_update_to_the_last_bit(data, f
         expected = np.maximum(expected, 0.0)
     add_advantages(regrets, gains, means, floor)
     np.testing.assert_array_equal(regrets, expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_share_maxima_is_fictitious_plays_numpy_policy_to_the_last_bit(data):
+    shape = data.draw(SHAPES)
+    valid = data.draw(masks(shape))
+    # few distinct values, so that ties (and near-ties within 1e-12) are common
+    levels = st.sampled_from([0.0, 1.0, 1.0 - 1e-13, 1.0 - 1e-11, 2.5])
+    values = np.where(valid, data.draw(arrays(np.float64, shape, elements=levels)), -np.inf)
+    best = values >= values.max(axis=1, keepdims=True) - 1e-12
+    out = share_maxima(values, np.full(shape, np.nan))
+    np.testing.assert_array_equal(out, best / best.sum(axis=1, keepdims=True))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_choose_is_the_numpy_cumulative_sum_rule_to_the_last_bit(data):
+    shape = data.draw(SHAPES)
+    weights = data.draw(arrays(np.float64, shape, elements=st.floats(0, 1)))
+    weights[:, 0] += 1e-3
+    strategies = weights / weights.sum(axis=1, keepdims=True)
+    u = data.draw(arrays(np.float64, shape[0], elements=st.floats(0, 1, exclude_max=True)))
+    expected = np.minimum((np.cumsum(strategies, axis=1) <= u[:, None]).sum(axis=1), shape[1] - 1)
+    np.testing.assert_array_equal(choose(strategies, u), expected)
+
+
+def test_choose_draws_with_the_strategys_probabilities():
+    u = np.random.default_rng(0).random(100_000)
+    picks = choose(np.tile([0.2, 0.5, 0.3], (len(u), 1)), u)
+    np.testing.assert_allclose(np.bincount(picks) / len(u), [0.2, 0.5, 0.3], atol=0.005)
