@@ -18,7 +18,9 @@ Ctrl-C stops a tournament with its finished matches saved, and exit status 130.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -208,12 +210,53 @@ class _Bar:
             self.bar.close()
 
 
+class _Interrupts:
+    """Ctrl-C during a tournament, acted on when the unit in progress is saved.
+
+    Python raises ``KeyboardInterrupt`` wherever the main thread is when the
+    signal lands, and inside a compiled kernel's call numba then reports a
+    ``SystemError``, not the interrupt (``agents.kernels``). So the first Ctrl-C
+    only asks to stop: the tournament stops at the next finished unit, which is
+    saved. A second one stops at once (the finished units are saved either way).
+    """
+
+    def __init__(self) -> None:
+        self.asked = False
+        self.previous = None
+
+    def __enter__(self) -> _Interrupts:
+        if threading.current_thread() is threading.main_thread():  # signals need the main one
+            self.previous = signal.signal(signal.SIGINT, self._ask)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+
+    def _ask(self, signum, frame) -> None:
+        if self.asked:
+            raise KeyboardInterrupt
+        self.asked = True
+        print("\nstopping once the unit in progress is saved (Ctrl-C again: now)", file=sys.stderr)
+
+    def check(self) -> None:
+        if self.asked:
+            raise KeyboardInterrupt
+
+
 def _play(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
     from analysis.tournament_run import run_tournament
 
+    def progress(done: int, total: int) -> None:
+        bar(done, total)
+        interrupts.check()
+
     try:
-        result = run_tournament(tournament, args.out, progress=bar, **options)
-    except KeyboardInterrupt:
+        with _Interrupts() as interrupts:
+            result = run_tournament(tournament, args.out, progress=progress, **options)
+    except (KeyboardInterrupt, SystemError) as err:
+        if isinstance(err, SystemError) and not isinstance(err.__cause__, KeyboardInterrupt):
+            raise
         bar.close()
         print(
             f"\ninterrupted: {bar.done} of {bar.total} matches are saved in {args.out}; run the "

@@ -369,7 +369,8 @@ def test_ctrl_c_saves_the_finished_matches_and_says_how_to_resume(payoffs, tmp_p
         time.sleep(0.02)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130
+    assert process.returncode == 130, stderr
+    assert "stopping once the unit in progress is saved" in stderr
     assert "matches are saved" in stderr and "--resume" in stderr
     assert list((out / "parts").glob("*.summary.parquet"))
 
