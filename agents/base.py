@@ -158,7 +158,7 @@ class Learner(abc.ABC):
             self.seed = seed
         self.n_ = int(n)
         self.low_, self.high_ = low, high
-        self.rng_ = np.random.default_rng(self.seed)
+        self._rng, self._rng_seed = None, self.seed  # made on first use: see rng_
         self.rounds_ = 0
         self.strategy_sum_ = np.zeros(self.n_)
         self.weight_sum_ = 0.0
@@ -167,6 +167,18 @@ class Learner(abc.ABC):
         self._buffer = np.empty((1, self.n_))
         self._current = self._policy(self.state_, self._valid, self._buffer)[0]
         return self
+
+    @property
+    def rng_(self) -> np.random.Generator:
+        """The learner's generator, seeded at :meth:`reset` (made when first drawn from).
+
+        Self-play and tournaments play batches of copies, which draw from their own
+        streams, so most learners never need theirs.
+        """
+        self._require_reset()
+        if self._rng is None:
+            self._rng = np.random.default_rng(self._rng_seed)
+        return self._rng
 
     def _require_reset(self) -> None:
         if self.n_ is None:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
-from agents.base import Learner
+from agents.base import Learner, _keyword_only
 from agents.learners import (
     BestResponse,
     Exp3,
@@ -104,11 +104,7 @@ def learner(spec: str | Learner, **params: Any) -> Learner:
             raise ParameterError(f"{spec!r} is already made: give no parameters")
         return spec
     cls = learner_class(spec)
-    accepted = [
-        p.name
-        for p in inspect.signature(cls.__init__).parameters.values()
-        if p.kind is inspect.Parameter.KEYWORD_ONLY
-    ]
+    accepted = _keyword_only(cls.__init__)
     unknown = sorted(set(params) - set(accepted))
     if unknown:
         raise ParameterError(

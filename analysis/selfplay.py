@@ -420,12 +420,17 @@ def play_matches(
             else:
                 actions[drawers] = np.minimum(choose(current[drawers], u), last_action[drawers])
             own = payoffs_of.own(actions) if bandit.any() else None
-            learned = payoffs_of.column(actions) if payoffs == "sampled" else gains
-            for batch, rows, w, is_bandit in batches:
+            if payoffs == "sampled":
+                learned = payoffs_of.column(actions)
+                for batch, rows, w, is_bandit in batches:
+                    if not is_bandit:
+                        batch.learn(learned[rows, :w])
+            else:
+                for learn, feed in feeds:
+                    learn(feed)
+            for batch, rows, _, is_bandit in batches:
                 if is_bandit:
                     batch.learn(own[rows], actions=actions[rows])
-                else:
-                    batch.learn(learned[rows, :w])
         else:
             for learn, feed in feeds:
                 learn(feed)
@@ -526,6 +531,8 @@ class _Payoffs:
                 self.rounds.append(scaled)
         self.changing = any(r is not None for r in self.rounds)
         self.class_partners = [self.partner[rows] for rows in self.rows]
+        # per class: its partners' strategies gathered, and their product (buffers made once)
+        self.buffers = [(np.empty((len(r), width)), np.empty((len(r), width))) for r in self.rows]
         self.stacked = 4 * len(self.rows) > count  # few players per class
         if self.stacked:
             self.stack = _aligned_zeros((count, width, width))
@@ -553,10 +560,15 @@ class _Payoffs:
             np.matmul(self.raw_stack if raw else self.stack, against[:, :, None], out=self.scratch)
             out[...] = self.scratch[:, :, 0]
             return out
-        for rows, partners, matrix in zip(
-            self.rows, self.class_partners, self.raw if raw else self.scaled, strict=True
+        for rows, partners, matrix, (gathered, product) in zip(
+            self.rows,
+            self.class_partners,
+            self.raw if raw else self.scaled,
+            self.buffers,
+            strict=True,
         ):
-            out[rows] = vectors[partners] @ matrix.T
+            np.matmul(np.take(vectors, partners, axis=0, out=gathered), matrix.T, out=product)
+            out[rows] = product
         return out
 
     def advance(self, strategies: np.ndarray) -> None:

@@ -109,10 +109,17 @@ def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
     """``frame`` as Parquet, dictionary-encoding the labels and counters but not the floats.
 
     Payoffs, regrets and probabilities are nearly all distinct: trying a dictionary for them
-    (pyarrow's default for every column) doubles the time of writing the large tables.
+    (pyarrow's default for every column) doubles the time of writing the large tables. No
+    column statistics are written: a table has one row group per million rows, so
+    they could let a reader skip little, and they took a third of a large table's writing.
     """
     labels = [str(column) for column in frame.columns if frame[column].dtype.kind != "f"]
-    _write_atomic(path, lambda file: frame.to_parquet(file, index=False, use_dictionary=labels))
+    _write_atomic(
+        path,
+        lambda file: frame.to_parquet(
+            file, index=False, use_dictionary=labels, write_statistics=False
+        ),
+    )
 
 
 def _write_json(data: Mapping[str, Any], path: Path) -> None:
@@ -456,7 +463,8 @@ class TournamentStore:
             ]
             frame = pd.concat(parts, ignore_index=True)
             keys = plan if table == "summary" else plan.astype(labels)
-            tables[table] = keys.merge(frame, on="match", how="inner", validate="one_to_many")
+            # the plan has one row per match (by construction), so no need to validate the keys
+            tables[table] = keys.merge(frame, on="match", how="inner")
         strategies = tables["strategies"]
         strategies["player"] = strategies["player"].astype(
             pd.CategoricalDtype(["driver", "nature"])
