@@ -1,4 +1,4 @@
-"""Compiled inner loops of the learners' softmax and regret-matching policies (numba).
+"""Compiled row-wise passes of the learners' rules (numba): softmax, regret matching, ties, draws.
 
 Self-play and tournaments call a learner's rule once per round on a small
 batch of copies, where numpy's cost per call (about half a microsecond per
