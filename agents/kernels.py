@@ -29,7 +29,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["add_advantages", "choose", "exp_weights", "positive_part", "share_maxima", "softmax"]
+__all__ = [
+    "add_advantages",
+    "add_importance_weighted",
+    "choose",
+    "exp_weights",
+    "positive_part",
+    "share_maxima",
+    "softmax",
+]
 
 _BLOCK = 128  # numpy's PW_BLOCKSIZE: rows up to this long are summed with 8 accumulators
 # the types, any strides: float64 rows ``(k, n)`` and vectors, bool masks
@@ -255,3 +263,21 @@ def choose(strategies: np.ndarray, u: np.ndarray) -> np.ndarray:
             count += cumulative <= u[r]
         picks[r] = min(count, n - 1)
     return picks
+
+
+@_compiled("void(F2, int64[:], F1, F1, F2, float64)")
+def add_importance_weighted(
+    log_w: np.ndarray,
+    actions: np.ndarray,
+    gains: np.ndarray,
+    sizes: np.ndarray,
+    played: np.ndarray,
+    gamma: float,
+) -> None:
+    """EXP3's update: row ``r``'s action ``a`` gains ``gamma x / (n p(a))`` in ``log_w``.
+
+    ``x = gains[r]``, ``n = sizes[r]``, ``p = played[r]``.
+    """
+    for r in range(len(actions)):
+        a = actions[r]
+        log_w[r, a] += gamma * gains[r] / (sizes[r] * played[r, a])

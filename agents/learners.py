@@ -32,7 +32,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from agents.base import Learner
-from agents.kernels import add_advantages, exp_weights, positive_part, share_maxima, softmax
+from agents.kernels import (
+    add_advantages,
+    add_importance_weighted,
+    exp_weights,
+    positive_part,
+    share_maxima,
+    softmax,
+)
 from nature_game.errors import ParameterError
 
 __all__ = [
@@ -348,9 +355,9 @@ class Exp3(Learner):
         played: np.ndarray,
         valid: np.ndarray,
     ) -> None:
-        copies = np.arange(len(actions))
-        chosen = played[copies, actions]
-        state["log_w"][copies, actions] += self.gamma * gains / (state["sizes"][:, 0] * chosen)
+        add_importance_weighted(
+            state["log_w"], actions, gains, state["sizes"][:, 0], played, float(self.gamma)
+        )
 
     def regret_bound(self, rounds: int) -> float:
         """Expected regret ``(e - 1) gamma T + n ln n / gamma`` (Auer et al. 2002, theorem 3.1)."""

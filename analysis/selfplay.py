@@ -506,20 +506,22 @@ class _Payoffs:
                 key = (id(match.game), None if match.rounds is None else id(match.rounds), side)
                 members.setdefault(key, []).append(int(where[2 * index + side]))
                 sources[key] = (match, side)
-        self.rows, self.raw, self.scaled, self.rounds = [], [], [], []
-        for key, rows in members.items():
+        # each class's matrix (own strategies by the partner's), zero-padded to the width
+        classes = len(members)
+        self.class_raw = _aligned_zeros((classes, width, width))
+        self.class_scaled = _aligned_zeros((classes, width, width))
+        self.class_of = np.zeros(count, dtype=np.int64)  # each player's class
+        self.rows, self.rounds = [], []
+        for c, (key, rows) in enumerate(members.items()):
             match, side = sources[key]
             first = rows[0]
             low, span = lows[first], spans[first]
             game = match.game.payoffs[side]
             own = game if side == 0 else game.T
-            raw = _aligned_zeros((width, width))
-            raw[: own.shape[0], : own.shape[1]] = own
+            self.class_raw[c, : own.shape[0], : own.shape[1]] = own
+            self.class_scaled[c, : own.shape[0], : own.shape[1]] = (own - low) / span
             self.rows.append(np.array(rows))
-            self.raw.append(raw)
-            scaled = _aligned_zeros((width, width))
-            scaled[: own.shape[0], : own.shape[1]] = (own - low) / span
-            self.scaled.append(scaled)
+            self.class_of[rows] = c
             if match.rounds is None:
                 self.rounds.append(None)
             else:
@@ -529,6 +531,7 @@ class _Payoffs:
                 scaled = np.zeros((iterations, width, width))
                 scaled[:, : own.shape[0], : own.shape[1]] = (sequence - low) / span
                 self.rounds.append(scaled)
+        self.raw, self.scaled = list(self.class_raw), list(self.class_scaled)  # views
         self.changing = any(r is not None for r in self.rounds)
         self.class_partners = [self.partner[rows] for rows in self.rows]
         # per class: its partners' strategies gathered, and their product (buffers made once)
@@ -549,7 +552,7 @@ class _Payoffs:
         """Round ``t``'s games (for play in the environment)."""
         for c, rounds in enumerate(self.rounds):
             if rounds is not None:
-                self.scaled[c] = rounds[t - 1]
+                self.class_scaled[c] = rounds[t - 1]
                 if self.stacked:
                     self.stack[self.rows[c]] = rounds[t - 1]
 
@@ -576,23 +579,21 @@ class _Payoffs:
         against = strategies[::-1] if self.single else strategies[self.partner]
         np.matmul(self.stack, against[:, :, None], out=self.product)
 
+    def _matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """The scaled matrices, and which one is each player's."""
+        if self.stacked:
+            return self.stack, self.everyone
+        return self.class_scaled, self.class_of
+
     def column(self, actions: np.ndarray) -> np.ndarray:
         """Each player's scaled gains against its partner's drawn action."""
-        if self.stacked:
-            return self.stack[self.everyone, :, actions[self.partner]]
-        out = np.empty((len(actions), self.scaled[0].shape[0]))
-        for rows, partners, matrix in zip(self.rows, self.class_partners, self.scaled, strict=True):
-            out[rows] = matrix.T[actions[partners]]
-        return out
+        matrices, which = self._matrices()
+        return matrices[which, :, actions[self.partner]]
 
     def own(self, actions: np.ndarray) -> np.ndarray:
         """Each player's scaled gain of its action against its partner's."""
-        if self.stacked:
-            return self.stack[self.everyone, actions, actions[self.partner]]
-        out = np.empty(len(actions))
-        for rows, partners, matrix in zip(self.rows, self.class_partners, self.scaled, strict=True):
-            out[rows] = matrix[actions[rows], actions[partners]]
-        return out
+        matrices, which = self._matrices()
+        return matrices[which, actions, actions[self.partner]]
 
     def deviation_gains(self, strategies: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Each player's gain from deviating to a best response (a match's sum is its NashConv)."""

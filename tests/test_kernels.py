@@ -11,6 +11,7 @@ from scipy.special import softmax as scipy_softmax
 from agents.kernels import (
     _pairwise_sum,
     add_advantages,
+    add_importance_weighted,
     choose,
     exp_weights,
     positive_part,
@@ -149,3 +150,20 @@ def test_choose_draws_with_the_strategys_probabilities():
     u = np.random.default_rng(0).random(100_000)
     picks = choose(np.tile([0.2, 0.5, 0.3], (len(u), 1)), u)
     np.testing.assert_allclose(np.bincount(picks) / len(u), [0.2, 0.5, 0.3], atol=0.005)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_add_importance_weighted_is_exp3s_numpy_update_to_the_last_bit(data):
+    k, n = data.draw(SHAPES)
+    log_w = data.draw(arrays(np.float64, (k, n), elements=FINITE))
+    played = data.draw(arrays(np.float64, (k, n), elements=st.floats(1e-3, 1)))
+    actions = np.array(data.draw(st.lists(st.integers(0, n - 1), min_size=k, max_size=k)))
+    gains = data.draw(arrays(np.float64, k, elements=st.floats(0, 1)))
+    sizes = np.full(k, float(n))
+    gamma = data.draw(st.floats(1e-3, 1))
+    expected = log_w.copy()
+    copies = np.arange(k)
+    expected[copies, actions] += gamma * gains / (sizes * played[copies, actions])
+    add_importance_weighted(log_w, actions, gains, sizes, played, gamma)
+    np.testing.assert_array_equal(log_w, expected)
