@@ -160,21 +160,13 @@ def _scaled_logits(
     _subtract_row_max(out)
 
 
-@_compiled("void(F2, F2)")
-def _copy(source: np.ndarray, out: np.ndarray) -> None:
-    k, n = source.shape
-    for r in range(k):
-        for j in range(n):
-            out[r, j] = source[r, j]
-
-
 def softmax(logits: np.ndarray, out: np.ndarray) -> np.ndarray:
     """Row-wise softmax of ``logits`` into ``out`` (which may be ``logits``).
 
     The row's largest logit is subtracted before ``exp``, so no logit can overflow.
     """
     if out is not logits:
-        _copy(logits, out)
+        np.copyto(out, logits)
     _subtract_row_max(out)
     np.exp(out, out=out)
     return _normalise(out)
