@@ -53,6 +53,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import json
+import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
@@ -71,6 +72,7 @@ from nature_game.policy import Policy
 from nature_game.seeding import child
 
 __all__ = [
+    "DEFAULT_BATCH",
     "DEFAULT_LEARNERS",
     "KINDS",
     "METAGAME_METHODS",
@@ -103,6 +105,11 @@ DEFAULT_LEARNERS = (
     "best_response",
     "exp3",
 )
+#: The most matches of a scenario played at once. A round of a unit costs nearly the same
+#: whatever its size, so large units are fast (benchmarks/README.md); a unit is also the
+#: grain of ``--resume`` (a kill loses at most the one being played: about a second for
+#: 1,024 matches of 1,000 rounds on an 8x6 game) and what ``--jobs`` and a cluster share.
+DEFAULT_BATCH = 1024
 _SEED_MATCHES, _SEED_SCENARIOS = 0, 1
 _ENTRANT = re.compile(r"^\s*(?P<name>[A-Za-z_][\w.:]*)\s*(?:\((?P<params>.*)\))?\s*$", re.S)
 
@@ -446,7 +453,9 @@ class Tournament:
         seed: the master seed.
         payoffs: ``"expected"`` or ``"sampled"`` feedback (:mod:`analysis.selfplay`).
         log_every: log every this many rounds (default ``max(1, T // 100)``) and the last.
-        batch: at most this many matches of a scenario are played at once (vectorised).
+        batch: at most this many matches of a scenario are played at once (vectorised);
+            a scenario's matches are cut into as few units as that allows, of equal size
+            (the last may be smaller).
         kind: ``"tournament"``, or ``"self-play"`` for one match.
     """
 
@@ -458,7 +467,7 @@ class Tournament:
     seed: int = 0
     payoffs: str = "expected"
     log_every: int | None = None
-    batch: int = 256
+    batch: int = DEFAULT_BATCH
     kind: str = "tournament"
 
     def __post_init__(self) -> None:
@@ -541,13 +550,18 @@ class Tournament:
         return frame.astype({"seed": np.int64})
 
     def units(self) -> list[Unit]:
-        """The units of play: each scenario's matches, in order, ``batch`` at a time."""
+        """The units of play: each scenario's matches, in order, in as few equal units as can be.
+
+        At most ``batch`` matches each, the last maybe fewer: 1,280 matches at
+        ``batch = 1024`` are two units of 640.
+        """
         per_scenario = self.seeds * len(self.drivers) * len(self.natures)
+        size = math.ceil(per_scenario / math.ceil(per_scenario / self.batch))
         units = []
         for index in range(len(self.scenarios)):
             first = index * per_scenario
-            for start in range(first, first + per_scenario, self.batch):
-                stop = min(start + self.batch, first + per_scenario)
+            for start in range(first, first + per_scenario, size):
+                stop = min(start + size, first + per_scenario)
                 units.append(Unit(len(units), index, tuple(range(start, stop))))
         return units
 

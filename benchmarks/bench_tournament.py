@@ -11,7 +11,8 @@ tables joined at the end):
 
 * serial, match by match (``--batch 1``);
 * ``--jobs 2``, match by match;
-* vectorised, ``--batch 64``, ``256`` (the default) and all the matches;
+* vectorised, ``--batch 64``, ``256``, the default
+  (:data:`analysis.tournament.DEFAULT_BATCH`, units of equal size) and all the matches;
 * vectorised on ``--jobs 2``;
 
 and, as the reference, OpenSpiel's ``regret_matching`` (both players, one call
@@ -34,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.tournament import Scenario, Tournament, play_unit
+from analysis.tournament import DEFAULT_BATCH, Scenario, Tournament, play_unit
 from analysis.tournament_run import run_tournament
 
 
@@ -87,10 +88,11 @@ def main() -> None:
             "serial, match by match (--batch 1)": (1, 1),
             "--jobs 2, match by match": (1, 2),
             "vectorised, --batch 64": (64, 1),
-            "vectorised, --batch 256 (the default)": (256, 1),
+            "vectorised, --batch 256": (256, 1),
+            f"vectorised, --batch {DEFAULT_BATCH} (the default)": (DEFAULT_BATCH, 1),
             f"vectorised, --batch {matches}": (matches, 1),
-            "vectorised, --batch 64, --jobs 2": (64, 2),
             "vectorised, --batch 256, --jobs 2": (256, 2),
+            f"vectorised, --batch {DEFAULT_BATCH}, --jobs 2": (DEFAULT_BATCH, 2),
         }
         print(
             f"{matches} matches of {args.iterations} rounds ({args.seeds} seeds x 8 x 8 learners)"

@@ -59,9 +59,9 @@ def add_commands(commands, positive: Callable[[str], int]) -> None:
     tournament.add_argument(
         "--batch",
         type=positive,
-        default=256,
         metavar="N",
-        help="matches of a scenario played at once, vectorised (256; 1: one by one)",
+        help="at most N matches of a scenario played at once, vectorised "
+        "(analysis.tournament.DEFAULT_BATCH, 1024; 1: one by one)",
     )
     tournament.add_argument(
         "--jobs", type=positive, default=1, metavar="N", help="local processes (1)"
@@ -287,7 +287,7 @@ def _entrants(text: str | None, default: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def _cmd_tournament(args: argparse.Namespace) -> int:
-    from analysis.tournament import DEFAULT_LEARNERS, Tournament
+    from analysis.tournament import DEFAULT_BATCH, DEFAULT_LEARNERS, Tournament
 
     tournament = Tournament(
         drivers=_entrants(args.drivers, DEFAULT_LEARNERS),
@@ -298,7 +298,7 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
         seed=args.seed,
         payoffs=args.feedback,
         log_every=args.log_every,
-        batch=args.batch,
+        batch=args.batch or DEFAULT_BATCH,
     )
     bar = _Bar(not args.no_progress, "tournament")
     return _play(
