@@ -42,11 +42,15 @@ def leaderboard(summary: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
         matches).
     """
     rows = []
+    nash_conv = summary["nash_conv"].to_numpy()
     for role, (column, payoff, regret) in ROLES.items():
         per_seed = summary.groupby(["scenario", column, "seed"], sort=False)[payoff].mean()
+        # each entrant's matches (row positions, in order), found once
+        matches = summary.groupby(["scenario", column], sort=False).indices
+        regrets = summary[regret].to_numpy()
         for (scenario, name), scores in per_seed.groupby(level=[0, 1], sort=False):
             mean, half = confidence_interval(scores.to_numpy(), level)
-            mine = summary[(summary["scenario"] == scenario) & (summary[column] == name)]
+            mine = matches[scenario, name]
             rows.append(
                 (
                     scenario,
@@ -57,8 +61,8 @@ def leaderboard(summary: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
                     mean + half,
                     len(scores),
                     len(mine),
-                    float(mine[regret].mean()),
-                    float(mine["nash_conv"].mean()),
+                    float(regrets[mine].mean()),
+                    float(nash_conv[mine].mean()),
                 )
             )
     board = pd.DataFrame(

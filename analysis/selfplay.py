@@ -328,13 +328,17 @@ def play_matches(
     log_every = log_every or iterations
     k = len(matches)
     players, sizes, seeds, ranges, seen = [], [], [], [], set()
+    game_ranges: dict[tuple[int, int], tuple] = {}  # each game's payoff ranges, found once
     for match in matches:
         driver_seed, nature_seed = children(match.seed, 2)
+        game = (id(match.game), id(match.rounds))
+        if game not in game_ranges:
+            game_ranges[game] = _payoff_range(match, iterations)
         for player, size, seed, span in zip(
             (match.driver, match.nature),
             match.game.shape,
             (driver_seed, nature_seed),
-            _payoff_range(match, iterations),
+            game_ranges[game],
             strict=True,
         ):
             if id(player) in seen:
