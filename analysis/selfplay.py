@@ -385,6 +385,10 @@ def play_matches(
     gains = payoffs_of.gains if payoffs_of.stacked else np.zeros((count, width))
     # full information on expected payoffs: each batch learns from a fixed view of the gains
     feeds = [(batch.learn, gains[rows, :w]) for batch, rows, w, b in batches if not b]
+    # sampled payoffs: every full-information batch learns from its partners' drawn actions
+    sampled = payoffs == "sampled"
+    full_batches = [(batch.learn, rows, w) for batch, rows, w, b in batches if not b]
+    bandit_batches = [(batch.learn, rows) for batch, rows, _, b in batches if b]
     # every pure strategy's gains summed over the rounds; when the game is the same every
     # round and the batches average plainly, they come from the batches' strategy sums
     derived = not payoffs_of.changing and all(b[0]._plain for b in batches)
@@ -423,21 +427,17 @@ def play_matches(
                 actions = np.minimum(choose(current, u), last_action)
             else:
                 actions[drawers] = np.minimum(choose(current[drawers], u), last_action[drawers])
-            own = payoffs_of.own(actions) if bandit.any() else None
-            if payoffs == "sampled":
-                learned = payoffs_of.column(actions)
-                for batch, rows, w, is_bandit in batches:
-                    if not is_bandit:
-                        batch.learn(learned[rows, :w])
-            else:
-                for learn, feed in feeds:
-                    learn(feed)
-            for batch, rows, _, is_bandit in batches:
-                if is_bandit:
-                    batch.learn(own[rows], actions=actions[rows])
+        if sampled:
+            learned = payoffs_of.column(actions)
+            for learn, rows, w in full_batches:
+                learn(learned[rows, :w])
         else:
             for learn, feed in feeds:
                 learn(feed)
+        if bandit_batches:
+            own = payoffs_of.own(actions)
+            for learn, rows in bandit_batches:
+                learn(own[rows], actions=actions[rows])
         row += 1
         if t == next_log or row == block_size:
             played_sum += block[filled:row].sum(axis=0)
