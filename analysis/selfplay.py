@@ -190,7 +190,8 @@ class Played:
                         "strategy": pd.Categorical.from_codes(columns["strategy"], names),
                         "current": columns["current"],
                         "average": columns["average"],
-                    }
+                    },
+                    copy=False,  # the columns are new arrays, made for this frame
                 )
             )
         frame = pd.concat(frames, ignore_index=True)

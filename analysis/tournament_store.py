@@ -461,7 +461,7 @@ class TournamentStore:
                 else _read_parquet(self._part(unit.index, table), f"the unit's {table}")
                 for unit in self.units
             ]
-            frame = pd.concat(parts, ignore_index=True)
+            frame = parts[0] if len(parts) == 1 else pd.concat(parts, ignore_index=True)
             keys = plan if table == "summary" else plan.astype(labels)
             # the plan has one row per match (by construction), so no need to validate the keys
             tables[table] = keys.merge(frame, on="match", how="inner")
