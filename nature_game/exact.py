@@ -109,7 +109,9 @@ __all__ = [
     "meta_game",
     "model_size",
     "observation_policy",
+    "policy_matrix",
     "policy_values",
+    "start_features",
     "value_iteration",
 ]
 
@@ -663,7 +665,22 @@ def greedy_table(actions: np.ndarray) -> np.ndarray:
     return table
 
 
-def _policy_matrix(model: ExactModel, table: np.ndarray) -> sp.csr_matrix:
+def start_features(model: ExactModel, fmap: FeatureMap, start: np.ndarray) -> np.ndarray:
+    """``E[phi(s_0)]`` under the start distribution ``start``, the first term of ``mu``.
+
+    Each start cell's features with no collision, as the rollouts count the start.
+    """
+    first = np.flatnonzero(start)
+    rules = model.rules
+    return start[first] @ fmap.values(
+        model.lane[first],
+        rules.road.paved[model.row[first], model.lane[first]],
+        np.zeros(len(first), dtype=bool),
+        rules.lanes,
+    )
+
+
+def policy_matrix(model: ExactModel, table: np.ndarray) -> sp.csr_matrix:
     """``P_pi = sum_a diag(pi(., a)) P[a]``, CSR ``(S, S)``."""
     total = sp.csr_matrix((model.n_states, model.n_states))
     for a, matrix in enumerate(model.transitions):
@@ -720,7 +737,7 @@ def evaluate(
     """
     steps = _check_steps(steps)
     table = action_table(model, driver)
-    backward = _policy_matrix(model, table).T.tocsr()
+    backward = policy_matrix(model, table).T.tocsr()
     x = model.start(start_row)
     visits = np.zeros(model.n_states)
     occupancy = np.zeros(model.n_states)
@@ -768,23 +785,18 @@ def feature_expectations(
     fmap = feature_map(features)
     steps = truncation_steps(gamma) if steps is None else _check_steps(steps)
     table = action_table(model, driver)
-    backward = _policy_matrix(model, table).T.tocsr()
+    backward = policy_matrix(model, table).T.tocsr()
     phi = model.features(fmap)
     x = model.start(start_row)
-    rules = model.rules
-    first = np.flatnonzero(x)
-    mu = x[first] @ fmap.values(
-        model.lane[first],
-        rules.road.paved[model.row[first], model.lane[first]],
-        np.zeros(len(first), dtype=bool),
-        rules.lanes,
-    )
+    mu = start_features(model, fmap, x)
     discount = 1.0
     for _ in range(steps):
         discount *= gamma
         mu = mu + discount * np.einsum("sa,sak->k", x[:, None] * table, phi)
         x = backward @ x
-    return FeatureExpectations(fmap.names(rules.lanes), mu, np.zeros_like(mu), 0, float(gamma))
+    return FeatureExpectations(
+        fmap.names(model.rules.lanes), mu, np.zeros_like(mu), 0, float(gamma)
+    )
 
 
 def policy_values(
@@ -813,7 +825,7 @@ def policy_values(
     """
     reward = model.reward if reward is None else np.asarray(reward, dtype=np.float64)
     table = action_table(model, driver)
-    matrix = _policy_matrix(model, table)
+    matrix = policy_matrix(model, table)
     r_pi = np.sum(table * reward, axis=1)
     values = np.zeros(model.n_states)
     if steps is not None:

@@ -249,18 +249,11 @@ class ExactSolver:
         The computation of :func:`nature_game.exact.feature_expectations` (and of
         :func:`~nature_game.exact.evaluate`'s occupancy), in one propagation.
         """
-        model, rules, fmap = self.model, self.rules, self.features
-        matrix = sum(sp.diags(table[:, a]) @ model.transitions[a] for a in range(N_ACTIONS)).tocsr()
-        backward = matrix.T.tocsr()
+        model = self.model
+        backward = exact.policy_matrix(model, table).T.tocsr()
         phi_pi = np.einsum("sa,sak->sk", table, self.phi)
         x = model.start()
-        first = np.flatnonzero(x)
-        mu = x[first] @ fmap.values(
-            model.lane[first],
-            rules.road.paved[model.row[first], model.lane[first]],
-            np.zeros(len(first), dtype=bool),
-            rules.lanes,
-        )
+        mu = exact.start_features(model, self.features, x)
         occupancy = np.zeros(model.n_states)
         discount = 1.0
         for _ in range(self.steps):
