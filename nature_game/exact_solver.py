@@ -72,6 +72,7 @@ import scipy.sparse as sp
 from nature_game import exact
 from nature_game.errors import ParameterError
 from nature_game.features import FeatureExpectations, FeatureMap, feature_map, truncation_steps
+from nature_game.mc_control import reward_weights
 from nature_game.mwal import PolicyEvaluation
 from nature_game.policy import Policy
 from nature_game.rules import Rules
@@ -160,14 +161,6 @@ class ExactSolver:
 
     # -- solving ----------------------------------------------------------------------
 
-    def _check(self, weights: np.ndarray) -> np.ndarray:
-        weights = np.asarray(weights, dtype=np.float64)
-        if weights.shape != (self.n_features,):
-            raise ParameterError(
-                f"need {self.n_features} reward weights, got shape {weights.shape}"
-            )
-        return weights
-
     def _q(self, reward_t: np.ndarray, values: np.ndarray) -> np.ndarray:
         """``Q(s, a)`` as ``(3, S)``: the reward plus the discounted expected next value."""
         n = self.model.n_states
@@ -186,7 +179,7 @@ class ExactSolver:
         6.3.2, with the epsilon-soft backup of the module docstring), until a
         sweep changes ``V`` by less than ``tolerance (1 - gamma) / (2 gamma)``.
         """
-        weights = self._check(weights)
+        weights = reward_weights(weights, self.n_features)
         reward_t = np.ascontiguousarray((self.phi @ weights).T)  # (3, S)
         threshold = (
             self.tolerance * (1 - self.gamma) / (2 * self.gamma) if self.gamma > 0 else np.inf
@@ -287,4 +280,4 @@ class ExactSolver:
 
     def value(self, policy: Policy | TabularPolicy | np.ndarray, weights: np.ndarray) -> float:
         """``w . mu(policy)``: the policy's discounted reward ``w . phi`` from the start."""
-        return float(self._check(weights) @ self.evaluate(policy).mu)
+        return float(reward_weights(weights, self.n_features) @ self.evaluate(policy).mu)

@@ -41,7 +41,7 @@ from nature_game.policy import NATURE, Policy
 from nature_game.rules import Rules
 from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
 
-__all__ = ["MonteCarloControl", "Solver"]
+__all__ = ["MonteCarloControl", "Solver", "reward_weights"]
 
 
 class Solver(Protocol):
@@ -50,6 +50,14 @@ class Solver(Protocol):
     def solve(self, weights: np.ndarray) -> TabularPolicy:
         """A policy (near-)optimal for the reward ``weights . phi(s)``."""
         ...
+
+
+def reward_weights(weights: np.ndarray, n_features: int) -> np.ndarray:
+    """A solver's reward ``weights`` as float ``(n_features,)``; another shape is refused."""
+    weights = np.asarray(weights, dtype=np.float64)
+    if weights.shape != (n_features,):
+        raise ParameterError(f"need {n_features} reward weights, got shape {weights.shape}")
+    return weights
 
 
 class _Aggregation:
@@ -163,7 +171,7 @@ class MonteCarloControl:
 
     def policy(self, weights: np.ndarray) -> TabularPolicy:
         """The epsilon-soft policy greedy in ``Q_w`` from the statistics so far."""
-        weights = self._check(weights)
+        weights = reward_weights(weights, self.n_features)
         seen = self.visits_ > 0
         q = np.where(
             seen, (self.return_sums_ @ weights) / np.maximum(self.visits_, 1e-300), -np.inf
@@ -180,17 +188,9 @@ class MonteCarloControl:
         table[~known] = 1 / N_ACTIONS
         return TabularPolicy(self.groups.expand(table), self.space)
 
-    def _check(self, weights: np.ndarray) -> np.ndarray:
-        weights = np.asarray(weights, dtype=np.float64)
-        if weights.shape != (self.n_features,):
-            raise ParameterError(
-                f"need {self.n_features} reward weights, got shape {weights.shape}"
-            )
-        return weights
-
     def solve(self, weights: np.ndarray) -> TabularPolicy:
         """An epsilon-soft policy for the reward ``weights . phi`` (Sutton & Barto, section 5.4)."""
-        weights = self._check(weights)
+        weights = reward_weights(weights, self.n_features)
         if self.solves_:
             self.return_sums_ *= self.carry
             self.visits_ *= self.carry
