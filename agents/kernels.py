@@ -35,6 +35,7 @@ __all__ = [
     "choose",
     "exp_weights",
     "positive_part",
+    "row_max",
     "share_maxima",
     "softmax",
 ]
@@ -273,3 +274,20 @@ def add_importance_weighted(
     for r in range(len(actions)):
         a = actions[r]
         log_w[r, a] += gamma * gains[r] / (sizes[r] * played[r, a])
+
+
+@_compiled("float64[:](F2, B2)")
+def row_max(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Each row's largest ``values`` where ``valid`` (``-inf`` if none): exact, in any order.
+
+    ``np.where(valid, values, -inf).max(axis=1)``, which numpy does slowly over short rows.
+    """
+    k, n = values.shape
+    out = np.empty(k)
+    for r in range(k):
+        top = -np.inf
+        for j in range(n):
+            if valid[r, j]:
+                top = max(top, values[r, j])
+        out[r] = top
+    return out

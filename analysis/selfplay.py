@@ -39,6 +39,7 @@ import pandas as pd
 from agents import Learner
 from agents import learner as make_learner
 from agents.base import Batch, choose
+from agents.kernels import row_max
 from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 from nature_game.seeding import as_seed_sequence, children
@@ -454,7 +455,7 @@ def play_matches(
                 for batch, rows, w, _ in batches:
                     sums[rows, :w] = batch.strategy_sum
                 apply(sums, gain_sum)
-            best = np.where(valid, gain_sum, -np.inf).max(axis=1)
+            best = row_max(gain_sum, valid)
             regret[line] = ((best - played_sum) * spans / t)[at_log]
             value[line] = (block[row - 1] * spans + lows)[drivers]
             conv[line] = payoffs_of.deviation_gains(averages, valid)[at_log].sum(axis=1)
@@ -603,7 +604,7 @@ class _Payoffs:
     def deviation_gains(self, strategies: np.ndarray, valid: np.ndarray) -> np.ndarray:
         """Each player's gain from deviating to a best response (a match's sum is its NashConv)."""
         against = self.apply(strategies, np.zeros(strategies.shape), raw=True)
-        best = np.where(valid, against, -np.inf).max(axis=1)
+        best = row_max(against, valid)
         return best - np.vecdot(strategies, against)
 
 

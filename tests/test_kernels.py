@@ -15,6 +15,7 @@ from agents.kernels import (
     choose,
     exp_weights,
     positive_part,
+    row_max,
     share_maxima,
     softmax,
 )
@@ -167,3 +168,13 @@ def test_add_importance_weighted_is_exp3s_numpy_update_to_the_last_bit(data):
     expected[copies, actions] += gamma * gains / (sizes * played[copies, actions])
     add_importance_weighted(log_w, actions, gains, sizes, played, gamma)
     np.testing.assert_array_equal(log_w, expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_row_max_is_the_masked_numpy_maximum_to_the_last_bit(data):
+    shape = data.draw(SHAPES)
+    values = data.draw(arrays(np.float64, shape, elements=FINITE))
+    valid = data.draw(arrays(np.bool_, shape))
+    expected = np.where(valid, values, -np.inf).max(axis=1)
+    np.testing.assert_array_equal(row_max(values, valid), expected)
