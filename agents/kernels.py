@@ -17,8 +17,9 @@ test_kernels.py`` checks the kernels against the numpy formulas with
 ``array_equal``). ``benchmarks/bench_learners.py`` measures what they buy.
 
 Each rule still lives in one place: :mod:`agents.learners` calls these
-kernels from its ``_policy``, for a single learner and a batch alike. The
-kernels take float64 arrays of shape ``(k, n)`` (any strides) and write in
+kernels from its ``_policy`` and ``_learn``, for a single learner and a batch
+alike (and :mod:`analysis.selfplay` takes its regrets' row maxima with
+:func:`row_max`). The kernels take float64 arrays of shape ``(k, n)`` (any strides) and write in
 place; ``-inf`` logits (strategies a copy does not have) get probability 0.
 Compiled code is cached beside this module (``cache=True``), so only the first
 run on a machine pays for compiling.
