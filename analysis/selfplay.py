@@ -375,7 +375,8 @@ def play_matches(
         bandit[rows] = is_bandit
     # who draws an action each round: everyone for sampled payoffs, else the bandits and
     # their partners (every player's stream moves on every round, whoever draws)
-    drawing = np.ones(count, dtype=bool) if payoffs == "sampled" else bandit | bandit[partner]
+    sampled = payoffs == "sampled"
+    drawing = np.ones(count, dtype=bool) if sampled else bandit | bandit[partner]
     everyone_draws = bool(drawing.all())
     drawers = np.flatnonzero(drawing)
     # a player's draws depend on its own match only (whether it draws, and its seed)
@@ -388,7 +389,6 @@ def play_matches(
     # full information on expected payoffs: each batch learns from a fixed view of the gains
     feeds = [(batch.learn, gains[rows, :w]) for batch, rows, w, b in batches if not b]
     # sampled payoffs: every full-information batch learns from its partners' drawn actions
-    sampled = payoffs == "sampled"
     full_batches = [(batch.learn, rows, w) for batch, rows, w, b in batches if not b]
     bandit_batches = [(batch.learn, rows) for batch, rows, _, b in batches if b]
     # every pure strategy's gains summed over the rounds; when the game is the same every
@@ -537,7 +537,6 @@ class _Payoffs:
                 scaled = np.zeros((iterations, width, width))
                 scaled[:, : own.shape[0], : own.shape[1]] = (sequence - low) / span
                 self.rounds.append(scaled)
-        self.raw, self.scaled = list(self.class_raw), list(self.class_scaled)  # views
         self.changing = any(r is not None for r in self.rounds)
         self.class_partners = [self.partner[rows] for rows in self.rows]
         # per class: its partners' strategies gathered, and their product (buffers made once)
@@ -546,7 +545,7 @@ class _Payoffs:
         if self.stacked:
             self.stack = _aligned_zeros((count, width, width))
             self.raw_stack = _aligned_zeros((count, width, width))
-            for rows, raw, scaled in zip(self.rows, self.raw, self.scaled, strict=True):
+            for rows, raw, scaled in zip(self.rows, self.class_raw, self.class_scaled, strict=True):
                 self.stack[rows], self.raw_stack[rows] = scaled, raw
             self.single = count == 2
             self.product = np.zeros((count, width, 1))  # the scaled gains, written in place
@@ -572,7 +571,7 @@ class _Payoffs:
         for rows, partners, matrix, (gathered, product) in zip(
             self.rows,
             self.class_partners,
-            self.raw if raw else self.scaled,
+            self.class_raw if raw else self.class_scaled,
             self.buffers,
             strict=True,
         ):
