@@ -1,7 +1,7 @@
 """A tournament's results directory: written unit by unit, resumable, checked when read.
 
 ==========================  ===================================================================
-``tournament.json``         the manifest: ``format``, ``version`` (2; 1 is read too),
+``tournament.json``         the manifest: ``format``, ``version`` (3; 1 and 2 are read too),
                             ``kind``, ``tournament`` (:meth:`Tournament.as_dict`: each
                             road scenario's ``metagame``, ``estimate`` or ``exact``),
                             ``fingerprint``, ``matches``, ``units``, ``complete``
@@ -9,7 +9,9 @@
                             ``scenario``, ``row_index``, ``col_index``, ``row``, ``col``,
                             ``row_payoff``, ``col_payoff``, ``standard_error`` (NaN if none:
                             a payoff file's or an exact game)
-``parts/NNNNN.*.parquet``   unit ``NNNNN``'s ``log``, ``strategies`` and, last, ``summary``
+``parts/NNNNN.*.parquet``   unit ``NNNNN``'s ``log``, ``strategies`` and, last, ``summary``,
+                            labelled as in the tables below (version 1 and 2 parts lack
+                            the labels; they are added when the tables are joined)
 ``summary.parquet``         one row per match: ``match``, ``scenario``, ``seed``, ``driver``,
                             ``nature``, ``iterations``, ``value`` (the driver's mean payoff),
                             ``nature_value``, ``nash_conv`` and ``exploitability`` (of the final
@@ -28,7 +30,7 @@ Every file is written to a temporary file and renamed into place, a unit's
 summary after its other parts, so a unit is finished exactly when its summary
 exists: a tournament killed at any moment resumes (``resume=True``) from its
 finished units and loses none of them. The last four tables are written when
-every unit is finished.
+every unit is finished (the long tables of a tournament of one unit are copies of its parts).
 
 A directory is refused, and nothing in it changed, when it is not a
 tournament's, when it holds another tournament (unless ``force``, which
@@ -65,10 +67,11 @@ __all__ = [
 ]
 
 FORMAT = "nature-game tournament"
-#: The manifest's format version: 2 records each road scenario's ``metagame`` (estimate or
-#: exact); version 1, written before it, is read too (its road games were all estimated).
-VERSION = 2
-_READABLE = (1, 2)
+#: The manifest's format version: 3 writes the labels into a unit's parts; 2 records each
+#: road scenario's ``metagame`` (estimate or exact); version 1, before it, is read too (its road
+#: games were all estimated), and the parts of an unfinished 1 or 2 are labelled when joined.
+VERSION = 3
+_READABLE = (1, 2, 3)
 MANIFEST = "tournament.json"
 _PARTS = "parts"
 _GAMES = "games.parquet"
@@ -120,6 +123,12 @@ def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
             file, index=False, use_dictionary=labels, write_statistics=False
         ),
     )
+
+
+def _copy_atomic(source: Path, path: Path) -> None:
+    """``source``'s bytes into ``path``, as :func:`_write_atomic` writes."""
+    with open(source, "rb") as original:
+        _write_atomic(path, lambda file: shutil.copyfileobj(original, file))
 
 
 def _write_json(data: Mapping[str, Any], path: Path) -> None:
@@ -257,6 +266,11 @@ class TournamentStore:
         self._fresh = True
         self._games: dict[str, MatrixGame] = {}
         self._played: dict[int, Mapping[str, pd.DataFrame]] = {}  # this session's units
+        self._plan = tournament.plan()  # one row per match, the match number its position
+        # the long tables' labels: categoricals of the plan's names, in the plan's order
+        self._codes = {
+            column: pd.factorize(self._plan[column]) for column in ("scenario", "driver", "nature")
+        }
 
     # -- opening -------------------------------------------------------------------------------
 
@@ -432,10 +446,43 @@ class TournamentStore:
         _write_parquet(frame, path)
 
     def save_unit(self, unit: Unit, frames: Mapping[str, pd.DataFrame]) -> None:
-        """Write a unit's parts, its summary last (then the unit counts as finished)."""
+        """Write a unit's parts, labelled, its summary last (then the unit counts as finished)."""
+        labelled = {table: self._labelled(table, frames[table]) for table in _PART_TABLES}
         for table in _PART_TABLES:
-            _write_parquet(frames[table], self._part(unit.index, table))
-        self._played[unit.index] = frames
+            _write_parquet(labelled[table], self._part(unit.index, table))
+        self._played[unit.index] = labelled
+
+    def _labelled(self, table: str, frame: pd.DataFrame) -> pd.DataFrame:
+        """``frame`` (a unit's ``table``) with its matches' labels after ``match``, in match order.
+
+        As it is if it has them already. The summary's labels are the plan's strings; the
+        long tables' are categoricals (smaller, and quicker to write and read). The rows of
+        a match keep their order (the log comes round by round, for all its matches at once).
+        """
+        if "driver" in frame:
+            return frame
+        rows = frame["match"].to_numpy()
+        if np.any(rows[1:] < rows[:-1]):
+            frame = frame.iloc[np.argsort(rows, kind="stable")].reset_index(drop=True)
+            rows = frame["match"].to_numpy()
+        columns: dict[str, Any] = {"match": frame["match"]}
+        for column in _LABELS[1:]:
+            if column == "seed" or table == "summary":
+                columns[column] = self._plan[column].array.take(rows)
+            else:
+                codes, names = self._codes[column]
+                columns[column] = pd.Categorical.from_codes(codes[rows], names)
+        for column in frame.columns.drop("match"):
+            columns[column] = frame[column]
+        return pd.DataFrame(columns, copy=False)
+
+    def _unit_table(self, unit: Unit, table: str) -> tuple[pd.DataFrame, bool]:
+        """A finished unit's ``table``, labelled; and whether its part holds exactly that."""
+        if unit.index in self._played:
+            return self._played[unit.index][table], True
+        frame = _read_parquet(self._part(unit.index, table), f"the unit's {table}")
+        labelled = self._labelled(table, frame)
+        return labelled, labelled is frame
 
     # -- finishing -----------------------------------------------------------------------------
 
@@ -447,32 +494,25 @@ class TournamentStore:
         """
         from analysis.leaderboard import leaderboard
 
-        plan = self.tournament.plan()
-        # the long tables carry the labels as categoricals: smaller, and quicker to write
-        labels = {
-            column: pd.CategoricalDtype(plan[column].unique())
-            for column in ("scenario", "driver", "nature")
-        }
-        tables = {}
+        tables, copies = {}, {}
         for table in _PART_TABLES:
-            parts = [
-                self._played[unit.index][table]
-                if unit.index in self._played
-                else _read_parquet(self._part(unit.index, table), f"the unit's {table}")
-                for unit in self.units
-            ]
+            parts, exact = zip(*(self._unit_table(unit, table) for unit in self.units), strict=True)
             frame = parts[0] if len(parts) == 1 else pd.concat(parts, ignore_index=True)
-            keys = plan if table == "summary" else plan.astype(labels)
-            # the plan has one row per match (by construction), so no need to validate the keys
-            tables[table] = keys.merge(frame, on="match", how="inner")
-        strategies = tables["strategies"]
-        strategies["player"] = strategies["player"].astype(
-            pd.CategoricalDtype(["driver", "nature"])
-        )
-        strategies["strategy"] = strategies["strategy"].astype("category")
+            if table == "strategies" and not isinstance(
+                frame["strategy"].dtype, pd.CategoricalDtype
+            ):
+                # the parts of games with different strategies: one categorical of them all
+                frame["strategy"] = frame["strategy"].astype("category")
+            tables[table] = frame
+            if len(parts) == 1 and exact[0]:  # the table is its one part: copied, not rewritten
+                copies[table] = self._part(self.units[0].index, table)
         tables["leaderboard"] = leaderboard(tables["summary"])
         for table in _TABLES:
-            _write_parquet(tables[table], self.directory / f"{table}.parquet")
+            path = self.directory / f"{table}.parquet"
+            if table in copies:
+                _copy_atomic(copies[table], path)
+            else:
+                _write_parquet(tables[table], path)
         self._write_manifest(complete=True)
         return TournamentResult(
             self.directory, self.tournament, self.fingerprint, dict(self._games), **tables

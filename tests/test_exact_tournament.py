@@ -93,7 +93,7 @@ def test_exact_and_estimate_are_different_tournaments(runs, tmp_path):
     exact_run, estimated = runs["exact"], runs["estimate"]
     assert exact_run.fingerprint != estimated.fingerprint
     manifest = json.loads((exact_run.directory / "tournament.json").read_text())
-    assert manifest["version"] == 2
+    assert manifest["version"] == 3
     assert manifest["tournament"]["scenarios"][0]["metagame"] == "exact"
     manifest = json.loads((estimated.directory / "tournament.json").read_text())
     assert manifest["tournament"]["scenarios"][0]["metagame"] == "estimate"
@@ -120,9 +120,9 @@ def test_an_old_manifest_without_the_field_reads_as_estimated(runs, tmp_path):
     loaded = load_tournament(old)
     assert loaded.tournament == small("estimate") == small(None)
     assert loaded.fingerprint == small("estimate").fingerprint() == estimated.fingerprint
-    manifest["version"] = 3
+    manifest["version"] = 4
     (old / "tournament.json").write_text(json.dumps(manifest))
-    with pytest.raises(ResultsDirectoryError, match="version 3"):
+    with pytest.raises(ResultsDirectoryError, match="version 4"):
         load_tournament(old)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import signal
 import socket
 import subprocess
@@ -400,6 +401,26 @@ def test_a_changed_payoff_file_makes_another_tournament(payoffs, tmp_path):
         run_tournament(small(payoffs, seeds=1), out, resume=True)
 
 
+def test_resume_finishes_a_version_2_directory_whose_parts_lack_the_labels(payoffs, tmp_path):
+    """Version 2 wrote a unit's parts without the labels (the log round by round)."""
+    out = tmp_path / "run"
+    tournament = small(payoffs)
+    whole = run_tournament(tournament, out)
+    for table in ("summary", "log", "strategies", "leaderboard"):
+        (out / f"{table}.parquet").unlink()
+    for part in (out / "parts").glob("*.parquet"):
+        frame = pd.read_parquet(part).drop(columns=["scenario", "seed", "driver", "nature"])
+        if part.name.endswith(".log.parquet"):
+            frame = frame.sort_values(["t", "match"], kind="stable")
+        frame.to_parquet(part, index=False)
+    manifest = json.loads((out / "tournament.json").read_text())
+    assert manifest["version"] == 3
+    (out / "tournament.json").write_text(json.dumps({**manifest, "version": 2, "complete": False}))
+    resumed = run_tournament(tournament, out, resume=True)
+    assert resumed == whole == load_tournament(out)
+    assert json.loads((out / "tournament.json").read_text())["version"] == 3
+
+
 def test_resume_refuses_a_corrupt_directory(payoffs, tmp_path):
     out = tmp_path / "run"
     tournament = small(payoffs)
@@ -538,3 +559,5 @@ def test_vectorised_units_give_the_match_by_match_results(payoffs, tmp_path):
     assert len(small(payoffs, batch=1).units()) == 18 and len(small(payoffs, batch=18).units()) == 1
     for table in ("summary", "log", "strategies"):
         pd.testing.assert_frame_equal(getattr(one, table), getattr(many, table), rtol=0, atol=1e-12)
+    # the one unit's parts are the tables (copied, not rewritten): read back the same
+    assert load_tournament(tmp_path / "many") == many and load_tournament(tmp_path / "one") == one
