@@ -34,6 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from nature_game import kernels
 from nature_game.errors import IllegalActionError, ParameterError
 from nature_game.road import PAVED_THRESHOLD
 from nature_game.rules import LANE_BITS, Rules
@@ -327,7 +328,9 @@ class Engine:
     def _occupied_bits(self) -> np.ndarray:
         """Per game, the bitmask of lanes that hold a car (computed once per state)."""
         if self._occupied is None:
-            self._occupied = (self._distance <= self._horizon) @ self._lane_bits
+            free = np.empty(self.batch_size, dtype=np.int64)
+            kernels.free_lanes(self._distance, self._horizon, free)
+            self._occupied = free ^ ((1 << self._lanes) - 1)
         return self._occupied
 
     def nature_mask(self) -> np.ndarray:

@@ -43,6 +43,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from nature_game import kernels
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.policy import NATURE, Policy, SeedLike, load_policy
 from nature_game.rules import LANE_BITS, Rules
@@ -69,22 +70,6 @@ __all__ = [
 ]
 
 
-@functools.cache
-def _bit_tables(lanes: int) -> tuple[np.ndarray, np.ndarray]:
-    """For every bitmask of ``lanes`` lanes: how many lanes it holds, and each as a bitmask.
-
-    ``count[m]`` is the number of set bits of ``m``; ``nth[m * lanes + j]`` the bitmask of
-    its ``j``-th set bit (lowest lane first) for ``j < count[m]``, and 0 for ``m = 0`` (no
-    lane): flat, for one ``take``. 2**16 masks at most.
-    """
-    masks = np.arange(1 << lanes, dtype=np.int64)
-    bits = (masks[:, None] >> np.arange(lanes)) & 1
-    order = np.argsort(1 - bits, axis=1, kind="stable")
-    nth = LANE_BITS[order]
-    nth[0] = 0
-    return bits.sum(axis=1), nth.ravel()
-
-
 def pack_lanes(lanes: np.ndarray) -> np.ndarray:
     """Bool ``(B, W)`` lanes as bitmasks, int ``(B,)``."""
     lanes = np.asarray(lanes, dtype=bool)
@@ -94,30 +79,6 @@ def pack_lanes(lanes: np.ndarray) -> np.ndarray:
 def unpack_lanes(bits: np.ndarray, lanes: int) -> np.ndarray:
     """Bitmasks int ``(B,)`` as bool ``(B, W)`` lanes (the inverse of :func:`pack_lanes`)."""
     return (np.asarray(bits)[:, None] & LANE_BITS[:lanes]) != 0
-
-
-def choose_bit(candidates: np.ndarray, u: np.ndarray, lanes: int) -> np.ndarray:
-    """One of each game's candidate lanes, uniformly, by the uniform draws ``u``.
-
-    The ``j``-th candidate (lowest lane first) with ``j = floor(u n)`` for a row of
-    ``n`` candidates: with ``u`` uniform in ``[0, 1)``, each with probability ``1 / n``.
-
-    Args:
-        candidates: int ``(B,)`` bitmasks of the lanes to choose from.
-        u: float ``(B,)`` in ``[0, 1)``.
-        lanes: ``W``.
-
-    Returns:
-        int ``(B,)`` bitmasks of one lane each, 0 where a game had no candidate.
-    """
-    count, nth = _bit_tables(lanes)
-    return nth.take(candidates * lanes + (u * count.take(candidates)).astype(np.int64))
-
-
-def choose_one(candidates: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """:func:`choose_bit` on bool ``(B, W)`` candidates: bool ``(B, W)``, one lane a row or none."""
-    lanes = np.shape(candidates)[1]
-    return unpack_lanes(choose_bit(pack_lanes(candidates), u, lanes), lanes)
 
 
 def spawn_sets(lanes: int, size: int) -> tuple[tuple[int, ...], ...]:
@@ -207,18 +168,64 @@ class CarStrategy(abc.ABC):
 
 
 class _Bitwise(CarStrategy):
-    """A built-in strategy, written on bitmasks (:meth:`spawn_bits`); :meth:`spawn` wraps it."""
+    """A built-in strategy: its rule is compiled in :mod:`nature_game.kernels`.
 
-    @abc.abstractmethod
+    :meth:`spawn_bits` draws the uniforms the rule needs (one ``Generator.random``
+    call of ``(draws, B)``) and runs the kernel; :meth:`spawn` wraps it for bool lanes.
+    """
+
+    #: The kernel's kind (:data:`nature_game.kernels.RANDOM_LANE`, ...).
+    kind: ClassVar[int]
+    #: The spawn probability (0 for a strategy that spawns nothing).
+    p: float = 0.0
+
+    def _components(self) -> tuple[tuple[int, float], ...]:
+        """The kernel's components: each one's kind and spawn probability."""
+        return ((self.kind, self.p),)
+
+    def _pick(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """The component each of ``n`` games plays (after the uniforms are drawn)."""
+        return np.zeros(n, dtype=np.int64)
+
     def spawn_bits(
         self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
     ) -> np.ndarray:
-        """See :meth:`CarStrategy.spawn_bits`."""
+        """See :meth:`CarStrategy.spawn_bits` and the class docstring."""
+        kinds, p, rows, draws = _kernel_rows(self._components())
+        n = len(free)
+        u = rng.random((draws, n))
+        out = np.empty(n, dtype=np.int64)
+        kernels.spawn_bits(
+            kinds,
+            p,
+            rows,
+            self._pick(rng, n),
+            np.asarray(free, dtype=np.int64),
+            np.asarray(paved, dtype=np.int64),
+            u,
+            out,
+        )
+        return out
 
     def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """:meth:`spawn_bits` on bool ``(B, W)`` lanes (see :meth:`CarStrategy.spawn`)."""
         lanes = np.shape(free)[1]
         return unpack_lanes(self.spawn_bits(pack_lanes(free), pack_lanes(paved), lanes, rng), lanes)
+
+
+@functools.lru_cache(maxsize=256)
+def _kernel_rows(
+    components: tuple[tuple[int, float], ...],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The kernel's arguments for ``components`` (kind and ``p`` of each, in order).
+
+    Kinds, probabilities, each one's first row of draws; and the rows in all
+    (:func:`nature_game.kernels.spawn_bits`).
+    """
+    kinds = np.array([kind for kind, _ in components], dtype=np.int64)
+    draws = np.array([kernels.DRAWS[kind] for kind in kinds], dtype=np.int64)
+    p = np.array([p for _, p in components], dtype=np.float64)
+    return kinds, p, np.cumsum(draws) - draws, int(draws.sum())
 
 
 class _Spawning(_Bitwise):
@@ -229,9 +236,6 @@ class _Spawning(_Bitwise):
             raise ParameterError(f"the spawn probability p must be in [0, 1], not {p!r}")
         self.p = float(p)
 
-    def _on(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        return rng.random(n) < self.p
-
     def __repr__(self) -> str:
         return f"{type(self).__name__}(p={self.p})"
 
@@ -240,13 +244,8 @@ class NoCars(_Bitwise):
     """``none``: nature spawns no car."""
 
     name = "none"
+    kind = kernels.NO_CARS
     needs_spawn = 0
-
-    def spawn_bits(
-        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
-    ) -> np.ndarray:
-        """No lane, in every game."""
-        return np.zeros(len(free), dtype=np.int64)
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """No car, with probability 1 (see :meth:`CarStrategy.probabilities`)."""
@@ -257,13 +256,7 @@ class RandomLane(_Spawning):
     """``random_lane``: with probability ``p``, one car in a uniformly chosen free lane."""
 
     name = "random_lane"
-
-    def spawn_bits(
-        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
-    ) -> np.ndarray:
-        """See the class docstring; draws ``on`` then the lane, one uniform each per game."""
-        on = self._on(rng, len(free))
-        return choose_bit(free, rng.random(len(free)), lanes) * on
+    kind = kernels.RANDOM_LANE
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """``p / n`` on each of the ``n`` free lanes; no car with ``1 - p`` (or 1 if none is free).
@@ -278,15 +271,7 @@ class RandomPavedLane(_Spawning):
     """``random_paved_lane``: one car in a free paved lane, else in any free lane."""
 
     name = "random_paved_lane"
-
-    def spawn_bits(
-        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
-    ) -> np.ndarray:
-        """See the class docstring; draws ``on`` then the lane, one uniform each per game."""
-        on = self._on(rng, len(free))
-        candidates = free & paved
-        candidates = np.where(candidates == 0, free, candidates)
-        return choose_bit(candidates, rng.random(len(free)), lanes) * on
+    kind = kernels.RANDOM_PAVED_LANE
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """``p / n`` on each of the ``n`` free paved lanes, or on the free lanes if none is paved.
@@ -305,16 +290,8 @@ class TwoCars(_Spawning):
     """``two_cars``: two cars in two distinct free lanes (one if only one is free)."""
 
     name = "two_cars"
+    kind = kernels.TWO_CARS
     needs_spawn = 2
-
-    def spawn_bits(
-        self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
-    ) -> np.ndarray:
-        """See the class docstring; draws ``on``, the first lane, then the second."""
-        on = self._on(rng, len(free))
-        first = choose_bit(free, rng.random(len(free)), lanes)
-        second = choose_bit(free & ~first, rng.random(len(free)), lanes)
-        return (first | second) * on
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
         """``p`` spread evenly over the pairs of free lanes (on the lane, if one is free).
@@ -363,12 +340,25 @@ class Mixture(_Bitwise):
         """The largest ``max_spawn`` any component needs."""
         return max(c.needs_spawn for c in self.components)
 
+    def _components(self) -> tuple[tuple[int, float], ...]:
+        """The components' kinds and probabilities, in order (see :class:`_Bitwise`)."""
+        return tuple((c.kind, c.p) for c in self.components)
+
+    def _pick(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return rng.integers(0, len(self.components), size=n)
+
     def spawn_bits(
         self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
     ) -> np.ndarray:
-        """Every component draws, in order; then each game keeps the one picked for it."""
+        """Every component draws, in order; then each game keeps the one picked for it.
+
+        Built-in components (of exactly the built-in classes) are played by the
+        kernel, each game only its picked one; others by their own ``spawn_bits``.
+        """
+        if all(type(c) in _KERNEL_STRATEGIES for c in self.components):
+            return super().spawn_bits(free, paved, lanes, rng)
         options = np.stack([c.spawn_bits(free, paved, lanes, rng) for c in self.components])
-        pick = rng.integers(0, len(self.components), size=len(free))
+        pick = self._pick(rng, len(free))
         return options[pick, np.arange(len(free))]
 
     def probabilities(self, free: np.ndarray, paved: np.ndarray) -> np.ndarray:
@@ -444,6 +434,8 @@ class Narrowing(TerrainStrategy):
         return np.where(entering, catalogue.narrowing, AS_GIVEN)
 
 
+#: The strategies a mixture's kernel plays (exactly these classes: a subclass may change the rule).
+_KERNEL_STRATEGIES = (RandomLane, RandomPavedLane, TwoCars, NoCars)
 #: The built-in car strategies by name.
 CAR_STRATEGIES: dict[str, type[CarStrategy]] = {
     cls.name: cls for cls in (RandomLane, RandomPavedLane, TwoCars, Mixture, NoCars)
@@ -495,7 +487,6 @@ class Nature(Policy):
                 f"the {self.terrain.name} terrain strategy needs a game with terrain control "
                 "on (terrain_control=True)"
             )
-        self._lane_bits = LANE_BITS[: rules.lanes]
         self._paved_bits = pack_lanes(rules.road.paved)  # per road row
         self._set_index = rules.set_index()
 
@@ -504,8 +495,9 @@ class Nature(Policy):
     ) -> np.ndarray:
         """Spawn actions ``(B,)``, or ``(B, 2)`` spawn and terrain actions with terrain control."""
         rules = self.rules
-        state = np.asarray(observation["observation"])
-        free = (state[:, 2:] > rules.horizon) @ self._lane_bits
+        state = np.asarray(observation["observation"], dtype=np.int64)
+        free = np.empty(len(state), dtype=np.int64)
+        kernels.free_lanes(state[:, 2:], rules.horizon, free)
         paved = self._paved_bits[rules.spawn_row(state[:, 0])]
         spawn = self._set_index[self.cars.spawn_bits(free, paved, rules.lanes, self.rng)]
         if not rules.terrain_control:

@@ -17,9 +17,17 @@ from nature_game import (
     RandomDriver,
     Rules,
     UnknownNameError,
+    kernels,
     nature_policy,
 )
-from nature_game.nature import Mixture, NoCars, RandomLane, TwoCars, choose_one
+from nature_game.nature import (
+    CarStrategy,
+    Mixture,
+    NoCars,
+    RandomLane,
+    RandomPavedLane,
+    TwoCars,
+)
 
 CAR_NAMES = ["random_lane", "random_paved_lane", "two_cars", "mixture", "none"]
 
@@ -211,15 +219,77 @@ def test_custom_mixture_and_strategy_objects():
     assert play(Nature(RandomLane(0.0)), rules, steps=5).sum() == 0
 
 
-@given(
-    st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=1, max_size=8),
-    st.floats(0, 1, exclude_max=True),
-)
-def test_property_choose_one_picks_a_candidate(candidates, u):
-    cand = np.array(candidates)
-    pick = choose_one(cand, np.full(len(cand), u))
-    assert (pick <= cand).all()
-    assert (pick.sum(axis=1) == cand.any(axis=1)).all()
+def numpy_choose(candidates, u, lanes):
+    """The lane choice in plain numpy: of ``n`` candidates, the ``floor(u n)``-th (lowest first)."""
+    bits = (candidates[:, None] >> np.arange(lanes)) & 1
+    j = (u * bits.sum(axis=1)).astype(np.int64)
+    hit = (bits == 1) & (np.cumsum(bits, axis=1) - 1 == j[:, None])
+    return hit @ (1 << np.arange(lanes))
+
+
+def numpy_spawn_bits(strategy, free, paved, lanes, rng):
+    """SPEC section 3's car strategies in plain numpy, drawing as the numpy strategies drew:
+    each component in turn (``on``, then its lane or lanes, a row of ``B`` uniforms each),
+    then the mixture's pick. The oracle of the compiled strategies."""
+    n = len(free)
+    if type(strategy) is Mixture:
+        options = [numpy_spawn_bits(c, free, paved, lanes, rng) for c in strategy.components]
+        return np.stack(options)[rng.integers(0, len(options), size=n), np.arange(n)]
+    if type(strategy) not in (RandomLane, RandomPavedLane, TwoCars, NoCars):
+        return strategy.spawn_bits(free, paved, lanes, rng)  # a user's: its own rule
+    if type(strategy) is NoCars:
+        return np.zeros(n, dtype=np.int64)
+    on = rng.random(n) < strategy.p
+    if type(strategy) is TwoCars:
+        first = numpy_choose(free, rng.random(n), lanes)
+        return (first | numpy_choose(free & ~first, rng.random(n), lanes)) * on
+    candidates = free
+    if type(strategy) is RandomPavedLane:
+        candidates = np.where((free & paved) == 0, free, free & paved)
+    return numpy_choose(candidates, rng.random(n), lanes) * on
+
+
+class EveryFreeLane(CarStrategy):
+    """A user's strategy (bool lanes only), for mixtures the kernel cannot play."""
+
+    name = "every_free_lane"
+    needs_spawn = 6
+
+    def spawn(self, free, paved, rng):
+        return free & (rng.random(free.shape) < 0.5)
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6), st.integers(1, 40), st.floats(0, 1))
+def test_property_the_compiled_strategies_are_the_numpy_rules_bit_for_bit(seed, lanes, n, p):
+    """Same lanes and the same draws (the generators end in the same state)."""
+    setup = np.random.default_rng(seed)
+    free = setup.integers(0, 1 << lanes, size=n)
+    paved = setup.integers(0, 1 << lanes, size=n)
+    strategies = [
+        RandomLane(p),
+        RandomPavedLane(p),
+        TwoCars(p),
+        NoCars(),
+        Mixture(p=p),
+        Mixture([NoCars(), TwoCars(p), RandomPavedLane(1 - p)]),
+        Mixture([RandomLane(p), EveryFreeLane()]),
+    ]
+    for strategy in strategies:
+        ours, oracle = np.random.default_rng(seed), np.random.default_rng(seed)
+        np.testing.assert_array_equal(
+            strategy.spawn_bits(free, paved, lanes, ours),
+            numpy_spawn_bits(strategy, free, paved, lanes, oracle),
+            err_msg=repr(strategy),
+        )
+        assert ours.random() == oracle.random(), strategy
+
+
+@given(st.integers(0, 63), st.floats(0, 1, exclude_max=True))
+def test_property_choose_lane_picks_one_candidate_uniformly(candidates, u):
+    lane = kernels.choose_lane(candidates, u)
+    assert lane == numpy_choose(np.array([candidates]), np.array([u]), 6)[0]
+    assert (lane == 0) == (candidates == 0) and lane & candidates == lane
+    assert lane & (lane - 1) == 0  # one lane
 
 
 def test_random_driver():
