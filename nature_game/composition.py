@@ -63,7 +63,7 @@ from nature_game.policy import DRIVER, NATURE, Policy, SeedLike
 from nature_game.road import Road
 from nature_game.rules import Rules
 from nature_game.stacked import Assigned, AssignedTables
-from nature_game.tabular import StateSpace, TabularPolicy, sample_actions, table_rows
+from nature_game.tabular import StateSpace, TabularPolicy, sample_table
 
 __all__ = [
     "MODES",
@@ -416,7 +416,7 @@ class CompositePolicy(Policy):
         region = row // self.space.region_length
         state = self.space.index(observation)
         if self.mode == "mixture":
-            return sample_actions(table_rows(self._mixtures, state, region), self.rng)
+            return sample_table(self._mixtures, state, self.rng, region)
         if self._current is None or len(self._current) != len(row):
             self._current = np.full(len(row), -1)
         entering = (row % self.space.region_length == 0) | (self._current < 0)
@@ -426,7 +426,7 @@ class CompositePolicy(Policy):
             self._current[entering] = (
                 (u[:, None] >= np.cumsum(w, axis=1)).sum(axis=1).clip(max=len(self.names) - 1)
             )
-        return sample_actions(table_rows(self.tables, state, self._current), self.rng)
+        return sample_table(self.tables, state, self.rng, self._current)
 
 
 @dataclass

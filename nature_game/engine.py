@@ -1,6 +1,7 @@
 """The rules engine: ``B`` independent driving games stepped at once (SPEC section 2).
 
-This module is the only place where the rules of a time step are written.
+The rules of a time step are written once, in :func:`nature_game.kernels.step`
+(compiled, game by game), which :meth:`Engine.step` calls after checking the actions.
 The PettingZoo environment (:mod:`nature_game.multilane`) is this engine with
 ``B = 1``, and rollouts, the Gymnasium view and every later stage run on it,
 so no two parts of the project can disagree about the game.
@@ -40,10 +41,9 @@ from nature_game.road import PAVED_THRESHOLD
 from nature_game.rules import LANE_BITS, Rules
 from nature_game.terrain import AS_GIVEN
 
-__all__ = ["Engine", "Step"]
+__all__ = ["Engine", "Step", "TabularStep"]
 
 _LEFT, _STAY, _RIGHT = 0, 1, 2
-_N_ACTIONS = _RIGHT + 1  # the columns of the next-lane table
 _INTEGERS = (int, np.integer)
 #: The largest table of legal spawn actions per occupancy the engine keeps (entries).
 _MAX_MASK_TABLE = 1 << 22
@@ -87,6 +87,27 @@ class Step(NamedTuple):
     def spawned_lanes(self, game: int = 0) -> tuple[int, ...]:
         """The lanes that received a car in one game, in order."""
         return tuple(int(lane) for lane in np.flatnonzero(self.spawned[game]))
+
+
+class TabularStep(NamedTuple):
+    """One step of :meth:`Engine.step_tabular`, of every game.
+
+    Attributes:
+        state: the driver's state index before it acted (``StateSpace.index`` of its
+            observation).
+        action: the driver's action.
+        lane: its lane after the step.
+        paved: whether the cell it moved into is paved.
+        collision: whether it collided.
+        reward: its reward.
+    """
+
+    state: np.ndarray
+    action: np.ndarray
+    lane: np.ndarray
+    paved: np.ndarray
+    collision: np.ndarray
+    reward: np.ndarray
 
 
 class Engine:
@@ -139,30 +160,31 @@ class Engine:
             else None
         )
         self._occupied: np.ndarray | None = None
-        self._games = np.arange(self.batch_size)
-        self._game_rows = self._games * self._lanes  # game b's first entry in the flat distances
-        # The rules of a step as lookup tables, so that a step is a few gathers:
-        # the lane after each action, the next row, a car's distance after one
-        # step (a car at distance 1 leaves), and the reward of each cell.
-        self._next_lane = np.clip(
+        # The rules of a step read lookup tables: the lane after each action, the next
+        # row, and a car's distance after one step (a car at distance 1 leaves).
+        self._next_lane_flat = np.clip(
             np.arange(self._lanes)[:, None] + np.array([_LEFT, _STAY, _RIGHT]) - _STAY,
             0,
             self._lanes - 1,
-        )
+        ).ravel()  # flat: lane * 3 + action
         self._next_row = (np.arange(self._length) + 1) % self._length
         self._closer = np.arange(-1, self._no_car, dtype=np.int64)
         self._closer[1] = self._no_car
         self._closer[self._no_car] = self._no_car
-        self._paved = road.paved
         self._paved_reward = float(rules.paved_reward)
         self._unpaved_reward = float(rules.unpaved_reward)
         self._collision_reward = float(rules.collision_reward)
-        self._cell_reward = np.where(road.paved, self._paved_reward, self._unpaved_reward)
-        # the same tables flat, read with one take each (fancy indexing is several times slower)
-        self._next_lane_flat = self._next_lane.ravel()
-        self._paved_flat = self._paved.ravel()
-        self._cell_reward_flat = self._cell_reward.ravel()
         self._terrain_table = rules.terrain.table(road) if rules.terrain is not None else None
+        # what the step's kernel reads without terrain control: the road, and no choices
+        self._road_grid = np.array(road.navigability, dtype=np.float64)[None]
+        self._no_terrain_table = np.zeros((0, 0, 1, self._lanes))
+        self._no_terrain = np.zeros(0, dtype=np.int64)
+        # what it reads of the players in a plain step: nothing (see kernels.step)
+        none, no_index = np.zeros(0, dtype=np.int64), np.zeros(0)
+        self._no_players = (
+            *(np.zeros((0, 3)), none, 0, 1, no_index, none, no_index, none, none),
+            *(np.zeros((0, 0)), none, none),
+        )
         self._np_random: np.random.Generator | None = None
         self._row = np.zeros(self.batch_size, dtype=np.int64)
         self._lane = np.zeros(self.batch_size, dtype=np.int64)
@@ -463,52 +485,124 @@ class Engine:
             IllegalActionError: for an action the rules or masks rule out.
             RuntimeError: before :meth:`reset`, or after truncation.
         """
-        if not self._started:
-            raise RuntimeError("call reset() before step()")
-        if self.max_steps is not None and self.steps >= self.max_steps:
-            raise RuntimeError(
-                f"the episode was truncated after max_steps={self.max_steps} steps; call reset()"
-            )
+        self._check_can_step()
         if validate:
             spawn, terrain = self.check_nature_action(nature)
             driver = self.check_driver_action(driver)
         else:
             spawn, terrain = nature
-        # 1. the driver moves one lane (or stays) and one row
-        lane = self._next_lane_flat.take(self._lane * _N_ACTIONS + driver)
-        row = self._next_row.take(self._row)
-        if self._navigability is not None:
-            self._apply_terrain(row, terrain)
-        # 2. cars come one row closer; one that reaches the driver's lane collides
-        collision = self._distance.ravel().take(self._game_rows + lane) == 1
-        dist = self._closer.take(self._distance)
-        # 3. nature's new cars appear at the horizon
+        out = self._outputs()
+        kernels.step(
+            False,
+            *self._no_players,
+            self._row,
+            self._lane,
+            self._distance,
+            np.asarray(driver, dtype=np.int64),
+            self._set_bits.take(spawn),
+            *self._rules_arguments(terrain),
+            *out,
+        )
+        row, lane, dist, paved, collision, reward = out
         spawned = self._set_lanes.take(spawn, axis=0)
-        np.putmask(dist, spawned, self._horizon)
-        # 4. the reward of the cell moved into
-        if self._navigability is None:
-            cell = row * self._lanes + lane
-            paved = self._paved_flat.take(cell)
-            reward = self._cell_reward_flat.take(cell)
-        else:
-            paved = self._navigability[self._games, row, lane] >= PAVED_THRESHOLD
-            reward = np.where(paved, self._paved_reward, self._unpaved_reward)
-        reward = reward + collision * self._collision_reward
         self._row, self._lane, self._distance = row, lane, dist
         self._occupied = None
         self.steps += 1
         truncated = self.max_steps is not None and self.steps >= self.max_steps
         return Step(row, lane, reward, ~paved, collision, spawned, truncated)
 
-    def _apply_terrain(self, row: np.ndarray, terrain: np.ndarray) -> None:
-        entering = np.flatnonzero(row % self._region_length == 0)
-        if entering.size == 0:
-            return
-        region = row[entering] // self._region_length
-        by_region = self._navigability.reshape(
-            self.batch_size, -1, self._region_length, self._lanes
+    def _check_can_step(self) -> None:
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        if self.max_steps is not None and self.steps >= self.max_steps:
+            raise RuntimeError(
+                f"the episode was truncated after max_steps={self.max_steps} steps; call reset()"
+            )
+
+    def _outputs(self) -> tuple[np.ndarray, ...]:
+        """Fresh arrays for a step's results: row, lane, distance, paved, collision, reward."""
+        n = self.batch_size
+        return (
+            np.empty(n, dtype=np.int64),
+            np.empty(n, dtype=np.int64),
+            np.empty((n, self._lanes), dtype=np.int64),
+            np.empty(n, dtype=bool),
+            np.empty(n, dtype=bool),
+            np.empty(n),
         )
-        by_region[entering, region] = self._terrain_table[region, terrain[entering]]
+
+    def _rules_arguments(self, terrain: np.ndarray | None) -> tuple[object, ...]:
+        """The step kernel's rules: its tables, the terrain (and nature's choice), the rewards."""
+        per_game = self._navigability is not None
+        return (
+            self._next_lane_flat,
+            self._next_row,
+            self._closer,
+            self._horizon,
+            self._navigability if per_game else self._road_grid,
+            per_game,
+            self._terrain_table if per_game else self._no_terrain_table,
+            np.asarray(terrain, dtype=np.int64) if per_game else self._no_terrain,
+            PAVED_THRESHOLD,
+            self._paved_reward,
+            self._unpaved_reward,
+            self._collision_reward,
+        )
+
+    def step_tabular(
+        self,
+        table: np.ndarray,
+        space: object,
+        u_driver: np.ndarray,
+        nature: object,
+        paved_at_spawn: np.ndarray,
+    ) -> TabularStep:
+        """One step of a tabular driver against a compiled nature strategy, in one kernel.
+
+        What :meth:`driver_observation`, the driver's ``act``, nature's ``act`` and
+        :meth:`step` do one after another, game by game in
+        :func:`nature_game.kernels.step`, with the policies' draws made
+        beforehand (:meth:`nature_game.episodes.Episodes.play_states` makes them).
+        Without terrain control only.
+
+        Args:
+            table: the driver's action probabilities, float ``(n_states, 3)``.
+            space: the :class:`~nature_game.tabular.StateSpace` the table indexes.
+            u_driver: the driver's uniform per game.
+            nature: nature's :class:`~nature_game.nature.KernelDraws`.
+            paved_at_spawn: per road row, the bitmask of the lanes paved where a car
+                spawned from that row appears.
+        """
+        self._check_can_step()
+        if self._navigability is not None:
+            raise ParameterError("step_tabular plays games without terrain control only")
+        n = self.batch_size
+        state, driver, spawn = (np.empty(n, dtype=np.int64) for _ in range(3))
+        strides, offset = space.strides()
+        out = self._outputs()
+        kernels.step(
+            True,
+            table,
+            strides,
+            offset,
+            space.region_length,
+            u_driver,
+            *nature,
+            paved_at_spawn,
+            state,
+            self._row,
+            self._lane,
+            self._distance,
+            driver,
+            spawn,
+            *self._rules_arguments(None),
+            *out,
+        )
+        row, lane, dist, paved, collision, reward = out
+        self._row, self._lane, self._distance = row, lane, dist
+        self._occupied = None
+        self.steps += 1
+        return TabularStep(state, driver, lane, paved, collision, reward)
 
 
 class _NatureView(Mapping):

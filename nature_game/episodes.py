@@ -15,10 +15,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from nature_game.engine import Engine, Step
+from nature_game.engine import Engine, Step, TabularStep
+from nature_game.errors import ParameterError
+from nature_game.nature import Nature
 from nature_game.policy import Policy
 from nature_game.rules import Rules
 from nature_game.seeding import as_seed_sequence, children
+from nature_game.tabular import TabularPolicy
 
 __all__ = ["Episodes", "Turn"]
 
@@ -76,3 +79,50 @@ class Episodes:
             action = self.driver.act(observation, engine.driver_info())
             step = engine.step(self.nature.act(engine.nature_view()), action)
             yield Turn(observation, action, step)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`play_states` plays these games in one kernel a step.
+
+        It does for a :class:`~nature_game.tabular.TabularPolicy` driver against a
+        :class:`~nature_game.nature.Nature` of a built-in car strategy (or a mixture
+        of them) with fixed terrain, in a game without terrain control.
+        """
+        return (
+            type(self.driver) is TabularPolicy
+            and type(self.nature) is Nature
+            and self.nature.compiled
+            and not self.engine.rules.terrain_control
+        )
+
+    def play_states(self, steps: int) -> Iterator[TabularStep]:
+        """Play ``steps`` steps of a tabular driver; yield each as a :class:`TabularStep`.
+
+        The same games as :meth:`play`, given by the driver's state index rather than
+        its observation. When :attr:`compiled`, each step is one kernel
+        (:meth:`Engine.step_tabular`), fed the draws the policies would make, in their
+        order; else it is :meth:`play`.
+
+        Raises:
+            ParameterError: when the driver is not a tabular policy.
+        """
+        if not isinstance(self.driver, TabularPolicy):
+            raise ParameterError(f"play_states needs a tabular driver, not {self.driver!r}")
+        if not self.compiled:
+            for observation, action, step in self.play(steps):
+                yield TabularStep(
+                    self.driver.space.index(observation),
+                    action,
+                    step.lane,
+                    ~step.deviation,
+                    step.collision,
+                    step.reward,
+                )
+            return
+        engine, driver, nature = self.engine, self.driver, self.nature
+        games = engine.batch_size
+        paved_at_spawn = nature.paved_at_spawn()
+        for _ in range(steps):
+            u_driver = driver.rng.random(games)  # as TabularPolicy.act_batch draws
+            draws = nature.cars.draw(nature.rng, games)  # as Nature.act_batch draws
+            yield engine.step_tabular(driver.table, driver.space, u_driver, draws, paved_at_spawn)

@@ -1,5 +1,7 @@
-"""The game's compiled kernels (numba): free lanes, and nature's built-in car strategies.
+"""The game's compiled kernels (numba): the step, free lanes, nature's strategies, draws.
 
+:func:`step` is the rule of a time step (SPEC section 2), for every game;
+:class:`nature_game.engine.Engine` validates the actions and calls it.
 :func:`free_lanes` is the rule of which lanes hold no car (the engine's mask and
 nature's strategies both ask it). The rules of :mod:`nature_game.nature`'s
 ``random_lane``, ``random_paved_lane``,
@@ -33,13 +35,25 @@ __all__ = [
     "TWO_CARS",
     "choose_lane",
     "free_lanes",
+    "sample_rows",
     "spawn_bits",
+    "step",
 ]
 
 #: The kinds of built-in car strategy.
 RANDOM_LANE, RANDOM_PAVED_LANE, TWO_CARS, NO_CARS = 0, 1, 2, 3
 #: The uniform draws per game and step of each kind: ``on``, then its lane or lanes.
 DRAWS = (2, 2, 3, 0)
+
+
+@njit(cache=True, nogil=True)
+def _free(distance: np.ndarray, game: int, horizon: int) -> int:
+    """Game ``game``'s bitmask of free lanes (see :func:`free_lanes`)."""
+    bits = 0
+    for lane in range(distance.shape[1]):
+        if distance[game, lane] > horizon:
+            bits |= 1 << lane
+    return bits
 
 
 @njit("void(int64[:, :], int64, int64[:])", cache=True, nogil=True)
@@ -50,11 +64,7 @@ def free_lanes(distance: np.ndarray, horizon: int, out: np.ndarray) -> None:
     is free when its distance exceeds the horizon. ``distance``: int ``(B, W)``.
     """
     for game in range(distance.shape[0]):
-        bits = 0
-        for lane in range(distance.shape[1]):
-            if distance[game, lane] > horizon:
-                bits |= 1 << lane
-        out[game] = bits
+        out[game] = _free(distance, game, horizon)
 
 
 @njit("int64(int64, float64)", cache=True, nogil=True)
@@ -77,7 +87,7 @@ def choose_lane(candidates: int, u: float) -> int:
     return rest & -rest
 
 
-@njit("int64(int64, float64, float64[:, :], int64, int64, int64, int64)", cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _spawn_one(kind: int, p: float, u: np.ndarray, row: int, game: int, free: int, paved: int):
     """One game's spawn of one strategy, from its draws ``u[row:, game]``."""
     if kind == NO_CARS or not u[row, game] < p:
@@ -92,7 +102,7 @@ def _spawn_one(kind: int, p: float, u: np.ndarray, row: int, game: int, free: in
 
 
 @njit(
-    "void(int64[:], float64[:], int64[:], int64[:], int64[:], int64[:], float64[:, :], int64[:])",
+    "void(int64[:], float64[:], int64[:], int64[:], float64[:, :], int64[:], int64[:], int64[:])",
     cache=True,
     nogil=True,
 )
@@ -101,9 +111,9 @@ def spawn_bits(
     p: np.ndarray,
     rows: np.ndarray,
     pick: np.ndarray,
+    u: np.ndarray,
     free: np.ndarray,
     paved: np.ndarray,
-    u: np.ndarray,
     out: np.ndarray,
 ) -> None:
     """Each game's lanes to spawn in, into ``out`` (bitmasks ``(B,)``).
@@ -113,11 +123,157 @@ def spawn_bits(
         p: each component's spawn probability.
         rows: each component's first row of ``u``.
         pick: the component each game plays, int ``(B,)`` (all 0 for one strategy).
+        u: the uniforms, float ``(sum of the components' DRAWS, B)``.
         free: bitmasks ``(B,)`` of the lanes that hold no car.
         paved: bitmasks ``(B,)`` of the lanes paved at the spawn row.
-        u: the uniforms, float ``(sum of the components' DRAWS, B)``.
         out: int ``(B,)``, written.
     """
     for game in range(free.size):
         c = pick[game]
         out[game] = _spawn_one(kinds[c], p[c], u, rows[c], game, free[game], paved[game])
+
+
+@njit(cache=True, nogil=True)
+def _sample(table: np.ndarray, row: int, u: float) -> int:
+    """The action of row ``row`` of ``table`` for the uniform ``u`` (see :func:`sample_rows`)."""
+    if row < 0 or row >= table.shape[0]:
+        raise IndexError("a state index outside the policy's table")
+    first = table[row, 0]
+    return np.int64(u >= first) + np.int64(u >= first + table[row, 1])
+
+
+@njit("void(float64[:, :], int64[:], float64[:], int64[:])", cache=True, nogil=True)
+def sample_rows(table: np.ndarray, rows: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+    """One action per game from row ``rows[i]`` of ``table`` (float ``(n, 3)``), into ``out``.
+
+    Inverse-CDF sampling with the uniform ``u[i]``: action ``a`` where ``u`` falls in
+    ``[p_0 + .. + p_{a-1}, p_0 + .. + p_a)``, the two partial sums added as
+    ``p_0`` and ``p_0 + p_1`` (:func:`nature_game.tabular.sample_actions`).
+
+    Raises:
+        IndexError: for a row outside the table.
+    """
+    for i in range(rows.size):
+        out[i] = _sample(table, rows[i], u[i])
+
+
+@njit(
+    "void(boolean, float64[:, :], int64[:], int64, int64, float64[:], int64[:], float64[:],"
+    " int64[:], int64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], int64[:, :],"
+    " int64[:], int64[:], int64[:], int64[:], int64[:], int64, float64[:, :, :], boolean,"
+    " float64[:, :, :, :], int64[:], float64, float64, float64, float64, int64[:], int64[:],"
+    " int64[:, :], boolean[:], boolean[:], float64[:])",
+    cache=True,
+    nogil=True,
+)
+def step(
+    tabular,
+    table,
+    strides,
+    offset,
+    region_length,
+    u_driver,
+    kinds,
+    p,
+    rows,
+    pick,
+    u_nature,
+    paved_at_spawn,
+    out_state,
+    row,
+    lane,
+    distance,
+    driver,
+    spawn,
+    next_lane,
+    next_row,
+    closer,
+    horizon,
+    navigability,
+    per_game,
+    terrain_table,
+    terrain,
+    threshold,
+    paved_reward,
+    unpaved_reward,
+    collision_reward,
+    out_row,
+    out_lane,
+    out_distance,
+    out_paved,
+    out_collision,
+    out_reward,
+):
+    """One time step of every game: the rules in :mod:`nature_game.engine`'s docstring.
+
+    With ``tabular``, the two players act first, game by game: the driver's state index
+    (:meth:`nature_game.tabular.StateSpace.index` of
+    :meth:`nature_game.engine.Engine.driver_observation`, by ``strides`` and
+    ``offset``) goes into ``out_state``; its action, drawn from ``table`` with
+    ``u_driver`` (:func:`sample_rows`), into ``driver``; nature's spawn, from its draws
+    (:func:`spawn_bits`: ``kinds``, ``p``, ``rows``, ``pick``, ``u_nature``; the free
+    lanes of :func:`free_lanes`, and the lanes paved at the spawn row of each row,
+    ``paved_at_spawn``), into ``spawn``. The draws are made beforehand, as the
+    policies make them, so the games are those the policies play step by step.
+    Without ``tabular`` those arguments are not read, and ``driver`` and ``spawn``
+    hold the actions.
+
+    The step's arguments:
+        row, lane: each game's row and lane.
+        distance: each game's car distances, int ``(B, W)``.
+        driver: the driver's actions (0 left, 1 stay, 2 right).
+        spawn: the bitmask of the lanes nature puts a car in, per game.
+        next_lane: the lane after each action, flat ``(W * 3,)``: ``lane * 3 + action``.
+        next_row: the row after each row.
+        closer: a car's distance after one step, by its distance (``H + 1`` for none).
+        horizon: ``H``, the distance a new car appears at.
+        navigability: each game's terrain, float ``(B, L, W)``, written where a game
+            enters a region under terrain control; or the road's, ``(1, L, W)``.
+        per_game: whether ``navigability`` is each game's.
+        terrain_table: every region under every terrain choice, float
+            ``(regions, choices, region_length, W)`` (terrain control only).
+        terrain: nature's terrain choice per game; empty without terrain control.
+        threshold: the navigability from which a cell is paved.
+        paved_reward, unpaved_reward: the reward of a paved and of an unpaved cell.
+        collision_reward: added on a collision.
+        out_row, out_lane, out_distance: the new state, written (not the inputs).
+        out_paved, out_collision, out_reward: whether each game's new cell is paved,
+            whether it collided, and the driver's reward, written.
+    """
+    lanes = distance.shape[1]
+    length = terrain_table.shape[2]  # a region's rows, under terrain control
+    for game in range(row.size):
+        if tabular:
+            state = lane[game] * strides[0] + row[game] % region_length * strides[1] - offset
+            for j in range(lanes):
+                state += distance[game, j] * strides[2 + j]
+            out_state[game] = state
+            driver[game] = _sample(table, state, u_driver[game])
+            c = pick[game]
+            free = _free(distance, game, horizon)
+            spawn[game] = _spawn_one(
+                kinds[c], p[c], u_nature, rows[c], game, free, paved_at_spawn[row[game]]
+            )
+        # 1. the driver moves one lane (or stays) and one row; under terrain control the
+        # region it enters becomes nature's choice of it
+        new_lane = next_lane[lane[game] * 3 + driver[game]]
+        new_row = next_row[row[game]]
+        if terrain.size and new_row % length == 0:
+            region = new_row // length
+            for i in range(length):
+                for j in range(lanes):
+                    navigability[game, new_row + i, j] = terrain_table[region, terrain[game], i, j]
+        # 2. cars come one row closer; one that reaches the driver's lane collides
+        collision = distance[game, new_lane] == 1
+        # 3. nature's new cars appear at the horizon
+        bits = spawn[game]
+        for j in range(lanes):
+            out_distance[game, j] = horizon if bits >> j & 1 else closer[distance[game, j]]
+        # 4. the reward of the cell moved into
+        paved = navigability[game if per_game else 0, new_row, new_lane] >= threshold
+        reward = paved_reward if paved else unpaved_reward
+        out_reward[game] = reward + np.float64(collision) * collision_reward
+        out_row[game] = new_row
+        out_lane[game] = new_lane
+        out_paved[game] = paved
+        out_collision[game] = collision

@@ -209,10 +209,10 @@ class MonteCarloControl:
         episodes = Episodes(rules, self.nature, policy, games=games, seed=seed)
         pairs = np.empty((games, self.credit), dtype=np.int64)
         phi = np.empty((steps, games, self.n_features))
-        for t, (observation, action, step) in enumerate(episodes.play(steps)):
+        for t, step in enumerate(episodes.play_states(steps)):
             if t < self.credit:
-                pairs[:, t] = self.groups.index(observation) * N_ACTIONS + action
-            phi[t] = self.features.values(step.lane, ~step.deviation, step.collision, rules.lanes)
+                pairs[:, t] = self.groups.of_state.take(step.state) * N_ACTIONS + step.action
+            phi[t] = self.features.values(step.lane, step.paved, step.collision, rules.lanes)
         # discounted returns of every feature, from each credited step on
         returns = np.zeros((games, self.n_features))
         for t in range(steps - 1, self.credit - 1, -1):

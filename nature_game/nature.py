@@ -39,7 +39,7 @@ import abc
 import functools
 import itertools
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -167,6 +167,20 @@ class CarStrategy(abc.ABC):
         return f"{type(self).__name__}()"
 
 
+class KernelDraws(NamedTuple):
+    """One step's draws of a compiled strategy (what :func:`nature_game.kernels.spawn_bits` reads).
+
+    The components' kinds, spawn probabilities and first rows of ``u``; each game's
+    component; the uniforms ``(rows, B)``.
+    """
+
+    kinds: np.ndarray
+    p: np.ndarray
+    rows: np.ndarray
+    pick: np.ndarray
+    u: np.ndarray
+
+
 class _Bitwise(CarStrategy):
     """A built-in strategy: its rule is compiled in :mod:`nature_game.kernels`.
 
@@ -187,23 +201,20 @@ class _Bitwise(CarStrategy):
         """The component each of ``n`` games plays (after the uniforms are drawn)."""
         return np.zeros(n, dtype=np.int64)
 
+    def draw(self, rng: np.random.Generator, n: int) -> KernelDraws:
+        """One step's draws for ``n`` games, and the components they are for (see the class)."""
+        kinds, p, rows, draws = _kernel_rows(self._components())
+        u = rng.random((draws, n))
+        return KernelDraws(kinds, p, rows, self._pick(rng, n), u)
+
     def spawn_bits(
         self, free: np.ndarray, paved: np.ndarray, lanes: int, rng: np.random.Generator
     ) -> np.ndarray:
         """See :meth:`CarStrategy.spawn_bits` and the class docstring."""
-        kinds, p, rows, draws = _kernel_rows(self._components())
-        n = len(free)
-        u = rng.random((draws, n))
-        out = np.empty(n, dtype=np.int64)
+        draws = self.draw(rng, len(free))
+        out = np.empty(len(free), dtype=np.int64)
         kernels.spawn_bits(
-            kinds,
-            p,
-            rows,
-            self._pick(rng, n),
-            np.asarray(free, dtype=np.int64),
-            np.asarray(paved, dtype=np.int64),
-            u,
-            out,
+            *draws, np.asarray(free, dtype=np.int64), np.asarray(paved, dtype=np.int64), out
         )
         return out
 
@@ -506,6 +517,26 @@ class Nature(Policy):
         entering = terrain_mask[:, AS_GIVEN + 1 :].any(axis=1)
         terrain = self.terrain.choose(entering, rules.terrain, self.rng)
         return np.stack([spawn, terrain], axis=1)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the kernels of :mod:`nature_game.kernels` play this nature.
+
+        They do for built-in cars of exactly the built-in classes, or a mixture of them,
+        with fixed terrain.
+        """
+        cars = self.cars
+        parts = cars.components if type(cars) is Mixture else (cars,)
+        return type(self.terrain) is FixedTerrain and all(
+            type(c) in _KERNEL_STRATEGIES for c in parts
+        )
+
+    def paved_at_spawn(self) -> np.ndarray:
+        """Per road row, the bitmask of the lanes paved where a car spawned from it appears."""
+        rules = self.rules
+        if rules is None:
+            raise RuntimeError("bind the nature policy to a game first")
+        return self._paved_bits.take(rules.spawn_row(np.arange(rules.road.length)))
 
     def spawn_probabilities(self, observation: np.ndarray) -> np.ndarray:
         """The distribution of :meth:`act_batch`'s spawn action, float ``(B, n_lane_sets)``.

@@ -16,7 +16,7 @@ import numpy as np
 from nature_game.errors import ParameterError
 from nature_game.policy import DRIVER, Policy, SeedLike
 from nature_game.rules import Rules
-from nature_game.tabular import StateSpace, sample_actions, table_rows
+from nature_game.tabular import StateSpace, sample_table
 
 __all__ = ["Assigned", "AssignedTables"]
 
@@ -105,4 +105,4 @@ class AssignedTables(Policy):
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """Each game's action from its own table."""
         state = self.space.index(observation)
-        return sample_actions(table_rows(self.tables, state, self.which), self.rng)
+        return sample_table(self.tables, state, self.rng, self.which)

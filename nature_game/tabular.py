@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from nature_game import kernels
 from nature_game.errors import NatureGameError, ParameterError
 from nature_game.policy import DRIVER, Policy, SeedLike
 from nature_game.rules import Rules
@@ -78,6 +79,10 @@ class StateSpace:
         """How many observations there are."""
         return self.lanes * self.region_length * (self.horizon + 1) ** self.lanes
 
+    def strides(self) -> tuple[np.ndarray, int]:
+        """The index's weights of the observation's entries, and its offset (see the class)."""
+        return self._strides
+
     @functools.cached_property
     def _strides(self) -> tuple[np.ndarray, int]:
         base = self.horizon + 1
@@ -115,31 +120,50 @@ class StateSpace:
             )
 
 
+def _flat_rows(tables: np.ndarray, state: np.ndarray, which: np.ndarray | None) -> np.ndarray:
+    """The rows of ``state`` in ``tables`` (or of ``which``'s tables), in the flattened stack."""
+    if which is None:
+        return np.asarray(state, dtype=np.int64)
+    return np.asarray(which, dtype=np.int64) * tables.shape[1] + state
+
+
 def table_rows(
     tables: np.ndarray, state: np.ndarray, which: np.ndarray | None = None
 ) -> np.ndarray:
     """``tables[state]``, or ``tables[which, state]`` of a stack of tables: float ``(B, 3)``.
 
     One ``take`` over the flattened rows: the same rows as fancy indexing, in a
-    fraction of its time (this runs at every step of every tabular policy).
+    fraction of its time.
     """
-    if which is None:
-        return tables.take(state, axis=0)
-    n_states, width = tables.shape[1], tables.shape[-1]
-    return tables.reshape(-1, width).take(which * n_states + state, axis=0)
+    return tables.reshape(-1, tables.shape[-1]).take(_flat_rows(tables, state, which), axis=0)
 
 
 def sample_actions(probabilities: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One action per row of ``probabilities`` (float ``(B, 3)``), drawn with ``rng``.
 
     Inverse-CDF sampling with one uniform per row: action ``a`` where
-    ``u`` falls in ``[p_0 + .. + p_{a-1}, p_0 + .. + p_a)``. The two partial sums
-    are written out (the same additions as ``np.cumsum``, a fifth of its time
-    on rows of three).
+    ``u`` falls in ``[p_0 + .. + p_{a-1}, p_0 + .. + p_a)``
+    (:func:`nature_game.kernels.sample_rows`, the two partial sums written out).
     """
-    u = rng.random(len(probabilities))
-    first = probabilities[:, 0]
-    return (u >= first).astype(np.int64) + (u >= first + probabilities[:, 1])
+    probabilities = np.asarray(probabilities, dtype=np.float64)
+    return sample_table(probabilities, np.arange(len(probabilities)), rng)
+
+
+def sample_table(
+    tables: np.ndarray,
+    state: np.ndarray,
+    rng: np.random.Generator,
+    which: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`sample_actions` of :func:`table_rows`, without gathering the rows first.
+
+    The same draws (one uniform per game, with ``rng``) and the same actions.
+    """
+    rows = _flat_rows(tables, state, which)
+    u = rng.random(len(rows))
+    out = np.empty(len(rows), dtype=np.int64)
+    kernels.sample_rows(tables.reshape(-1, tables.shape[-1]), rows, u, out)
+    return out
 
 
 class TabularPolicy(Policy):
@@ -217,7 +241,7 @@ class TabularPolicy(Policy):
 
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """Draw each game's action from its state's distribution."""
-        return sample_actions(table_rows(self.table, self.space.index(observation)), self.rng)
+        return sample_table(self.table, self.space.index(observation), self.rng)
 
     # -- files ---------------------------------------------------------------
 
