@@ -182,7 +182,7 @@ class Engine:
         # what it reads of the players in a plain step: nothing (see kernels.step)
         none, no_index = np.zeros(0, dtype=np.int64), np.zeros(0)
         self._no_players = (
-            *(np.zeros((0, 3)), none, 0, 1, no_index, none, no_index, none, none),
+            *(np.zeros((0, 3)), none, 0, 0, 1, no_index, none, no_index, none, none),
             *(np.zeros((0, 0)), none, none),
         )
         self._np_random: np.random.Generator | None = None
@@ -567,7 +567,8 @@ class Engine:
 
         Args:
             table: the driver's action probabilities, float ``(n_states, 3)``.
-            space: the :class:`~nature_game.tabular.StateSpace` the table indexes.
+            space: what the table indexes: a :class:`~nature_game.tabular.StateSpace`, or
+                anything with its ``kernel_index`` (MC control's groups).
             u_driver: the driver's uniform per game.
             nature: nature's :class:`~nature_game.nature.KernelDraws`.
             paved_at_spawn: per road row, the bitmask of the lanes paved where a car
@@ -578,14 +579,11 @@ class Engine:
             raise ParameterError("step_tabular plays games without terrain control only")
         n = self.batch_size
         state, driver, spawn = (np.empty(n, dtype=np.int64) for _ in range(3))
-        strides, offset = space.strides()
         out = self._outputs()
         kernels.step(
             True,
             table,
-            strides,
-            offset,
-            space.region_length,
+            *space.kernel_index(),
             u_driver,
             *nature,
             paved_at_spawn,

@@ -158,7 +158,7 @@ def sample_rows(table: np.ndarray, rows: np.ndarray, u: np.ndarray, out: np.ndar
 
 
 @njit(
-    "void(boolean, float64[:, :], int64[:], int64, int64, float64[:], int64[:], float64[:],"
+    "void(boolean, float64[:, :], int64[:], int64, int64, int64, float64[:], int64[:], float64[:],"
     " int64[:], int64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], int64[:, :],"
     " int64[:], int64[:], int64[:], int64[:], int64[:], int64, float64[:, :, :], boolean,"
     " float64[:, :, :, :], int64[:], float64, float64, float64, float64, int64[:], int64[:],"
@@ -171,6 +171,7 @@ def step(
     table,
     strides,
     offset,
+    cap,
     region_length,
     u_driver,
     kinds,
@@ -207,9 +208,10 @@ def step(
     """One time step of every game: the rules in :mod:`nature_game.engine`'s docstring.
 
     With ``tabular``, the two players act first, game by game: the driver's state index
-    (:meth:`nature_game.tabular.StateSpace.index` of
-    :meth:`nature_game.engine.Engine.driver_observation`, by ``strides`` and
-    ``offset``) goes into ``out_state``; its action, drawn from ``table`` with
+    (the ``index`` of :meth:`nature_game.engine.Engine.driver_observation` in a
+    :class:`nature_game.tabular.StateSpace` or MC control's groups: ``lane``,
+    ``row % region_length`` and each distance, capped at ``cap``, weighted by
+    ``strides``, less ``offset``) goes into ``out_state``; its action, drawn from ``table`` with
     ``u_driver`` (:func:`sample_rows`), into ``driver``; nature's spawn, from its draws
     (:func:`spawn_bits`: ``kinds``, ``p``, ``rows``, ``pick``, ``u_nature``; the free
     lanes of :func:`free_lanes`, and the lanes paved at the spawn row of each row,
@@ -246,7 +248,7 @@ def step(
         if tabular:
             state = lane[game] * strides[0] + row[game] % region_length * strides[1] - offset
             for j in range(lanes):
-                state += distance[game, j] * strides[2 + j]
+                state += min(distance[game, j], cap) * strides[2 + j]
             out_state[game] = state
             driver[game] = _sample(table, state, u_driver[game])
             c = pick[game]

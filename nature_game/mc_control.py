@@ -97,6 +97,23 @@ class _Aggregation:
         """The group of each observation, int ``(B,)``."""
         return self.of_state.take(self.space.index(observation))
 
+    # what a tabular policy over the groups needs of them (see TabularPolicy's ``space``)
+    @property
+    def n_states(self) -> int:
+        """The groups count as the states of a policy over them."""
+        return self.n_groups
+
+    def check(self, rules: Rules, what: str = "this policy") -> None:
+        """Refuse a game of another state space (:meth:`StateSpace.check`)."""
+        self.space.check(rules, what)
+
+    def kernel_index(self) -> tuple[np.ndarray, int, int, int]:
+        """:meth:`index` as :func:`nature_game.kernels.step` computes it.
+
+        As :meth:`StateSpace.kernel_index`, with the distances capped at the last class.
+        """
+        return self._strides, int(self._strides[2:].sum()), self._cap, self.space.region_length
+
     def expand(self, table: np.ndarray) -> np.ndarray:
         """A table over the groups as one over every observation."""
         return table.take(self.of_state, axis=0)
@@ -171,6 +188,10 @@ class MonteCarloControl:
 
     def policy(self, weights: np.ndarray) -> TabularPolicy:
         """The epsilon-soft policy greedy in ``Q_w`` from the statistics so far."""
+        return TabularPolicy(self.groups.expand(self._group_table(weights)), self.space)
+
+    def _group_table(self, weights: np.ndarray) -> np.ndarray:
+        """:meth:`policy`'s action probabilities per group, float ``(n_groups, 3)``."""
         weights = reward_weights(weights, self.n_features)
         seen = self.visits_ > 0
         q = np.where(
@@ -186,7 +207,7 @@ class MonteCarloControl:
             axis=1, keepdims=True
         ) + self.epsilon / N_ACTIONS
         table[~known] = 1 / N_ACTIONS
-        return TabularPolicy(self.groups.expand(table), self.space)
+        return table
 
     def solve(self, weights: np.ndarray) -> TabularPolicy:
         """An epsilon-soft policy for the reward ``weights . phi`` (Sutton & Barto, section 5.4)."""
@@ -195,15 +216,17 @@ class MonteCarloControl:
             self.return_sums_ *= self.carry
             self.visits_ *= self.carry
         sweeps = self.sweeps if self.solves_ == 0 else self.warm_sweeps
-        policy = self.policy(weights)
         for seed in self._seeds.spawn(sweeps):
-            self._sweep(policy, seed)
-            policy = self.policy(weights)
+            # played on the groups' table: the same rows as the policy's, 32 times fewer
+            self._sweep(TabularPolicy(self._group_table(weights), self.groups), seed)
         self.solves_ += 1
-        return policy
+        return self.policy(weights)
 
     def _sweep(self, policy: TabularPolicy, seed: np.random.SeedSequence) -> None:
-        """Play one round of episodes with ``policy`` and average their first-visit returns."""
+        """Play one round of episodes with ``policy`` and average their first-visit returns.
+
+        ``policy`` is over the groups: its states are the pairs' groups.
+        """
         rules, games = self.rules, self.games
         steps = self.credit + self.tail
         episodes = Episodes(rules, self.nature, policy, games=games, seed=seed)
@@ -211,7 +234,7 @@ class MonteCarloControl:
         phi = np.empty((steps, games, self.n_features))
         for t, step in enumerate(episodes.play_states(steps)):
             if t < self.credit:
-                pairs[:, t] = self.groups.of_state.take(step.state) * N_ACTIONS + step.action
+                pairs[:, t] = step.state * N_ACTIONS + step.action  # the state is the group
             phi[t] = self.features.values(step.lane, step.paved, step.collision, rules.lanes)
         # discounted returns of every feature, from each credited step on
         returns = np.zeros((games, self.n_features))

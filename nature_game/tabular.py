@@ -79,9 +79,14 @@ class StateSpace:
         """How many observations there are."""
         return self.lanes * self.region_length * (self.horizon + 1) ** self.lanes
 
-    def strides(self) -> tuple[np.ndarray, int]:
-        """The index's weights of the observation's entries, and its offset (see the class)."""
-        return self._strides
+    def kernel_index(self) -> tuple[np.ndarray, int, int, int]:
+        """:meth:`index` as :func:`nature_game.kernels.step` computes it.
+
+        The weights of the observation's entries, the offset, the cap on a distance
+        (none: ``H + 1``), and the region length.
+        """
+        strides, offset = self._strides
+        return strides, offset, self.horizon + 1, self.region_length
 
     @functools.cached_property
     def _strides(self) -> tuple[np.ndarray, int]:
