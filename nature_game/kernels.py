@@ -157,15 +157,25 @@ def sample_rows(table: np.ndarray, rows: np.ndarray, u: np.ndarray, out: np.ndar
         out[i] = _sample(table, rows[i], u[i])
 
 
-@njit(
-    "void(boolean, float64[:, :], int64[:], int64, int64, int64, float64[:], int64[:], float64[:],"
-    " int64[:], int64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], int64[:, :],"
-    " int64[:], int64[:], int64[:], int64[:], int64[:], int64, float64[:, :, :], boolean,"
-    " float64[:, :, :, :], int64[:], float64, float64, float64, float64, int64[:], int64[:],"
-    " int64[:, :], boolean[:], boolean[:], float64[:])",
-    cache=True,
-    nogil=True,
+# the step's arrays are C-contiguous (a third faster to index than any strides)
+_STEP = (
+    "void(boolean, F2, I1, int64, int64, int64, F1, I1, F1, I1, I1, F2, I1, I1, I1, I1, I2, I1,"
+    " I1, I1, I1, I1, int64, F3, boolean, F4, I1, float64, float64, float64, float64, I1, I1,"
+    " I2, B1, B1, F1)"
 )
+for _code, _type in {
+    "F1": "float64[::1]",
+    "F2": "float64[:, ::1]",
+    "F3": "float64[:, :, ::1]",
+    "F4": "float64[:, :, :, ::1]",
+    "I1": "int64[::1]",
+    "I2": "int64[:, ::1]",
+    "B1": "boolean[::1]",
+}.items():
+    _STEP = _STEP.replace(_code, _type)
+
+
+@njit(_STEP, cache=True, nogil=True)
 def step(
     tabular,
     table,

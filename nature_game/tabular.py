@@ -192,7 +192,7 @@ class TabularPolicy(Policy):
         seed: SeedLike = None,
     ) -> None:
         super().__init__(seed=seed)
-        table = np.asarray(table, dtype=np.float64)
+        table = np.ascontiguousarray(table, dtype=np.float64)
         if table.shape != (space.n_states, N_ACTIONS):
             raise ParameterError(
                 f"the table must have shape ({space.n_states}, {N_ACTIONS}), not {table.shape}"
