@@ -33,6 +33,7 @@ import math
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
@@ -236,21 +237,43 @@ class MonteCarloControl:
             if t < self.credit:
                 pairs[:, t] = step.state * N_ACTIONS + step.action  # the state is the group
             phi[t] = self.features.values(step.lane, step.paved, step.collision, rules.lanes)
-        # discounted returns of every feature, from each credited step on
-        returns = np.zeros((games, self.n_features))
-        for t in range(steps - 1, self.credit - 1, -1):
-            returns = phi[t] + self.gamma * returns
-        credited = np.empty((self.credit, games, self.n_features))
-        for t in range(self.credit - 1, -1, -1):
-            returns = phi[t] + self.gamma * returns
-            credited[t] = returns
-        # the first visit of each pair in each episode, episode by episode in time order
-        n_pairs = self.visits_.size
-        keys = (np.arange(games)[:, None] * n_pairs + pairs).ravel()
-        _, first = np.unique(keys, return_index=True)
-        pair = pairs.ravel()[first]
-        game, t = np.divmod(first, self.credit)
-        gains = credited.reshape(-1, self.n_features).take(t * games + game, axis=0)
-        self.visits_ += np.bincount(pair, minlength=n_pairs)
-        for k in range(self.n_features):
-            self.return_sums_[:, k] += np.bincount(pair, weights=gains[:, k], minlength=n_pairs)
+        counts = np.zeros(self.visits_.size, dtype=np.int64)
+        sums = np.zeros_like(self.return_sums_)
+        _first_visit_returns(pairs, phi, self.gamma, counts, sums)
+        self.visits_ += counts
+        self.return_sums_ += sums
+
+
+@njit("void(int64[:, ::1], float64[:, :, ::1], float64, int64[::1], float64[:, ::1])", cache=True)
+def _first_visit_returns(
+    pairs: np.ndarray, phi: np.ndarray, gamma: float, counts: np.ndarray, sums: np.ndarray
+) -> None:
+    """Each episode's first visits of its pairs, counted, and their returns summed.
+
+    The discounted return of every feature from each credited step on (``credit =
+    pairs.shape[1]`` steps, then the rest of ``phi``'s as the tail), computed from
+    the last step back as ``phi[t] + gamma * return``; then, episode by episode in
+    time order, each pair's first visit adds 1 to ``counts[pair]`` and its returns
+    to ``sums[pair]``. So every pair's sum adds the episodes' returns in episode
+    order: the same floating-point sums as ``np.bincount`` of the first visits, in
+    the order of ``np.unique`` of (episode, pair).
+    """
+    games, credit = pairs.shape
+    steps, _, features = phi.shape
+    seen = np.full(counts.size, -1, dtype=np.int64)
+    credited = np.empty((credit, features))
+    returns = np.empty(features)
+    for game in range(games):
+        returns[:] = 0.0
+        for t in range(steps - 1, -1, -1):
+            for k in range(features):
+                returns[k] = phi[t, game, k] + gamma * returns[k]
+            if t < credit:
+                credited[t] = returns
+        for t in range(credit):
+            pair = pairs[game, t]
+            if seen[pair] != game:
+                seen[pair] = game
+                counts[pair] += 1
+                for k in range(features):
+                    sums[pair, k] += credited[t, k]
