@@ -171,12 +171,12 @@ def sample_payoffs(
     episodes = Episodes(rules, opponent, driver, games=total, seed=seed)
     low, high = reward_scale(rules)
     reward = np.zeros(total)
-    visits = np.zeros(n * space.n_states)
-    which = driver.which
-    for observation, _, step in episodes.play(steps):
-        state = space.index(observation)
-        visits += np.bincount(which * space.n_states + state, minlength=visits.size)
+    cells = np.empty((steps, total), dtype=np.int64)  # each step's (primitive, state)
+    offsets = driver.which * space.n_states
+    for t, step in enumerate(episodes.play_states(steps)):
+        np.add(offsets, step.state, out=cells[t])
         reward += step.reward
+    visits = np.bincount(cells.ravel(), minlength=n * space.n_states).astype(np.float64)
     scaled = (reward / steps - low) / (high - low)
     rewards = scaled.reshape(iterations, n, m, games).mean(axis=3)
     return Payoffs(rewards[:, :, 0] if single else rewards, visits.reshape(n, space.n_states))

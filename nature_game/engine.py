@@ -179,10 +179,11 @@ class Engine:
         self._road_grid = np.array(road.navigability, dtype=np.float64)[None]
         self._no_terrain_table = np.zeros((0, 0, 1, self._lanes))
         self._no_terrain = np.zeros(0, dtype=np.int64)
+        self._no_which = self._no_terrain
         # what it reads of the players in a plain step: nothing (see kernels.step)
         none, no_index = np.zeros(0, dtype=np.int64), np.zeros(0)
         self._no_players = (
-            *(np.zeros((0, 3)), none, 0, 0, 1, no_index, none, no_index, none, none),
+            *(np.zeros((0, 3)), none, 0, none, 0, 0, 1, no_index, none, no_index, none, none),
             *(np.zeros((0, 0)), none, none),
         )
         self._np_random: np.random.Generator | None = None
@@ -556,6 +557,7 @@ class Engine:
         u_driver: np.ndarray,
         nature: object,
         paved_at_spawn: np.ndarray,
+        which: np.ndarray | None = None,
     ) -> TabularStep:
         """One step of a tabular driver against a compiled nature strategy, in one kernel.
 
@@ -566,13 +568,15 @@ class Engine:
         Without terrain control only.
 
         Args:
-            table: the driver's action probabilities, float ``(n_states, 3)``.
+            table: the driver's action probabilities, float ``(n_states, 3)``; or, with
+                ``which``, a stack of such tables, ``(N, n_states, 3)``.
             space: what the table indexes: a :class:`~nature_game.tabular.StateSpace`, or
                 anything with its ``kernel_index`` (MC control's groups).
             u_driver: the driver's uniform per game.
             nature: nature's :class:`~nature_game.nature.KernelDraws`.
             paved_at_spawn: per road row, the bitmask of the lanes paved where a car
                 spawned from that row appears.
+            which: each game's table in the stack.
         """
         self._check_can_step()
         if self._navigability is not None:
@@ -582,7 +586,9 @@ class Engine:
         out = self._outputs()
         kernels.step(
             True,
-            table,
+            table.reshape(-1, table.shape[-1]),
+            self._no_which if which is None else which,
+            space.n_states,
             *space.kernel_index(),
             u_driver,
             *nature,

@@ -21,6 +21,7 @@ from nature_game.nature import Nature
 from nature_game.policy import Policy
 from nature_game.rules import Rules
 from nature_game.seeding import as_seed_sequence, children
+from nature_game.stacked import AssignedTables
 from nature_game.tabular import TabularPolicy
 
 __all__ = ["Episodes", "Turn"]
@@ -84,12 +85,13 @@ class Episodes:
     def compiled(self) -> bool:
         """Whether :meth:`play_states` plays these games in one kernel a step.
 
-        It does for a :class:`~nature_game.tabular.TabularPolicy` driver against a
+        It does for a :class:`~nature_game.tabular.TabularPolicy` driver (or
+        :class:`~nature_game.stacked.AssignedTables`, a table per game) against a
         :class:`~nature_game.nature.Nature` of a built-in car strategy (or a mixture
         of them) with fixed terrain, in a game without terrain control.
         """
         return (
-            type(self.driver) is TabularPolicy
+            type(self.driver) in (TabularPolicy, AssignedTables)
             and type(self.nature) is Nature
             and self.nature.compiled
             and not self.engine.rules.terrain_control
@@ -106,7 +108,7 @@ class Episodes:
         Raises:
             ParameterError: when the driver is not a tabular policy.
         """
-        if not isinstance(self.driver, TabularPolicy):
+        if not isinstance(self.driver, TabularPolicy | AssignedTables):
             raise ParameterError(f"play_states needs a tabular driver, not {self.driver!r}")
         if not self.compiled:
             for observation, action, step in self.play(steps):
@@ -122,7 +124,10 @@ class Episodes:
         engine, driver, nature = self.engine, self.driver, self.nature
         games = engine.batch_size
         paved_at_spawn = nature.paved_at_spawn()
+        stacked = isinstance(driver, AssignedTables)
+        table = driver.tables if stacked else driver.table
+        which = np.ascontiguousarray(driver.which, dtype=np.int64) if stacked else None
         for _ in range(steps):
-            u_driver = driver.rng.random(games)  # as TabularPolicy.act_batch draws
+            u_driver = driver.rng.random(games)  # as the driver's act_batch draws
             draws = nature.cars.draw(nature.rng, games)  # as Nature.act_batch draws
-            yield engine.step_tabular(driver.table, driver.space, u_driver, draws, paved_at_spawn)
+            yield engine.step_tabular(table, driver.space, u_driver, draws, paved_at_spawn, which)

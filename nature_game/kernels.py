@@ -159,7 +159,8 @@ def sample_rows(table: np.ndarray, rows: np.ndarray, u: np.ndarray, out: np.ndar
 
 # the step's arrays are C-contiguous (a third faster to index than any strides)
 _STEP = (
-    "void(boolean, F2, I1, int64, int64, int64, F1, I1, F1, I1, I1, F2, I1, I1, I1, I1, I2, I1,"
+    "void(boolean, F2, I1, int64, I1, int64, int64, int64, F1, I1, F1, I1, I1, F2, I1, I1, I1, I1,"
+    " I2, I1,"
     " I1, I1, I1, I1, int64, F3, boolean, F4, I1, float64, float64, float64, float64, I1, I1,"
     " I2, B1, B1, F1)"
 )
@@ -179,6 +180,8 @@ for _code, _type in {
 def step(
     tabular,
     table,
+    which,
+    n_states,
     strides,
     offset,
     cap,
@@ -221,8 +224,10 @@ def step(
     (the ``index`` of :meth:`nature_game.engine.Engine.driver_observation` in a
     :class:`nature_game.tabular.StateSpace` or MC control's groups: ``lane``,
     ``row % region_length`` and each distance, capped at ``cap``, weighted by
-    ``strides``, less ``offset``) goes into ``out_state``; its action, drawn from ``table`` with
-    ``u_driver`` (:func:`sample_rows`), into ``driver``; nature's spawn, from its draws
+    ``strides``, less ``offset``) goes into ``out_state``; its action, drawn with
+    ``u_driver`` (:func:`sample_rows`) from that row of ``table``, or with ``which``
+    from row ``which[game] * n_states + state`` of a stack of tables made flat, into
+    ``driver``; nature's spawn, from its draws
     (:func:`spawn_bits`: ``kinds``, ``p``, ``rows``, ``pick``, ``u_nature``; the free
     lanes of :func:`free_lanes`, and the lanes paved at the spawn row of each row,
     ``paved_at_spawn``), into ``spawn``. The draws are made beforehand, as the
@@ -260,6 +265,8 @@ def step(
             for j in range(lanes):
                 state += min(distance[game, j], cap) * strides[2 + j]
             out_state[game] = state
+            if which.size:  # a stack of tables, flat: each game's own
+                state += which[game] * n_states
             driver[game] = _sample(table, state, u_driver[game])
             c = pick[game]
             free = _free(distance, game, horizon)
