@@ -26,10 +26,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nature_game.engine import TabularStep
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.policy import DRIVER, NATURE, Policy
 from nature_game.rules import Rules
+from nature_game.stacked import AssignedTables
+from nature_game.tabular import TabularPolicy
 
 __all__ = [
     "FEATURES",
@@ -134,23 +137,36 @@ def discounted_rollout(
     games: int,
     steps: int,
     seed: np.random.SeedSequence,
-    on_state: Callable[[np.ndarray, np.ndarray], None] | None = None,
+    on_state: Callable[[np.ndarray, float], None] | None = None,
 ) -> np.ndarray:
     """Per game, ``sum_t gamma^t phi(s_t)`` over ``steps`` steps: float ``(games, k)``.
 
-    ``on_state(observation, discount)`` is called with the driver's
-    observation and ``gamma^t`` at every state the driver acts in.
+    ``on_state(state, discount)`` is called with the driver's state index (in its
+    tabular policy's space) and ``gamma^t`` at every state the driver acts in. A
+    tabular driver plays by :meth:`Episodes.play_states`, the same games.
+
+    Raises:
+        ParameterError: for ``on_state`` with a driver that is not tabular.
     """
     episodes = Episodes(rules, nature, driver, games=games, seed=seed)
     lane = episodes.engine.lane
     on_paved = rules.road.paved[episodes.engine.row, lane]
     total = features.values(lane, on_paved, np.zeros(games, dtype=bool), rules.lanes)
+    if isinstance(driver, TabularPolicy | AssignedTables):
+        turns = episodes.play_states(steps)
+    elif on_state is not None:
+        raise ParameterError(f"on_state needs a tabular driver, not {driver!r}")
+    else:
+        turns = (
+            TabularStep(None, action, s.lane, ~s.deviation, s.collision, s.reward)
+            for _, action, s in episodes.play(steps)
+        )
     discount = 1.0
-    for observation, _, step in episodes.play(steps):
+    for step in turns:
         if on_state is not None:
-            on_state(observation, discount)
+            on_state(step.state, discount)
         discount *= gamma
-        total += discount * features.values(step.lane, ~step.deviation, step.collision, rules.lanes)
+        total += discount * features.values(step.lane, step.paved, step.collision, rules.lanes)
     return total
 
 

@@ -140,8 +140,8 @@ def _estimate(
     """
     indices, discounts = [], []
 
-    def visit(observation: np.ndarray, discount: float) -> None:
-        indices.append(space.index(observation))
+    def visit(state: np.ndarray, discount: float) -> None:
+        indices.append(state)
         discounts.append(discount)
 
     totals = discounted_rollout(
