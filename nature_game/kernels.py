@@ -259,15 +259,21 @@ def step(
     """
     lanes = distance.shape[1]
     length = terrain_table.shape[2]  # a region's rows, under terrain control
-    for game in range(row.size):
-        if tabular:
+    if tabular:
+        for game in range(row.size):
             state = lane[game] * strides[0] + row[game] % region_length * strides[1] - offset
             for j in range(lanes):
                 state += min(distance[game, j], cap) * strides[2 + j]
             out_state[game] = state
+        # the table's rows in a loop of their own: a large table is read from memory, and
+        # short independent iterations let the reads overlap
+        for game in range(row.size):
+            state = out_state[game]
             if which.size:  # a stack of tables, flat: each game's own
                 state += which[game] * n_states
             driver[game] = _sample(table, state, u_driver[game])
+    for game in range(row.size):
+        if tabular:
             c = pick[game]
             free = _free(distance, game, horizon)
             spawn[game] = _spawn_one(
