@@ -16,7 +16,7 @@ import numpy as np
 from nature_game.errors import ParameterError
 from nature_game.policy import DRIVER, Policy, SeedLike
 from nature_game.rules import Rules
-from nature_game.tabular import StateSpace, sample_table
+from nature_game.tabular import StateSpace, TabularPolicy, sample_table
 
 __all__ = ["Assigned", "AssignedTables"]
 
@@ -72,12 +72,23 @@ class Assigned(Policy):
         return self
 
     def act_batch(self, observation: Any, info: Mapping[str, np.ndarray]) -> np.ndarray:
-        """Each policy acts in its own games."""
+        """Each policy acts in its own games.
+
+        Tabular policies act on their games' state indices, found once for all the
+        games when they share a state space (the same draws and actions).
+        """
         out: np.ndarray | None = None
+        states: dict[int, np.ndarray] = {}  # by the space's id
         for policy, index in zip(self.policies, self.groups, strict=True):
             if isinstance(index, np.ndarray) and index.size == 0:
                 continue
-            actions = policy.act_batch(_subset(observation, index), _subset(info, index))
+            if type(policy) is TabularPolicy:
+                space = id(policy.space)
+                if space not in states:
+                    states[space] = policy.space.index(observation)
+                actions = policy.act_states(states[space][index])
+            else:
+                actions = policy.act_batch(_subset(observation, index), _subset(info, index))
             if out is None:
                 out = np.empty((len(self.which), *np.shape(actions)[1:]), dtype=np.int64)
             out[index] = actions

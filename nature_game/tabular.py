@@ -246,7 +246,11 @@ class TabularPolicy(Policy):
 
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """Draw each game's action from its state's distribution."""
-        return sample_table(self.table, self.space.index(observation), self.rng)
+        return self.act_states(self.space.index(observation))
+
+    def act_states(self, state: np.ndarray) -> np.ndarray:
+        """:meth:`act_batch` given the games' state indices in :attr:`space`."""
+        return sample_table(self.table, state, self.rng)
 
     # -- files ---------------------------------------------------------------
 
