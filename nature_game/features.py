@@ -61,7 +61,12 @@ class FeatureMap:
         return tuple(out)
 
     def values(
-        self, lane: np.ndarray, on_paved: np.ndarray, collision: np.ndarray, lanes: int
+        self,
+        lane: np.ndarray,
+        on_paved: np.ndarray,
+        collision: np.ndarray,
+        lanes: int,
+        out: np.ndarray | None = None,
     ) -> np.ndarray:
         """``phi`` of ``B`` states, float ``(B, k)``.
 
@@ -70,12 +75,19 @@ class FeatureMap:
             on_paved: whether its cell is paved, bool ``(B,)``.
             collision: whether the step into it was a collision, bool ``(B,)``.
             lanes: ``W``.
+            out: a C-contiguous float ``(B, k)`` array to write ``phi`` into (and return).
         """
         lane = np.asarray(lane)
         first = lanes if self.lanes else 0  # the column of the next feature
-        out = np.zeros((len(lane), first + self.paved + 1))
-        if self.lanes:
-            out[np.arange(len(lane)), lane] = 1.0
+        width = first + self.paved + 1
+        if out is None:
+            out = np.zeros((len(lane), width))
+        elif out.shape != (len(lane), width) or not out.flags.c_contiguous:
+            raise ParameterError(f"out must be C-contiguous float ({len(lane)}, {width})")
+        else:
+            out.fill(0.0)
+        if self.lanes:  # the lane's column of each row, in the flat array
+            out.reshape(-1)[np.arange(0, len(lane) * width, width) + lane] = 1.0
         if self.paved:
             out[:, first] = np.asarray(on_paved, dtype=bool)
         out[:, -1] = ~np.asarray(collision, dtype=bool)

@@ -236,7 +236,7 @@ class MonteCarloControl:
         for t, step in enumerate(episodes.play_states(steps)):
             if t < self.credit:
                 pairs[:, t] = step.state * N_ACTIONS + step.action  # the state is the group
-            phi[t] = self.features.values(step.lane, step.paved, step.collision, rules.lanes)
+            self.features.values(step.lane, step.paved, step.collision, rules.lanes, out=phi[t])
         counts = np.zeros(self.visits_.size, dtype=np.int64)
         sums = np.zeros_like(self.return_sums_)
         _first_visit_returns(pairs, phi, self.gamma, counts, sums)
