@@ -80,6 +80,8 @@ class _Aggregation:
             )
         )
         self._of_state: np.ndarray | None = None
+        offset = int(self._strides[2:].sum())
+        self._kernel_index = (self._strides, offset, self._cap, space.region_length)
 
     def _group(self, observation: np.ndarray) -> np.ndarray:
         grouped = np.asarray(observation, dtype=np.int64).copy()
@@ -113,7 +115,7 @@ class _Aggregation:
 
         As :meth:`StateSpace.kernel_index`, with the distances capped at the last class.
         """
-        return self._strides, int(self._strides[2:].sum()), self._cap, self.space.region_length
+        return self._kernel_index
 
     def expand(self, table: np.ndarray) -> np.ndarray:
         """A table over the groups as one over every observation."""
