@@ -366,7 +366,7 @@ class Mixture(_Bitwise):
         Built-in components (of exactly the built-in classes) are played by the
         kernel, each game only its picked one; others by their own ``spawn_bits``.
         """
-        if all(type(c) in _KERNEL_STRATEGIES for c in self.components):
+        if _compiled(self):
             return super().spawn_bits(free, paved, lanes, rng)
         options = np.stack([c.spawn_bits(free, paved, lanes, rng) for c in self.components])
         pick = self._pick(rng, len(free))
@@ -447,6 +447,14 @@ class Narrowing(TerrainStrategy):
 
 #: The strategies a mixture's kernel plays (exactly these classes: a subclass may change the rule).
 _KERNEL_STRATEGIES = (RandomLane, RandomPavedLane, TwoCars, NoCars)
+
+
+def _compiled(cars: CarStrategy) -> bool:
+    """Whether the kernel plays ``cars``: a kernel strategy, or a mixture of them only."""
+    parts = cars.components if type(cars) is Mixture else (cars,)
+    return all(type(c) in _KERNEL_STRATEGIES for c in parts)
+
+
 #: The built-in car strategies by name.
 CAR_STRATEGIES: dict[str, type[CarStrategy]] = {
     cls.name: cls for cls in (RandomLane, RandomPavedLane, TwoCars, Mixture, NoCars)
@@ -525,11 +533,7 @@ class Nature(Policy):
         They do for built-in cars of exactly the built-in classes, or a mixture of them,
         with fixed terrain.
         """
-        cars = self.cars
-        parts = cars.components if type(cars) is Mixture else (cars,)
-        return type(self.terrain) is FixedTerrain and all(
-            type(c) in _KERNEL_STRATEGIES for c in parts
-        )
+        return type(self.terrain) is FixedTerrain and _compiled(self.cars)
 
     def paved_at_spawn(self) -> np.ndarray:
         """Per road row, the bitmask of the lanes paved where a car spawned from it appears."""
