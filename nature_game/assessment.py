@@ -57,9 +57,14 @@ def assess(
     episodes = Episodes(rules, nature(), driver, games=games, seed=seed)
     deviations = np.zeros(games, dtype=np.int64)
     collisions = np.zeros(games, dtype=np.int64)
-    for _, _, step in episodes.play(steps):
-        deviations += step.deviation
-        collisions += step.collision
+    if episodes.compiled:  # tabular policies and composites: one kernel a step, the same games
+        for step in episodes.play_states(steps):
+            deviations += ~step.paved
+            collisions += step.collision
+    else:
+        for _, _, step in episodes.play(steps):
+            deviations += step.deviation
+            collisions += step.collision
     return pd.DataFrame(
         {
             "road": road,

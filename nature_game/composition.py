@@ -63,7 +63,13 @@ from nature_game.policy import DRIVER, NATURE, Policy, SeedLike
 from nature_game.road import Road
 from nature_game.rules import Rules
 from nature_game.stacked import Assigned, AssignedTables
-from nature_game.tabular import StateSpace, TabularPolicy, sample_table
+from nature_game.tabular import (
+    KERNEL_DRIVERS,
+    KernelRows,
+    StateSpace,
+    TabularPolicy,
+    sample_table,
+)
 
 __all__ = [
     "MODES",
@@ -412,11 +418,32 @@ class CompositePolicy(Policy):
         """Each game's action: from its region's primitive, or from the region's mixture."""
         if "row" not in info:
             raise ParameterError("the composite policy needs the driver's info, with the row")
-        row = np.asarray(info["row"], dtype=np.int64)
-        region = row // self.space.region_length
         state = self.space.index(observation)
+        tables, which = self._tables(np.asarray(info["row"], dtype=np.int64))
+        return sample_table(tables, state, self.rng, which)
+
+    def kernel_space(self) -> StateSpace:
+        """The space the step kernel plays the composite in."""
+        return self.space
+
+    def kernel_draws(self, row: np.ndarray) -> KernelRows:
+        """One step's draws for the step kernel (see :class:`~nature_game.tabular.KernelRows`).
+
+        First the primitives chosen on entering a region, then each game's action uniform,
+        as :meth:`act_batch` draws them.
+        """
+        tables, which = self._tables(np.asarray(row, dtype=np.int64))
+        return KernelRows(tables, which, self.rng.random(len(which)))
+
+    def _tables(self, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tables to act from, and each game's among them.
+
+        In ``switch`` mode a game chooses its primitive as it enters a region, with one
+        uniform per game entering.
+        """
+        region = row // self.space.region_length
         if self.mode == "mixture":
-            return sample_table(self._mixtures, state, self.rng, region)
+            return self._mixtures, region
         if self._current is None or len(self._current) != len(row):
             self._current = np.full(len(row), -1)
         entering = (row % self.space.region_length == 0) | (self._current < 0)
@@ -426,7 +453,10 @@ class CompositePolicy(Policy):
             self._current[entering] = (
                 (u[:, None] >= np.cumsum(w, axis=1)).sum(axis=1).clip(max=len(self.names) - 1)
             )
-        return sample_table(self.tables, state, self.rng, self._current)
+        return self.tables, self._current
+
+
+KERNEL_DRIVERS.add(CompositePolicy)
 
 
 @dataclass

@@ -587,7 +587,7 @@ class Engine:
         kernels.step(
             True,
             table.reshape(-1, table.shape[-1]),
-            self._no_which if which is None else which,
+            self._no_which if which is None else np.ascontiguousarray(which, dtype=np.int64),
             space.n_states,
             *space.kernel_index(),
             u_driver,

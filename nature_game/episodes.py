@@ -21,8 +21,7 @@ from nature_game.nature import Nature
 from nature_game.policy import Policy
 from nature_game.rules import Rules
 from nature_game.seeding import as_seed_sequence, children
-from nature_game.stacked import AssignedTables
-from nature_game.tabular import TabularPolicy
+from nature_game.tabular import kernel_space
 
 __all__ = ["Episodes", "Turn"]
 
@@ -85,13 +84,14 @@ class Episodes:
     def compiled(self) -> bool:
         """Whether :meth:`play_states` plays these games in one kernel a step.
 
-        It does for a :class:`~nature_game.tabular.TabularPolicy` driver (or
-        :class:`~nature_game.stacked.AssignedTables`, a table per game) against a
-        :class:`~nature_game.nature.Nature` of a built-in car strategy (or a mixture
-        of them) with fixed terrain, in a game without terrain control.
+        It does for a tabular driver the kernel can play (:func:`~nature_game.tabular.
+        kernel_space`: a :class:`~nature_game.tabular.TabularPolicy`, tables side by side,
+        a composite, or such policies :class:`~nature_game.stacked.Assigned` to the games)
+        against a :class:`~nature_game.nature.Nature` of a built-in car strategy (or a
+        mixture of them) with fixed terrain, in a game without terrain control.
         """
         return (
-            type(self.driver) in (TabularPolicy, AssignedTables)
+            kernel_space(self.driver) is not None
             and type(self.nature) is Nature
             and self.nature.compiled
             and not self.engine.rules.terrain_control
@@ -103,17 +103,18 @@ class Episodes:
         The same games as :meth:`play`, given by the driver's state index rather than
         its observation. When :attr:`compiled`, each step is one kernel
         (:meth:`Engine.step_tabular`), fed the draws the policies would make, in their
-        order; else it is :meth:`play`.
+        order (the driver's ``kernel_draws``); else it is :meth:`play`.
 
         Raises:
-            ParameterError: when the driver is not a tabular policy.
+            ParameterError: when the driver has no state space.
         """
-        if not isinstance(self.driver, TabularPolicy | AssignedTables):
+        space = kernel_space(self.driver) or getattr(self.driver, "space", None)
+        if space is None:
             raise ParameterError(f"play_states needs a tabular driver, not {self.driver!r}")
         if not self.compiled:
             for observation, action, step in self.play(steps):
                 yield TabularStep(
-                    self.driver.space.index(observation),
+                    space.index(observation),
                     action,
                     step.lane,
                     ~step.deviation,
@@ -124,10 +125,7 @@ class Episodes:
         engine, driver, nature = self.engine, self.driver, self.nature
         games = engine.batch_size
         paved_at_spawn = nature.paved_at_spawn()
-        stacked = isinstance(driver, AssignedTables)
-        table = driver.tables if stacked else driver.table
-        which = np.ascontiguousarray(driver.which, dtype=np.int64) if stacked else None
         for _ in range(steps):
-            u_driver = driver.rng.random(games)  # as the driver's act_batch draws
+            rows = driver.kernel_draws(engine.row)  # as the driver's act_batch draws
             draws = nature.cars.draw(nature.rng, games)  # as Nature.act_batch draws
-            yield engine.step_tabular(table, driver.space, u_driver, draws, paved_at_spawn, which)
+            yield engine.step_tabular(rows.tables, space, rows.u, draws, paved_at_spawn, rows.which)

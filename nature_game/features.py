@@ -31,8 +31,7 @@ from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.policy import DRIVER, NATURE, Policy
 from nature_game.rules import Rules
-from nature_game.stacked import AssignedTables
-from nature_game.tabular import TabularPolicy
+from nature_game.tabular import kernel_space
 
 __all__ = [
     "FEATURES",
@@ -164,7 +163,7 @@ def discounted_rollout(
     lane = episodes.engine.lane
     on_paved = rules.road.paved[episodes.engine.row, lane]
     total = features.values(lane, on_paved, np.zeros(games, dtype=bool), rules.lanes)
-    if isinstance(driver, TabularPolicy | AssignedTables):
+    if kernel_space(driver) is not None:
         turns = episodes.play_states(steps)
     elif on_state is not None:
         raise ParameterError(f"on_state needs a tabular driver, not {driver!r}")

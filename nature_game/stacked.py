@@ -16,7 +16,14 @@ import numpy as np
 from nature_game.errors import ParameterError
 from nature_game.policy import DRIVER, Policy, SeedLike
 from nature_game.rules import Rules
-from nature_game.tabular import StateSpace, TabularPolicy, sample_table
+from nature_game.tabular import (
+    KERNEL_DRIVERS,
+    KernelRows,
+    StateSpace,
+    TabularPolicy,
+    kernel_space,
+    sample_table,
+)
 
 __all__ = ["Assigned", "AssignedTables"]
 
@@ -71,6 +78,37 @@ class Assigned(Policy):
             policy.reset(child)
         return self
 
+    def kernel_space(self) -> StateSpace | None:
+        """The one space the step kernel plays every policy in, or ``None``."""
+        spaces = set(map(kernel_space, self.policies))
+        return spaces.pop() if len(spaces) == 1 else None  # None when one cannot be played
+
+    def kernel_draws(self, row: np.ndarray) -> KernelRows:
+        """Each policy's draws for its own games, in order, as one stack of tables.
+
+        The policies' tables are stacked when first asked for, and again only when a
+        policy gives other tables. For policies the kernel plays, in one space
+        (:meth:`kernel_space`, which :meth:`nature_game.episodes.Episodes.play_states`
+        checks before it asks).
+        """
+        parts = [
+            p.kernel_draws(row[index]) for p, index in zip(self.policies, self.groups, strict=True)
+        ]
+        tables = tuple(part.tables for part in parts)
+        cached = getattr(self, "_stacked_from", ())
+        if len(cached) != len(tables) or any(
+            a is not b for a, b in zip(cached, tables, strict=True)
+        ):
+            self._stacked, self._stacked_from = np.concatenate(tables), tables
+        which = np.empty(len(row), dtype=np.int64)
+        u = np.empty(len(row))
+        offset = 0
+        for part, index in zip(parts, self.groups, strict=True):
+            which[index] = part.which + offset
+            u[index] = part.u
+            offset += len(part.tables)
+        return KernelRows(self._stacked, which, u)
+
     def act_batch(self, observation: Any, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """Each policy acts in its own games.
 
@@ -117,3 +155,14 @@ class AssignedTables(Policy):
         """Each game's action from its own table."""
         state = self.space.index(observation)
         return sample_table(self.tables, state, self.rng, self.which)
+
+    def kernel_space(self) -> StateSpace:
+        """The space the step kernel plays these tables in."""
+        return self.space
+
+    def kernel_draws(self, row: np.ndarray) -> KernelRows:
+        """One step's draws for the step kernel (see :class:`~nature_game.tabular.KernelRows`)."""
+        return KernelRows(self.tables, self.which, self.rng.random(len(row)))
+
+
+KERNEL_DRIVERS.update((Assigned, AssignedTables))

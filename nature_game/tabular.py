@@ -26,7 +26,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -171,6 +171,34 @@ def sample_table(
     return out
 
 
+#: The driver classes whose ``kernel_draws`` draw as their ``act_batch`` does, so that the
+#: step kernel can play them (exactly these classes: a subclass may act otherwise).
+KERNEL_DRIVERS: set[type] = set()
+
+
+def kernel_space(driver: Policy) -> Any:
+    """The state space the step kernel plays ``driver`` in, or ``None`` if it cannot.
+
+    A driver of :data:`KERNEL_DRIVERS` says (``kernel_space()``): its tables' space, or for
+    policies side by side the one space they all share.
+    """
+    return driver.kernel_space() if type(driver) in KERNEL_DRIVERS else None
+
+
+class KernelRows(NamedTuple):
+    """What a tabular driver gives the step kernel for one step (``kernel_draws(row)``).
+
+    Attributes:
+        tables: its tables, float ``(K, n_states, 3)``.
+        which: each game's table among them.
+        u: each game's uniform for its action, drawn as its ``act_batch`` draws it.
+    """
+
+    tables: np.ndarray
+    which: np.ndarray
+    u: np.ndarray
+
+
 class TabularPolicy(Policy):
     """A stochastic driver policy: three action probabilities per observation.
 
@@ -252,6 +280,17 @@ class TabularPolicy(Policy):
         """:meth:`act_batch` given the games' state indices in :attr:`space`."""
         return sample_table(self.table, state, self.rng)
 
+    def kernel_space(self) -> StateSpace:
+        """The space the step kernel plays this policy in (see :func:`kernel_space`)."""
+        return self.space
+
+    def kernel_draws(self, row: np.ndarray) -> KernelRows:
+        """One step's draws for :func:`nature_game.kernels.step` (see :class:`KernelRows`)."""
+        if getattr(self, "_stacked_for", None) is not self.table:  # the table as a stack of one
+            self._stacked, self._stacked_for = self.table[None], self.table
+        n = len(row)
+        return KernelRows(self._stacked, np.zeros(n, dtype=np.int64), self.rng.random(n))
+
     # -- files ---------------------------------------------------------------
 
     def save(self, path: str | PathLike[str]) -> Path:
@@ -302,3 +341,6 @@ class TabularPolicy(Policy):
             return cls(table, space, metadata=header.get("metadata"), seed=seed)
         except (ParameterError, TypeError, KeyError) as err:
             raise PolicyFileError(f"{path}: {err}") from None
+
+
+KERNEL_DRIVERS.add(TabularPolicy)

@@ -22,7 +22,13 @@ from nature_game.mc_control import MonteCarloControl, _first_visit_returns
 from nature_game.nature import Mixture, Nature, NoCars, RandomLane, TwoCars, nature_policy
 from nature_game.policy import RandomDriver
 from nature_game.stacked import Assigned, AssignedTables
-from nature_game.tabular import StateSpace, TabularPolicy, sample_actions, table_rows
+from nature_game.tabular import (
+    StateSpace,
+    TabularPolicy,
+    kernel_space,
+    sample_actions,
+    table_rows,
+)
 
 NATURES = ["mixture", "random_lane", "random_paved_lane", "two_cars", "none"]
 
@@ -34,9 +40,10 @@ def random_tables(space, count, seed):
 
 def slow_states(episodes, steps):
     """What ``play_states`` gives, from ``play`` (the policies acting step by step)."""
+    space = kernel_space(episodes.driver) or episodes.driver.space
     return [
         TabularStep(
-            episodes.driver.space.index(observation),
+            space.index(observation),
             action,
             step.lane,
             ~step.deviation,
@@ -57,8 +64,13 @@ def assert_same_play(make_driver, nature, rules, *, games=64, steps=40, seed=3):
     for name in ("row", "lane", "distance"):
         np.testing.assert_array_equal(getattr(fast.engine, name), getattr(slow.engine, name))
     assert fast.engine.steps == slow.engine.steps == steps
-    # the same draws: every generator in the same state
-    assert fast.driver.rng.random() == slow.driver.rng.random()
+    # the same draws: every generator in the same state (each policy's, side by side)
+    for ours, theirs in zip(
+        [fast.driver, *getattr(fast.driver, "policies", [])],
+        [slow.driver, *getattr(slow.driver, "policies", [])],
+        strict=True,
+    ):
+        assert ours.rng.random() == theirs.rng.random()
     assert fast.nature.rng.random() == slow.nature.rng.random()
 
 
@@ -241,3 +253,26 @@ def test_features_can_be_written_into_an_array():
 def test_a_mixture_of_built_ins_and_no_cars_is_compiled():
     assert Nature(Mixture([NoCars(), TwoCars(0.3)])).compiled
     assert not Nature(Mixture([RandomLane(), UserTwoCars()])).compiled
+
+
+@pytest.mark.parametrize("mode", ["switch", "mixture"])
+def test_play_states_is_play_for_primitives_and_a_composite_side_by_side(mode):
+    """The assessment's driver: each primitive and the composite in their own games."""
+    from nature_game.composition import CompositePolicy
+
+    rules = Rules(scenarios.get("fig4"))
+    space = StateSpace.of(rules)
+    tables = random_tables(space, 3, seed=9)
+    regions = rules.road.n_regions
+    weights = np.random.default_rng(1).dirichlet(np.ones(3), size=regions)
+    occupancy = np.random.default_rng(2).random((regions, 3, space.n_states))
+
+    def driver():
+        primitives = [TabularPolicy(t, space) for t in tables]
+        composite = CompositePolicy(primitives, weights, mode=mode, occupancy=occupancy)
+        return Assigned([*primitives, composite], np.repeat(np.arange(4), 6))
+
+    assert_same_play(driver, "mixture", rules, games=24, steps=60)
+    mixed = Assigned([TabularPolicy(tables[0], space), RandomDriver()], np.arange(24) % 2)
+    episodes = Episodes(rules, nature_policy("mixture"), mixed, games=24, seed=0)
+    assert not episodes.compiled  # a policy the kernel cannot play: the step-by-step play
