@@ -143,6 +143,7 @@ def sample_payoffs(
     games: int,
     steps: int,
     seed: np.random.SeedSequence,
+    tables: np.ndarray | None = None,
 ) -> Payoffs:
     """Estimate every primitive's scaled per-step reward on ``rules.road``, once per iteration.
 
@@ -158,6 +159,8 @@ def sample_payoffs(
         games: games per primitive (and nature strategy) per iteration.
         steps: steps per game.
         seed: seeds the games.
+        tables: the primitives' tables stacked, float ``(N, n_states, 3)``, if the caller
+            has them already (:func:`compose_road` stacks them once for every region).
 
     Returns:
         rewards ``(T, N)`` for one nature policy, ``(T, N, M)`` for several.
@@ -166,7 +169,7 @@ def sample_payoffs(
     natures = [nature] if single else list(nature)
     if not natures or any(p.agent != NATURE for p in natures):
         raise ParameterError("nature must be a nature policy or a list of them")
-    tables = _stack(primitives)
+    tables = _stack(primitives) if tables is None else tables
     space = primitives[0].space
     space.check(rules, what="the primitives")
     n, m = len(primitives), len(natures)
@@ -548,6 +551,7 @@ def compose_road(
     if nature_learner is not None and not nature_strategies:
         raise ParameterError("a nature learner needs the nature strategies it mixes")
     strategy_names = list(nature_strategies or {})
+    tables = _stack(policies)  # once, for every region
     weights, occupancies, sources, frames, nature_frames = [], [], [], [], []
     for region, region_seed in enumerate(seed.spawn(rules.road.n_regions)):
         opponent = (
@@ -564,6 +568,7 @@ def compose_road(
             games=games,
             steps=steps,
             seed=region_seed,
+            tables=tables,
         )
         run = compose(
             payoffs.rewards, driver=driver_learner, nature=nature_learner, seed=region_seed

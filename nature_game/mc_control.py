@@ -185,6 +185,7 @@ class MonteCarloControl:
         self.return_sums_ = np.zeros((n_pairs, self.n_features))
         self.visits_ = np.zeros(n_pairs)
         self.solves_ = 0
+        self._buffers: tuple[np.ndarray, np.ndarray] | None = None  # a sweep's pairs and features
         self._seeds = (
             seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         )
@@ -233,8 +234,12 @@ class MonteCarloControl:
         rules, games = self.rules, self.games
         steps = self.credit + self.tail
         episodes = Episodes(rules, self.nature, policy, games=games, seed=seed)
-        pairs = np.empty((games, self.credit), dtype=np.int64)
-        phi = np.empty((steps, games, self.n_features))
+        if self._buffers is None:  # made once: fresh pages cost more than the writes
+            self._buffers = (
+                np.empty((games, self.credit), dtype=np.int64),
+                np.empty((steps, games, self.n_features)),
+            )
+        pairs, phi = self._buffers  # every entry is written below before it is read
         for t, step in enumerate(episodes.play_states(steps)):
             if t < self.credit:
                 pairs[:, t] = step.state * N_ACTIONS + step.action  # the state is the group
