@@ -179,7 +179,6 @@ class Engine:
         self._road_grid = np.array(road.navigability, dtype=np.float64)[None]
         self._no_terrain_table = np.zeros((0, 0, 1, self._lanes))
         self._no_terrain = np.zeros(0, dtype=np.int64)
-        self._no_which = self._no_terrain
         # what it reads of the players in a plain step: nothing (see kernels.step)
         none, no_index = np.zeros(0, dtype=np.int64), np.zeros(0)
         self._no_players = (
@@ -557,7 +556,7 @@ class Engine:
         u_driver: np.ndarray,
         nature: object,
         paved_at_spawn: np.ndarray,
-        which: np.ndarray | None = None,
+        which: np.ndarray,
     ) -> TabularStep:
         """One step of a tabular driver against a compiled nature strategy, in one kernel.
 
@@ -568,15 +567,15 @@ class Engine:
         Without terrain control only.
 
         Args:
-            table: the driver's action probabilities, float ``(n_states, 3)``; or, with
-                ``which``, a stack of such tables, ``(N, n_states, 3)``.
+            table: the driver's tables of action probabilities, float
+                ``(N, n_states, 3)``.
             space: what the table indexes: a :class:`~nature_game.tabular.StateSpace`, or
                 anything with its ``kernel_index`` (MC control's groups).
             u_driver: the driver's uniform per game.
             nature: nature's :class:`~nature_game.nature.KernelDraws`.
             paved_at_spawn: per road row, the bitmask of the lanes paved where a car
                 spawned from that row appears.
-            which: each game's table in the stack.
+            which: each game's table among them.
         """
         self._check_can_step()
         if self._navigability is not None:
@@ -587,7 +586,7 @@ class Engine:
         kernels.step(
             True,
             table.reshape(-1, table.shape[-1]),
-            self._no_which if which is None else np.ascontiguousarray(which, dtype=np.int64),
+            np.ascontiguousarray(which, dtype=np.int64),
             space.n_states,
             *space.kernel_index(),
             u_driver,

@@ -80,6 +80,18 @@ class Episodes:
             step = engine.step(self.nature.act(engine.nature_view()), action)
             yield Turn(observation, action, step)
 
+    def play_outcomes(self, steps: int, space: object = None) -> Iterator[TabularStep]:
+        """:meth:`play`, each step as a :class:`TabularStep`.
+
+        The state is the index of the driver's observation in ``space`` (``None``
+        without one); then its action and what it met.
+        """
+        for observation, action, step in self.play(steps):
+            state = None if space is None else space.index(observation)
+            yield TabularStep(
+                state, action, step.lane, ~step.deviation, step.collision, step.reward
+            )
+
     @property
     def compiled(self) -> bool:
         """Whether :meth:`play_states` plays these games in one kernel a step.
@@ -112,15 +124,7 @@ class Episodes:
         if space is None:
             raise ParameterError(f"play_states needs a tabular driver, not {self.driver!r}")
         if not self.compiled:
-            for observation, action, step in self.play(steps):
-                yield TabularStep(
-                    space.index(observation),
-                    action,
-                    step.lane,
-                    ~step.deviation,
-                    step.collision,
-                    step.reward,
-                )
+            yield from self.play_outcomes(steps, space)
             return
         engine, driver, nature = self.engine, self.driver, self.nature
         games = engine.batch_size

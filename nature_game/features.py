@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nature_game.engine import TabularStep
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError, UnknownNameError
 from nature_game.policy import DRIVER, NATURE, Policy
@@ -168,10 +167,7 @@ def discounted_rollout(
     elif on_state is not None:
         raise ParameterError(f"on_state needs a tabular driver, not {driver!r}")
     else:
-        turns = (
-            TabularStep(None, action, s.lane, ~s.deviation, s.collision, s.reward)
-            for _, action, s in episodes.play(steps)
-        )
+        turns = episodes.play_outcomes(steps)
     discount = 1.0
     for step in turns:
         if on_state is not None:

@@ -225,9 +225,8 @@ def step(
     :class:`nature_game.tabular.StateSpace` or MC control's groups: ``lane``,
     ``row % region_length`` and each distance, capped at ``cap``, weighted by
     ``strides``, less ``offset``) goes into ``out_state``; its action, drawn with
-    ``u_driver`` (:func:`sample_rows`) from that row of ``table``, or with ``which``
-    from row ``which[game] * n_states + state`` of a stack of tables made flat, into
-    ``driver``; nature's spawn, from its draws
+    ``u_driver`` (:func:`sample_rows`) from row ``which[game] * n_states + state`` of
+    ``table``, a stack of tables made flat, into ``driver``; nature's spawn, from its draws
     (:func:`spawn_bits`: ``kinds``, ``p``, ``rows``, ``pick``, ``u_nature``; the free
     lanes of :func:`free_lanes`, and the lanes paved at the spawn row of each row,
     ``paved_at_spawn``), into ``spawn``. The draws are made beforehand, as the
@@ -269,8 +268,7 @@ def step(
         # short independent iterations let the reads overlap
         for game in range(row.size):
             state = out_state[game]
-            if which.size:  # a stack of tables, flat: each game's own
-                state += which[game] * n_states
+            state += which[game] * n_states  # the stack of tables, flat: each game's own
             driver[game] = _sample(table, state, u_driver[game])
     for game in range(row.size):
         if tabular:

@@ -15,7 +15,6 @@ from support import roads
 
 import scenarios
 from nature_game import Rules
-from nature_game.engine import TabularStep
 from nature_game.episodes import Episodes
 from nature_game.features import feature_map
 from nature_game.mc_control import MonteCarloControl, _first_visit_returns
@@ -40,18 +39,7 @@ def random_tables(space, count, seed):
 
 def slow_states(episodes, steps):
     """What ``play_states`` gives, from ``play`` (the policies acting step by step)."""
-    space = kernel_space(episodes.driver) or episodes.driver.space
-    return [
-        TabularStep(
-            space.index(observation),
-            action,
-            step.lane,
-            ~step.deviation,
-            step.collision,
-            step.reward,
-        )
-        for observation, action, step in episodes.play(steps)
-    ]
+    return list(episodes.play_outcomes(steps, kernel_space(episodes.driver)))
 
 
 def assert_same_play(make_driver, nature, rules, *, games=64, steps=40, seed=3):
