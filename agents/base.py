@@ -42,7 +42,7 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
-from agents.kernels import choose
+from agents.kernels import choose, scale_gains
 from nature_game.errors import ParameterError
 
 __all__ = ["FEEDBACK", "Batch", "Learner", "choose", "learn_from", "sample"]
@@ -239,15 +239,18 @@ class Learner(abc.ABC):
         self._current = self._policy(self.state_, self._valid, self._buffer)[0]
 
     def _scale(self, payoffs: np.ndarray, what: str) -> np.ndarray:
-        if not np.all(np.isfinite(payoffs)):
+        """``payoffs`` scaled from the payoff range to ``[0, 1]`` (checked, compiled)."""
+        flat = np.ascontiguousarray(payoffs, dtype=np.float64).reshape(-1)
+        gains = np.empty_like(flat)
+        status = scale_gains(flat, self.low_, self.high_, _TOLERANCE, gains)
+        if status == 1:
             raise ParameterError(f"{what} must be finite")
-        gains = (payoffs - self.low_) / (self.high_ - self.low_)
-        if gains.size and (gains.min() < -_TOLERANCE or gains.max() > 1 + _TOLERANCE):
+        if status == 2:
             raise ParameterError(
                 f"{what} must lie in the payoff range [{self.low_}, {self.high_}]; got "
-                f"{payoffs.min()} .. {payoffs.max()}"
+                f"{flat.min()} .. {flat.max()}"
             )
-        return np.clip(gains, 0.0, 1.0)
+        return gains.reshape(np.shape(payoffs))
 
     def _record(self, played: np.ndarray) -> None:
         weight = self._average_weight(self.rounds_ + 1)

@@ -37,6 +37,7 @@ __all__ = [
     "exp_weights",
     "positive_part",
     "row_max",
+    "scale_gains",
     "share_maxima",
     "softmax",
 ]
@@ -125,6 +126,29 @@ def _pairwise_sum(a: np.ndarray, r: int, start: int, n: int) -> float:
             starts[top + 3], sizes[top + 3], again[top + 3] = s, half, False
             top += 3
     return sums[0]
+
+
+@_compiled("int64(F1, float64, float64, float64, F1)")
+def scale_gains(
+    payoffs: np.ndarray, low: float, high: float, tolerance: float, out: np.ndarray
+) -> int:
+    """``(payoffs - low) / (high - low)`` clipped to ``[0, 1]``, into ``out``; or what is wrong.
+
+    Returns 0, or 1 when a payoff is not finite (nothing written then), or 2 when a
+    gain lies more than ``tolerance`` outside ``[0, 1]``. The numpy statement's
+    operations, element by element.
+    """
+    for j in range(payoffs.size):
+        if not np.isfinite(payoffs[j]):
+            return 1
+    width = high - low
+    status = 0
+    for j in range(payoffs.size):
+        gain = (payoffs[j] - low) / width
+        if gain < -tolerance or gain > 1 + tolerance:
+            status = 2
+        out[j] = min(max(gain, 0.0), 1.0)
+    return status
 
 
 @_compiled("F2(F2)")

@@ -49,6 +49,7 @@ an error (:attr:`Composition.occupancy_from` records the source).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -313,7 +314,8 @@ def compose(
         values[t] = w @ reward  # E[R(psi~, Q)]
         advantage = reward - values[t] if player.feedback == "full" else reward
         learn_from(player, advantage)  # mw: W(t)(i) = w(t)(i) beta^G(psi_i, psi~, Q)
-        learn_from(opponent, 1.0 - w @ rewards[t])
+        if nature is not None:  # the uniform mix of a nature that does not learn stays put
+            learn_from(opponent, 1.0 - w @ rewards[t])
     weights[iterations] = player.strategy()
     nature_weights[iterations] = opponent.strategy()
     return Run(weights, values, nature_weights if nature is not None else None)
@@ -488,6 +490,20 @@ class Composition:
     log: pd.DataFrame
     nature_log: pd.DataFrame | None = None
     occupancy_from: list[str] | None = None
+
+    def for_mode(self, mode: str) -> Composition:
+        """What :meth:`policy` of ``mode`` reads: this one, less the occupancies unless ``mixture``.
+
+        The occupancies are most of a composition's memory (a float per primitive and
+        state in every region), and only the ``mixture`` mode uses them. The copy has
+        an empty occupancy of shape ``(n_regions, N, 0)``.
+        """
+        if mode == "mixture":
+            return self
+        if mode not in MODES:
+            raise ParameterError(f"mode must be one of {MODES}, not {mode!r}")
+        empty = np.empty((*self.occupancy.shape[:2], 0))
+        return dataclasses.replace(self, occupancy=empty)
 
     def policy(
         self,

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError, UnknownNameError
@@ -42,6 +43,45 @@ __all__ = [
 ]
 
 
+@njit(cache=True, nogil=True)
+def phi_into(out, lane, paved, collision, lanes, with_lanes, with_paved):
+    """One state's ``phi`` into ``out`` (float ``(k,)``): the features of the module docstring.
+
+    The one statement of the features; :meth:`FeatureMap.values` and the compiled
+    sums (:meth:`FeatureMap.add_discounted`, MC control's returns) all write them
+    with it.
+
+    Raises:
+        IndexError: for a lane outside ``0 .. lanes - 1``.
+    """
+    if lane < 0 or lane >= lanes:
+        raise IndexError("a lane outside the road")
+    first = lanes if with_lanes else 0  # the column of the next feature
+    for k in range(first):
+        out[k] = 0.0
+    if with_lanes:
+        out[lane] = 1.0
+    if with_paved:
+        out[first] = 1.0 if paved else 0.0
+    out[out.size - 1] = 0.0 if collision else 1.0
+
+
+@njit(cache=True, nogil=True)
+def _rows(lane, paved, collision, lanes, with_lanes, with_paved, out):
+    """:func:`phi_into` of every state, into the rows of ``out``."""
+    for i in range(lane.size):
+        phi_into(out[i], lane[i], paved[i], collision[i], lanes, with_lanes, with_paved)
+
+
+@njit(cache=True, nogil=True)
+def _add_discounted(lane, paved, collision, lanes, with_lanes, with_paved, discount, total, phi):
+    """``total[i] += discount * phi(state i)`` for every state (``phi``: a row's buffer)."""
+    for i in range(lane.size):
+        phi_into(phi, lane[i], paved[i], collision[i], lanes, with_lanes, with_paved)
+        for k in range(phi.size):
+            total[i, k] += discount * phi[k]
+
+
 @dataclass(frozen=True)
 class FeatureMap:
     """A named feature map: which of the three kinds of features it includes."""
@@ -49,6 +89,24 @@ class FeatureMap:
     name: str
     lanes: bool
     paved: bool
+
+    def kernel_arguments(self, lanes: int) -> tuple[int, bool, bool]:
+        """What :func:`phi_into` needs to know of this map on a road of ``lanes`` lanes."""
+        return int(lanes), bool(self.lanes), bool(self.paved)
+
+    def _states(
+        self, lane: np.ndarray, on_paved: np.ndarray, collision: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The states' lanes, paved flags and collisions as the kernels take them."""
+        lane = np.ascontiguousarray(lane, dtype=np.int64).reshape(-1)
+        on_paved = np.ascontiguousarray(on_paved, dtype=bool).reshape(-1)
+        collision = np.ascontiguousarray(collision, dtype=bool).reshape(-1)
+        if not lane.size == on_paved.size == collision.size:
+            raise ParameterError(
+                f"features of {lane.size} lanes, {on_paved.size} paved flags and "
+                f"{collision.size} collisions: they must be one per state"
+            )
+        return lane, on_paved, collision
 
     def names(self, lanes: int) -> tuple[str, ...]:
         """The features' names for a road of ``lanes`` lanes."""
@@ -74,22 +132,43 @@ class FeatureMap:
             collision: whether the step into it was a collision, bool ``(B,)``.
             lanes: ``W``.
             out: a C-contiguous float ``(B, k)`` array to write ``phi`` into (and return).
+
+        Raises:
+            IndexError: for a lane outside the road.
         """
-        lane = np.asarray(lane)
-        first = lanes if self.lanes else 0  # the column of the next feature
-        width = first + self.paved + 1
+        lane, on_paved, collision = self._states(lane, on_paved, collision)
+        width = len(self.names(lanes))
         if out is None:
-            out = np.zeros((len(lane), width))
-        elif out.shape != (len(lane), width) or not out.flags.c_contiguous:
-            raise ParameterError(f"out must be C-contiguous float ({len(lane)}, {width})")
-        else:
-            out.fill(0.0)
-        if self.lanes:  # the lane's column of each row, in the flat array
-            out.reshape(-1)[np.arange(0, len(lane) * width, width) + lane] = 1.0
-        if self.paved:
-            out[:, first] = np.asarray(on_paved, dtype=bool)
-        out[:, -1] = ~np.asarray(collision, dtype=bool)
+            out = np.empty((lane.size, width))
+        elif (
+            out.shape != (lane.size, width) or out.dtype != np.float64 or not out.flags.c_contiguous
+        ):
+            raise ParameterError(f"out must be C-contiguous float ({lane.size}, {width})")
+        _rows(lane, on_paved, collision, *self.kernel_arguments(lanes), out)
         return out
+
+    def add_discounted(
+        self,
+        total: np.ndarray,
+        discount: float,
+        lane: np.ndarray,
+        on_paved: np.ndarray,
+        collision: np.ndarray,
+        lanes: int,
+    ) -> None:
+        """``total += discount * values(lane, on_paved, collision, lanes)``, in place, compiled.
+
+        The same floating-point sums as that numpy statement, without its arrays.
+        ``total``: C-contiguous float ``(B, k)``.
+        """
+        lane, on_paved, collision = self._states(lane, on_paved, collision)
+        width = len(self.names(lanes))
+        if total.shape != (lane.size, width) or not total.flags.c_contiguous:
+            raise ParameterError(f"total must be C-contiguous float ({lane.size}, {width})")
+        arguments = self.kernel_arguments(lanes)
+        _add_discounted(
+            lane, on_paved, collision, *arguments, float(discount), total, np.empty(width)
+        )
 
 
 #: The built-in feature maps by name.
@@ -173,7 +252,7 @@ def discounted_rollout(
         if on_state is not None:
             on_state(step.state, discount)
         discount *= gamma
-        total += discount * features.values(step.lane, step.paved, step.collision, rules.lanes)
+        features.add_discounted(total, discount, step.lane, step.paved, step.collision, rules.lanes)
     return total
 
 

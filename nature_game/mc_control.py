@@ -37,7 +37,7 @@ from numba import njit
 
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
-from nature_game.features import FeatureMap, feature_map
+from nature_game.features import FeatureMap, feature_map, phi_into
 from nature_game.policy import NATURE, Policy
 from nature_game.rules import Rules
 from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
@@ -185,7 +185,7 @@ class MonteCarloControl:
         self.return_sums_ = np.zeros((n_pairs, self.n_features))
         self.visits_ = np.zeros(n_pairs)
         self.solves_ = 0
-        self._buffers: tuple[np.ndarray, np.ndarray] | None = None  # a sweep's pairs and features
+        self._buffers: tuple[np.ndarray, ...] | None = None  # a sweep's pairs and states
         self._seeds = (
             seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
         )
@@ -237,28 +237,39 @@ class MonteCarloControl:
         if self._buffers is None:  # made once: fresh pages cost more than the writes
             self._buffers = (
                 np.empty((games, self.credit), dtype=np.int64),
-                np.empty((steps, games, self.n_features)),
+                np.empty((steps, games), dtype=np.int64),
+                np.empty((steps, games), dtype=bool),
+                np.empty((steps, games), dtype=bool),
             )
-        pairs, phi = self._buffers  # every entry is written below before it is read
+        pairs, lane, paved, collision = self._buffers  # every entry is written before it is read
         for t, step in enumerate(episodes.play_states(steps)):
             if t < self.credit:
                 pairs[:, t] = step.state * N_ACTIONS + step.action  # the state is the group
-            self.features.values(step.lane, step.paved, step.collision, rules.lanes, out=phi[t])
+            lane[t], paved[t], collision[t] = step.lane, step.paved, step.collision
         counts = np.zeros(self.visits_.size, dtype=np.int64)
         sums = np.zeros_like(self.return_sums_)
-        _first_visit_returns(pairs, phi, self.gamma, counts, sums)
+        states = (lane, paved, collision, *self.features.kernel_arguments(rules.lanes))
+        _first_visit_returns(pairs, *states, self.gamma, counts, sums)
         self.visits_ += counts
         self.return_sums_ += sums
 
 
-@njit("void(int64[:, ::1], float64[:, :, ::1], float64, int64[::1], float64[:, ::1])", cache=True)
+@njit(
+    "void(int64[:, ::1], int64[:, ::1], boolean[:, ::1], boolean[:, ::1], int64, boolean, boolean,"
+    " float64, int64[::1], float64[:, ::1])",
+    cache=True,
+)
 def _first_visit_returns(
-    pairs: np.ndarray, phi: np.ndarray, gamma: float, counts: np.ndarray, sums: np.ndarray
+    pairs, lane, paved, collision, lanes, with_lanes, with_paved, gamma, counts, sums
 ) -> None:
     """Each episode's first visits of its pairs, counted, and their returns summed.
 
-    The discounted return of every feature from each credited step on (``credit =
-    pairs.shape[1]`` steps, then the rest of ``phi``'s as the tail), computed from
+    ``phi`` of step ``t`` of episode ``game`` is that of its state ``lane[t, game]``,
+    ``paved[t, game]``, ``collision[t, game]`` (:func:`~nature_game.features.phi_into`,
+    with ``lanes``, ``with_lanes``, ``with_paved`` of the feature map's
+    :meth:`~nature_game.features.FeatureMap.kernel_arguments`). The discounted return of
+    every feature from each credited step on (``credit = pairs.shape[1]`` steps, then the
+    rest of the steps as the tail), computed from
     the last step back as ``phi[t] + gamma * return``; then, episode by episode in
     time order, each pair's first visit adds 1 to ``counts[pair]`` and its returns
     to ``sums[pair]``. So every pair's sum adds the episodes' returns in episode
@@ -266,15 +277,26 @@ def _first_visit_returns(
     the order of ``np.unique`` of (episode, pair).
     """
     games, credit = pairs.shape
-    steps, _, features = phi.shape
+    steps = lane.shape[0]
+    features = sums.shape[1]
     seen = np.full(counts.size, -1, dtype=np.int64)
     credited = np.empty((credit, features))
     returns = np.empty(features)
+    phi = np.empty(features)
     for game in range(games):
         returns[:] = 0.0
         for t in range(steps - 1, -1, -1):
+            phi_into(
+                phi,
+                lane[t, game],
+                paved[t, game],
+                collision[t, game],
+                lanes,
+                with_lanes,
+                with_paved,
+            )
             for k in range(features):
-                returns[k] = phi[t, game, k] + gamma * returns[k]
+                returns[k] = phi[k] + gamma * returns[k]
             if t < credit:
                 credited[t] = returns
         for t in range(credit):

@@ -434,10 +434,11 @@ def compose_roads(
     return {str(road): result for road, result in zip(roads, results, strict=True)}
 
 
-def _assess_one(shared: dict[str, Any], index: int, road: str) -> pd.DataFrame:
+def _assess_one(
+    shared: dict[str, Any], index: int, road: str, composition: Composition
+) -> pd.DataFrame:
     settings: Settings = shared["settings"]
     library: Library = shared["library"]
-    composition: Composition = shared["compositions"][road]
     policies = dict(library.primitives)
     policies["composite"] = composition.policy(library.primitives, mode=settings.mode)
     return assess(
@@ -460,14 +461,21 @@ def assess_roads(
     jobs: int = 1,
     progress: Progress | None = None,
 ) -> pd.DataFrame:
-    """The primitives and each road's composite on the roads (stage 4)."""
+    """The primitives and each road's composite on the roads (stage 4).
+
+    Each road's task gets its own composition (without the state occupancies, which
+    only the ``mixture`` mode reads): a process is sent what its roads need.
+    """
     missing = [r for r in roads if r not in compositions]
     if missing:
         raise ParameterError(f"no composition for road(s) {', '.join(missing)}: compose them first")
     frames = _run(
         _assess_one,
-        list(enumerate(roads)),
-        shared={"settings": settings, "library": library, "compositions": compositions},
+        [
+            (index, road, compositions[road].for_mode(settings.mode))
+            for index, road in enumerate(roads)
+        ],
+        shared={"settings": settings, "library": library},
         jobs=jobs,
         stage="assess",
         progress=progress,

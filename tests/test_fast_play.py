@@ -164,28 +164,78 @@ def numpy_first_visits(pairs, phi, gamma, n_pairs):
     return counts, sums
 
 
+def plain_phi(lane, paved, collision, lanes, fmap):
+    """SPEC section 4's features by hand: one column per lane, on_paved, no_collision."""
+    columns = [lane[..., None] == np.arange(lanes)] if fmap.lanes else []
+    if fmap.paved:
+        columns.append(paved[..., None])
+    columns.append(~collision[..., None])
+    return np.concatenate(columns, axis=-1).astype(np.float64)
+
+
+def random_states(rng, shape, lanes):
+    return (
+        rng.integers(0, lanes, shape),
+        rng.random(shape) < 0.5,
+        rng.random(shape) < 0.2,
+    )
+
+
 @settings(max_examples=40, deadline=None)
 @given(
     st.integers(1, 30),
     st.integers(1, 12),
     st.integers(0, 8),
-    st.integers(1, 4),
+    st.sampled_from(["lanes", "terrain", "lanes+terrain"]),
+    st.integers(1, 6),
     st.integers(1, 40),
     st.floats(0, 0.99),
     st.integers(0, 2**32 - 1),
 )
 def test_property_first_visit_sums_are_numpys_bit_for_bit(
-    games, credit, tail, k, n_pairs, gamma, seed
+    games, credit, tail, features, lanes, n_pairs, gamma, seed
 ):
     rng = np.random.default_rng(seed)
+    fmap = feature_map(features)
     pairs = rng.integers(0, n_pairs, (games, credit))
-    phi = rng.random((credit + tail, games, k)) * rng.choice([1.0, 1e-7, 1e5], size=k)
+    lane, paved, collision = random_states(rng, (credit + tail, games), lanes)
+    k = len(fmap.names(lanes))
     counts = np.zeros(n_pairs, dtype=np.int64)
     sums = np.zeros((n_pairs, k))
-    _first_visit_returns(pairs, phi, gamma, counts, sums)
+    arguments = fmap.kernel_arguments(lanes)
+    _first_visit_returns(pairs, lane, paved, collision, *arguments, gamma, counts, sums)
+    phi = plain_phi(lane, paved, collision, lanes, fmap)
     expected_counts, expected_sums = numpy_first_visits(pairs, phi, gamma, n_pairs)
     np.testing.assert_array_equal(counts, expected_counts)
     np.testing.assert_array_equal(sums, expected_sums)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.sampled_from(["lanes", "terrain", "lanes+terrain"]),
+    st.integers(1, 6),
+    st.integers(1, 50),
+    st.floats(0, 1),
+    st.integers(0, 2**32 - 1),
+)
+def test_property_compiled_features_are_the_plain_statement(features, lanes, n, discount, seed):
+    rng = np.random.default_rng(seed)
+    fmap = feature_map(features)
+    lane, paved, collision = random_states(rng, n, lanes)
+    expected = plain_phi(lane, paved, collision, lanes, fmap)
+    np.testing.assert_array_equal(fmap.values(lane, paved, collision, lanes), expected)
+    total = rng.random(expected.shape)
+    plain = total + discount * expected  # the numpy statement add_discounted replaces
+    fmap.add_discounted(total, discount, lane, paved, collision, lanes)
+    np.testing.assert_array_equal(total, plain)
+
+
+def test_a_lane_outside_the_road_has_no_features():
+    fmap = feature_map("lanes")
+    with pytest.raises(IndexError, match="a lane outside the road"):
+        fmap.values(np.array([0, 3]), np.ones(2, bool), np.zeros(2, bool), 3)
+    with pytest.raises(ValueError, match="one per state"):
+        fmap.values(np.array([0, 1]), np.ones(3, bool), np.zeros(2, bool), 3)
 
 
 @given(st.integers(1, 50), st.integers(0, 2**32 - 1))

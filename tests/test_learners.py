@@ -134,6 +134,25 @@ def test_contract_payoffs_outside_the_range_are_refused(name):
             player.update(action=0, reward=3.0)
 
 
+@pytest.mark.parametrize("payoff", [np.nan, np.inf, -np.inf])
+def test_contract_payoffs_that_are_not_finite_are_refused(payoff):
+    player = learner("mw").reset(2, payoff_range=(-1.0, 1.0))
+    with pytest.raises(ParameterError, match="mw's payoffs must be finite"):
+        player.update([0.0, payoff])
+
+
+@given(
+    st.lists(st.floats(-1.5, 1.5), min_size=1, max_size=9),
+    st.floats(-2, 0),
+    st.floats(0.1, 3),
+)
+def test_property_gains_are_the_payoffs_scaled_and_clipped_as_numpy_does(payoffs, low, width):
+    player = learner("mw").reset(len(payoffs), payoff_range=(low, low + width))
+    payoffs = np.clip(np.array(payoffs), low, low + width)
+    expected = np.clip((payoffs - low) / (low + width - low), 0.0, 1.0)
+    np.testing.assert_array_equal(player._scale(payoffs, "the payoffs"), expected)
+
+
 def test_unknown_learners_are_refused_listing_the_known():
     with pytest.raises(UnknownNameError, match=r"unknown learner 'hegde'.*hedge, optimistic_hedge"):
         learner("hegde")
