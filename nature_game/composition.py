@@ -431,14 +431,19 @@ class CompositePolicy(Policy):
         """The space the step kernel plays the composite in."""
         return self.space
 
-    def kernel_draws(self, row: np.ndarray) -> KernelRows:
-        """One step's draws for the step kernel (see :class:`~nature_game.tabular.KernelRows`).
+    def kernel_draws(self, rows: np.ndarray) -> KernelRows:
+        """The next steps' draws for the step kernel (see :class:`~nature_game.tabular.KernelRows`).
 
-        First the primitives chosen on entering a region, then each game's action uniform,
-        as :meth:`act_batch` draws them.
+        Step by step, first the primitives chosen on entering a region, then each game's
+        action uniform, as :meth:`act_batch` draws them.
         """
-        tables, which = self._tables(np.asarray(row, dtype=np.int64))
-        return KernelRows(tables, which, self.rng.random(len(which)))
+        which = np.empty(rows.shape, dtype=np.int64)
+        u = np.empty(rows.shape)
+        tables = self.tables
+        for t, row in enumerate(np.asarray(rows, dtype=np.int64)):
+            tables, which[t] = self._tables(row)
+            u[t] = self.rng.random(len(row))
+        return KernelRows(tables, which, u)
 
     def _tables(self, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tables to act from, and each game's among them.

@@ -30,6 +30,7 @@ everything else follows from the actions.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Mapping
 from typing import NamedTuple
 
@@ -282,6 +283,19 @@ class Engine:
         """The driver's row in each game (a copy), int ``(B,)``."""
         return self._row.copy()
 
+    def rows_ahead(self, steps: int) -> np.ndarray:
+        """The rows each game acts in at its next ``steps`` steps, int ``(steps, B)``.
+
+        A game moves one row a step whatever the actions (the next row wraps to 0 at the
+        end of the road), so its rows are known in advance: row 0 is :attr:`row`.
+        """
+        rows = np.empty((steps, self.batch_size), dtype=np.int64)
+        if steps:
+            rows[0] = self._row
+        for t in range(1, steps):
+            self._next_row.take(rows[t - 1], out=rows[t])
+        return rows
+
     @property
     def lane(self) -> np.ndarray:
         """The driver's lane in each game (a copy), int ``(B,)``."""
@@ -531,6 +545,11 @@ class Engine:
             np.empty(n),
         )
 
+    @functools.cached_property
+    def _fixed_rules(self) -> tuple[object, ...]:
+        """:meth:`_rules_arguments` of a game without terrain control (they do not change)."""
+        return self._rules_arguments(None)
+
     def _rules_arguments(self, terrain: np.ndarray | None) -> tuple[object, ...]:
         """The step kernel's rules: its tables, the terrain (and nature's choice), the rewards."""
         per_game = self._navigability is not None
@@ -598,7 +617,7 @@ class Engine:
             self._distance,
             driver,
             spawn,
-            *self._rules_arguments(None),
+            *self._fixed_rules,
             *out,
         )
         row, lane, dist, paved, collision, reward = out

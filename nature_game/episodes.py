@@ -23,7 +23,12 @@ from nature_game.rules import Rules
 from nature_game.seeding import as_seed_sequence, children
 from nature_game.tabular import kernel_space
 
-__all__ = ["Episodes", "Turn"]
+__all__ = ["DRAWS_AHEAD", "Episodes", "Turn"]
+
+#: The game-steps a tabular driver draws for at once in :meth:`Episodes.play_states`: the
+#: steps of a block are ``DRAWS_AHEAD // B`` (at least one). Small batches then pay for
+#: one draw a block rather than a step; the block's draws take 16 bytes a game-step.
+DRAWS_AHEAD = 1 << 16
 
 
 class Turn(NamedTuple):
@@ -115,7 +120,9 @@ class Episodes:
         The same games as :meth:`play`, given by the driver's state index rather than
         its observation. When :attr:`compiled`, each step is one kernel
         (:meth:`Engine.step_tabular`), fed the draws the policies would make, in their
-        order (the driver's ``kernel_draws``); else it is :meth:`play`.
+        order (the driver's ``kernel_draws``); else it is :meth:`play`. The driver
+        draws for up to :data:`DRAWS_AHEAD` game-steps at a time (its rows are known in
+        advance), so after a loop stopped early its generator is ahead of the games.
 
         Raises:
             ParameterError: when the driver has no state space.
@@ -129,7 +136,10 @@ class Episodes:
         engine, driver, nature = self.engine, self.driver, self.nature
         games = engine.batch_size
         paved_at_spawn = nature.paved_at_spawn()
-        for _ in range(steps):
-            rows = driver.kernel_draws(engine.row)  # as the driver's act_batch draws
-            draws = nature.cars.draw(nature.rng, games)  # as Nature.act_batch draws
-            yield engine.step_tabular(rows.tables, space, rows.u, draws, paved_at_spawn, rows.which)
+        block = max(1, DRAWS_AHEAD // games)
+        for first in range(0, steps, block):
+            # the driver's draws for the block's steps at once, as its act_batch draws them
+            plan = driver.kernel_draws(engine.rows_ahead(min(block, steps - first)))
+            for u, which in zip(plan.u, plan.which, strict=True):
+                draws = nature.cars.draw(nature.rng, games)  # as Nature.act_batch draws
+                yield engine.step_tabular(plan.tables, space, u, draws, paved_at_spawn, which)

@@ -83,8 +83,10 @@ class Assigned(Policy):
         spaces = set(map(kernel_space, self.policies))
         return spaces.pop() if len(spaces) == 1 else None  # None when one cannot be played
 
-    def kernel_draws(self, row: np.ndarray) -> KernelRows:
+    def kernel_draws(self, rows: np.ndarray) -> KernelRows:
         """Each policy's draws for its own games, in order, as one stack of tables.
+
+        ``rows``: int ``(T, B)``, as :class:`~nature_game.tabular.KernelRows` says.
 
         The policies' tables are stacked when first asked for, and again only when a
         policy gives other tables. For policies the kernel plays, in one space
@@ -92,7 +94,8 @@ class Assigned(Policy):
         checks before it asks).
         """
         parts = [
-            p.kernel_draws(row[index]) for p, index in zip(self.policies, self.groups, strict=True)
+            p.kernel_draws(rows[:, index])
+            for p, index in zip(self.policies, self.groups, strict=True)
         ]
         tables = tuple(part.tables for part in parts)
         cached = getattr(self, "_stacked_from", ())
@@ -100,12 +103,12 @@ class Assigned(Policy):
             a is not b for a, b in zip(cached, tables, strict=True)
         ):
             self._stacked, self._stacked_from = np.concatenate(tables), tables
-        which = np.empty(len(row), dtype=np.int64)
-        u = np.empty(len(row))
+        which = np.empty(rows.shape, dtype=np.int64)
+        u = np.empty(rows.shape)
         offset = 0
         for part, index in zip(parts, self.groups, strict=True):
-            which[index] = part.which + offset
-            u[index] = part.u
+            which[:, index] = part.which + offset
+            u[:, index] = part.u
             offset += len(part.tables)
         return KernelRows(self._stacked, which, u)
 
@@ -160,9 +163,10 @@ class AssignedTables(Policy):
         """The space the step kernel plays these tables in."""
         return self.space
 
-    def kernel_draws(self, row: np.ndarray) -> KernelRows:
-        """One step's draws for the step kernel (see :class:`~nature_game.tabular.KernelRows`)."""
-        return KernelRows(self.tables, self.which, self.rng.random(len(row)))
+    def kernel_draws(self, rows: np.ndarray) -> KernelRows:
+        """The next steps' draws for the step kernel (:class:`~nature_game.tabular.KernelRows`)."""
+        which = np.tile(np.asarray(self.which, dtype=np.int64), (len(rows), 1))
+        return KernelRows(self.tables, which, self.rng.random(rows.shape))
 
 
 KERNEL_DRIVERS.update((Assigned, AssignedTables))

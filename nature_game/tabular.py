@@ -186,12 +186,16 @@ def kernel_space(driver: Policy) -> Any:
 
 
 class KernelRows(NamedTuple):
-    """What a tabular driver gives the step kernel for one step (``kernel_draws(row)``).
+    """What a tabular driver gives the step kernel for its next steps (``kernel_draws(rows)``).
+
+    ``kernel_draws(rows)`` takes the rows the games act in at each of ``T`` steps, int
+    ``(T, B)`` (:meth:`nature_game.engine.Engine.rows_ahead`), and draws what ``T`` calls
+    of ``act_batch`` draw, in their order.
 
     Attributes:
-        tables: its tables, float ``(K, n_states, 3)``.
-        which: each game's table among them.
-        u: each game's uniform for its action, drawn as its ``act_batch`` draws it.
+        tables: its tables, float ``(K, n_states, 3)`` (the same at every step).
+        which: each game's table among them at each step, int ``(T, B)``.
+        u: each game's uniform for its action at each step, float ``(T, B)``.
     """
 
     tables: np.ndarray
@@ -284,12 +288,16 @@ class TabularPolicy(Policy):
         """The space the step kernel plays this policy in (see :func:`kernel_space`)."""
         return self.space
 
-    def kernel_draws(self, row: np.ndarray) -> KernelRows:
-        """One step's draws for :func:`nature_game.kernels.step` (see :class:`KernelRows`)."""
+    def kernel_draws(self, rows: np.ndarray) -> KernelRows:
+        """The next steps' draws for :func:`nature_game.kernels.step` (see :class:`KernelRows`).
+
+        One uniform a game a step: ``Generator.random((T, B))`` gives the numbers of ``T``
+        calls of ``random(B)``.
+        """
         if getattr(self, "_stacked_for", None) is not self.table:  # the table as a stack of one
             self._stacked, self._stacked_for = self.table[None], self.table
-        n = len(row)
-        return KernelRows(self._stacked, np.zeros(n, dtype=np.int64), self.rng.random(n))
+        which = np.zeros(rows.shape, dtype=np.int64)
+        return KernelRows(self._stacked, which, self.rng.random(rows.shape))
 
     # -- files ---------------------------------------------------------------
 
