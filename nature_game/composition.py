@@ -55,6 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from numba import njit
 
 from agents import Learner, learn_from
 from agents import learner as make_learner
@@ -145,6 +146,7 @@ def sample_payoffs(
     steps: int,
     seed: np.random.SeedSequence,
     tables: np.ndarray | None = None,
+    visits: np.ndarray | None = None,
 ) -> Payoffs:
     """Estimate every primitive's scaled per-step reward on ``rules.road``, once per iteration.
 
@@ -162,6 +164,8 @@ def sample_payoffs(
         seed: seeds the games.
         tables: the primitives' tables stacked, float ``(N, n_states, 3)``, if the caller
             has them already (:func:`compose_road` stacks them once for every region).
+        visits: where to count the visits, float ``(N, n_states)`` of zeros (the
+            payoffs' ``occupancy`` is then this array); a fresh array by default.
 
     Returns:
         rewards ``(T, N)`` for one nature policy, ``(T, N, M)`` for several.
@@ -181,15 +185,23 @@ def sample_payoffs(
     episodes = Episodes(rules, opponent, driver, games=total, seed=seed)
     low, high = reward_scale(rules)
     reward = np.zeros(total)
-    cells = np.empty((steps, total), dtype=np.int64)  # each step's (primitive, state)
-    offsets = driver.which * space.n_states
-    for t, step in enumerate(episodes.play_states(steps)):
-        np.add(offsets, step.state, out=cells[t])
+    if visits is None:
+        visits = np.zeros((n, space.n_states))
+    elif visits.shape != (n, space.n_states) or not visits.flags.c_contiguous:
+        raise ParameterError(f"visits must be C-contiguous float ({n}, {space.n_states})")
+    for step in episodes.play_states(steps):
+        _count(visits.reshape(-1), driver.which, space.n_states, step.state)
         reward += step.reward
-    visits = np.bincount(cells.ravel(), minlength=n * space.n_states).astype(np.float64)
     scaled = (reward / steps - low) / (high - low)
     rewards = scaled.reshape(iterations, n, m, games).mean(axis=3)
-    return Payoffs(rewards[:, :, 0] if single else rewards, visits.reshape(n, space.n_states))
+    return Payoffs(rewards[:, :, 0] if single else rewards, visits)
+
+
+@njit(cache=True, nogil=True)
+def _count(visits, which, n_states, state):
+    """One visit of each game's state, ``visits[which * n_states + state] += 1`` (flat)."""
+    for game in range(state.size):
+        visits[which[game] * n_states + state[game]] += 1.0
 
 
 def exact_occupancy(
@@ -573,7 +585,10 @@ def compose_road(
         raise ParameterError("a nature learner needs the nature strategies it mixes")
     strategy_names = list(nature_strategies or {})
     tables = _stack(policies)  # once, for every region
-    weights, occupancies, sources, frames, nature_frames = [], [], [], [], []
+    space = policies[0].space
+    # the payoff games count their visits in place, region by region
+    occupancies = np.zeros((rules.road.n_regions, len(policies), space.n_states))
+    weights, sources, frames, nature_frames = [], [], [], []
     for region, region_seed in enumerate(seed.spawn(rules.road.n_regions)):
         opponent = (
             nature()
@@ -590,21 +605,20 @@ def compose_road(
             steps=steps,
             seed=region_seed,
             tables=tables,
+            visits=occupancies[region],
         )
         run = compose(
             payoffs.rewards, driver=driver_learner, nature=nature_learner, seed=region_seed
         )
         weights.append(run.weights[-1])
-        visits = payoffs.occupancy
         if occupancy == "exact":  # asked for: a region without an exact model is an error
             try:
-                visits = exact_occupancy(policies, game, opponent, steps=steps)
+                occupancies[region] = exact_occupancy(policies, game, opponent, steps=steps)
             except ParameterError as err:
                 raise ParameterError(
                     f"road {road}, region {region}: no exact occupancy ({err}); compose with "
                     "the sampled occupancy (--solver mc) instead"
                 ) from err
-        occupancies.append(visits)
         sources.append(occupancy)
         frames.append(_log(road, region, names, run.weights[:-1], run.values, "primitive"))
         if run.nature_weights is not None:
@@ -616,7 +630,7 @@ def compose_road(
         road,
         names,
         np.array(weights),
-        np.array(occupancies),
+        occupancies,
         pd.concat(frames, ignore_index=True),
         nature_log,
         sources,

@@ -528,6 +528,25 @@ def test_payoffs_are_scaled_per_step_rewards():
     assert payoffs.occupancy.sum() == 3 * 2 * 7
 
 
+def test_payoffs_count_their_visits_into_a_given_array():
+    rules = Rules(scenarios.get("R3"))
+    space = StateSpace.of(rules)
+    primitives = [
+        TabularPolicy.uniform(space),
+        TabularPolicy(np.tile([0.8, 0.1, 0.1], (space.n_states, 1)), space),
+    ]
+    options = dict(iterations=4, games=3, steps=6, seed=np.random.SeedSequence(2))
+    fresh = sample_payoffs(primitives, rules, nature_policy("mixture"), **options)
+    visits = np.zeros((2, space.n_states))
+    given = sample_payoffs(primitives, rules, nature_policy("mixture"), visits=visits, **options)
+    assert given.occupancy is visits
+    np.testing.assert_array_equal(visits, fresh.occupancy)
+    np.testing.assert_array_equal(given.rewards, fresh.rewards)
+    assert visits.sum(axis=1).tolist() == [4 * 3 * 6] * 2  # every game-step once
+    with pytest.raises(ParameterError, match=r"visits must be C-contiguous float \(2, "):
+        sample_payoffs(primitives, rules, nature_policy("mixture"), visits=visits[:1], **options)
+
+
 def test_the_action_mixture_formula_on_a_hand_worked_case():
     """Two policies, two states; p~_kj = sum_i w_i p^i_kj p^i_k, normalised over j.
 
