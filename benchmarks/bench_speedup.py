@@ -11,6 +11,11 @@ ones imported). The two alternate, ``--rounds`` times each (1 by default), each 
 machine's load falls on both; the figure is each side's shortest wall-clock time and their
 ratio. It then says whether the two runs' tables are equal (the speed work is meant to leave
 the results exactly as they were) and, if not, which differ and by how much.
+
+Each side first runs ``reproduce --quick`` once, untimed in the figure: numba compiles the
+kernels on a checkout's first run and caches them beside the modules, and the figure is
+the time of a run that finds them cached, as every run after a user's first does (the
+warm-up's time is printed, compiling included).
 """
 
 from __future__ import annotations
@@ -95,6 +100,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         base = unpack(args.baseline, Path(folder) / "baseline")
         times: dict[str, list[float]] = {"baseline": [], "now": []}
+        for side, tree in (("baseline", base), ("now", ROOT)):  # numba compiles and caches
+            seconds = run(tree, Path(folder) / f"warm-up-{side}", ["--quick"])
+            print(
+                f"{side:9s} warm-up (--quick, compiles the kernels): {seconds:5.1f} s", flush=True
+            )
         for k in range(args.rounds):
             for side, tree in (("baseline", base), ("now", ROOT)):
                 times[side].append(run(tree, Path(folder) / f"{side}{k}", options))

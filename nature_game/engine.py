@@ -184,8 +184,9 @@ class Engine:
         none, no_index = np.zeros(0, dtype=np.int64), np.zeros(0)
         self._no_players = (
             *(np.zeros((0, 3)), none, 0, none, 0, 0, 1, no_index, none, no_index, none, none),
-            *(np.zeros((0, 0)), none, none),
+            *(np.zeros((0, 0)), none, np.zeros((0, 0), dtype=np.int64), none, none),
         )
+        self._lane_tables = kernels.lane_tables(self._lanes)  # nature's lane choices
         self._np_random: np.random.Generator | None = None
         self._row = np.zeros(self.batch_size, dtype=np.int64)
         self._lane = np.zeros(self.batch_size, dtype=np.int64)
@@ -610,6 +611,7 @@ class Engine:
             *space.kernel_index(),
             u_driver,
             *nature,
+            *self._lane_tables,
             paved_at_spawn,
             state,
             self._row,

@@ -24,6 +24,8 @@ statement of the rules with ``array_equal``).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numba import njit
 
@@ -35,6 +37,7 @@ __all__ = [
     "TWO_CARS",
     "choose_lane",
     "free_lanes",
+    "lane_tables",
     "sample_rows",
     "spawn_bits",
     "step",
@@ -67,42 +70,61 @@ def free_lanes(distance: np.ndarray, horizon: int, out: np.ndarray) -> None:
         out[game] = _free(distance, game, horizon)
 
 
-@njit("int64(int64, float64)", cache=True, nogil=True)
-def choose_lane(candidates: int, u: float) -> int:
+@functools.cache
+def lane_tables(lanes: int) -> tuple[np.ndarray, np.ndarray]:
+    """What :func:`choose_lane` reads, for every bitmask of ``lanes`` lanes.
+
+    Each mask's number of lanes, int ``(2**lanes,)``, and its lanes as bits, lowest
+    first, int ``(2**lanes, lanes)`` (0 past the last; 8 MB at the 16 lanes a road may
+    have, 1.3 KB at five).
+    """
+    masks = np.arange(1 << lanes, dtype=np.int64)
+    bits = (masks[:, None] >> np.arange(lanes)) & 1
+    count = bits.sum(axis=1)
+    nth = np.zeros((1 << lanes, max(lanes, 1)), dtype=np.int64)
+    for mask in range(1 << lanes):
+        lane_bits = [1 << lane for lane in range(lanes) if bits[mask, lane]]
+        nth[mask, : len(lane_bits)] = lane_bits
+    return count, nth
+
+
+@njit("int64(int64, float64, int64[::1], int64[:, ::1])", cache=True, nogil=True)
+def choose_lane(candidates: int, u: float, count: np.ndarray, nth: np.ndarray) -> int:
     """One of the lanes of the bitmask ``candidates``, by the uniform ``u`` in ``[0, 1)``.
 
     The ``j``-th lane (lowest first) with ``j = floor(u n)`` of ``n`` candidates,
     so each with probability ``1 / n``; 0 (no lane) when there is no candidate.
+    ``count`` and ``nth`` are :func:`lane_tables`: two lookups, no branch.
     """
-    count = 0
-    rest = candidates
-    while rest:
-        rest &= rest - 1
-        count += 1
-    if count == 0:
-        return 0
-    rest = candidates
-    for _ in range(int(u * count)):
-        rest &= rest - 1
-    return rest & -rest
+    return nth[candidates, int(u * count[candidates])]
 
 
 @njit(cache=True, nogil=True)
-def _spawn_one(kind: int, p: float, u: np.ndarray, row: int, game: int, free: int, paved: int):
-    """One game's spawn of one strategy, from its draws ``u[row:, game]``."""
-    if kind == NO_CARS or not u[row, game] < p:
+def _spawn_one(kind, p, u, row, game, free, paved, count, nth):
+    """One game's spawn of one strategy, from its draws ``u[row:, game]``.
+
+    Every kind's rule at once, the kind choosing among them by masks rather than
+    branches (a mixture's games play kinds at random, and branches on them
+    mispredict): ``on`` (a car comes) from ``u[row]``, the first lane from
+    ``u[row + 1]`` among the free lanes (``random_paved_lane``: the free paved ones,
+    if any), ``two_cars``' second from ``u[row + 2]`` among the rest. The rows a
+    kind does not draw are not read for it (a read past the last row is clamped and
+    masked out).
+    """
+    last = u.shape[0] - 1
+    if last < 0:  # nothing drawn: only strategies that spawn nothing
         return 0
-    if kind == RANDOM_LANE:
-        return choose_lane(free, u[row + 1, game])
-    if kind == RANDOM_PAVED_LANE:
-        candidates = free & paved
-        return choose_lane(free if candidates == 0 else candidates, u[row + 1, game])
-    first = choose_lane(free, u[row + 1, game])  # TWO_CARS
-    return first | choose_lane(free & ~first, u[row + 2, game])
+    on = np.int64(u[min(row, last), game] < p) & np.int64(kind != NO_CARS)
+    both = free & paved
+    candidates = both if (kind == RANDOM_PAVED_LANE) & (both != 0) else free
+    first = choose_lane(candidates, u[min(row + 1, last), game], count, nth)
+    second = choose_lane(free & ~first, u[min(row + 2, last), game], count, nth)
+    return (first | second & -np.int64(kind == TWO_CARS)) & -on
 
 
 @njit(
-    "void(int64[:], float64[:], int64[:], int64[:], float64[:, :], int64[:], int64[:], int64[:])",
+    "void(int64[:], float64[:], int64[:], int64[:], float64[:, :], int64[:], int64[:],"
+    " int64[::1], int64[:, ::1], int64[:])",
     cache=True,
     nogil=True,
 )
@@ -114,6 +136,8 @@ def spawn_bits(
     u: np.ndarray,
     free: np.ndarray,
     paved: np.ndarray,
+    count: np.ndarray,
+    nth: np.ndarray,
     out: np.ndarray,
 ) -> None:
     """Each game's lanes to spawn in, into ``out`` (bitmasks ``(B,)``).
@@ -126,11 +150,15 @@ def spawn_bits(
         u: the uniforms, float ``(sum of the components' DRAWS, B)``.
         free: bitmasks ``(B,)`` of the lanes that hold no car.
         paved: bitmasks ``(B,)`` of the lanes paved at the spawn row.
+        count: :func:`lane_tables`' lane counts of the road's width.
+        nth: :func:`lane_tables`' lanes of each mask.
         out: int ``(B,)``, written.
     """
     for game in range(free.size):
         c = pick[game]
-        out[game] = _spawn_one(kinds[c], p[c], u, rows[c], game, free[game], paved[game])
+        out[game] = _spawn_one(
+            kinds[c], p[c], u, rows[c], game, free[game], paved[game], count, nth
+        )
 
 
 @njit(cache=True, nogil=True)
@@ -159,8 +187,8 @@ def sample_rows(table: np.ndarray, rows: np.ndarray, u: np.ndarray, out: np.ndar
 
 # the step's arrays are C-contiguous (a third faster to index than any strides)
 _STEP = (
-    "void(boolean, F2, I1, int64, I1, int64, int64, int64, F1, I1, F1, I1, I1, F2, I1, I1, I1, I1,"
-    " I2, I1,"
+    "void(boolean, F2, I1, int64, I1, int64, int64, int64, F1, I1, F1, I1, I1, F2, I1, I2, I1, I1,"
+    " I1, I1, I2, I1,"
     " I1, I1, I1, I1, int64, F3, boolean, F4, I1, float64, float64, float64, float64, I1, I1,"
     " I2, B1, B1, F1)"
 )
@@ -192,6 +220,8 @@ def step(
     rows,
     pick,
     u_nature,
+    lane_count,
+    lane_nth,
     paved_at_spawn,
     out_state,
     row,
@@ -227,7 +257,8 @@ def step(
     ``strides``, less ``offset``) goes into ``out_state``; its action, drawn with
     ``u_driver`` (:func:`sample_rows`) from row ``which[game] * n_states + state`` of
     ``table``, a stack of tables made flat, into ``driver``; nature's spawn, from its draws
-    (:func:`spawn_bits`: ``kinds``, ``p``, ``rows``, ``pick``, ``u_nature``; the free
+    (:func:`spawn_bits`: ``kinds``, ``p``, ``rows``, ``pick``, ``u_nature``, with
+    ``lane_count`` and ``lane_nth`` of :func:`lane_tables`; the free
     lanes of :func:`free_lanes`, and the lanes paved at the spawn row of each row,
     ``paved_at_spawn``), into ``spawn``. The draws are made beforehand, as the
     policies make them, so the games are those the policies play step by step.
@@ -274,8 +305,9 @@ def step(
         if tabular:
             c = pick[game]
             free = _free(distance, game, horizon)
+            paved_lanes = paved_at_spawn[row[game]]
             spawn[game] = _spawn_one(
-                kinds[c], p[c], u_nature, rows[c], game, free, paved_at_spawn[row[game]]
+                kinds[c], p[c], u_nature, rows[c], game, free, paved_lanes, lane_count, lane_nth
             )
         # 1. the driver moves one lane (or stays) and one row; under terrain control the
         # region it enters becomes nature's choice of it

@@ -213,9 +213,8 @@ class _Bitwise(CarStrategy):
         """See :meth:`CarStrategy.spawn_bits` and the class docstring."""
         draws = self.draw(rng, len(free))
         out = np.empty(len(free), dtype=np.int64)
-        kernels.spawn_bits(
-            *draws, np.asarray(free, dtype=np.int64), np.asarray(paved, dtype=np.int64), out
-        )
+        free, paved = np.asarray(free, dtype=np.int64), np.asarray(paved, dtype=np.int64)
+        kernels.spawn_bits(*draws, free, paved, *kernels.lane_tables(lanes), out)
         return out
 
     def spawn(self, free: np.ndarray, paved: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -286,7 +286,7 @@ def test_property_the_compiled_strategies_are_the_numpy_rules_bit_for_bit(seed, 
 
 @given(st.integers(0, 63), st.floats(0, 1, exclude_max=True))
 def test_property_choose_lane_picks_one_candidate_uniformly(candidates, u):
-    lane = kernels.choose_lane(candidates, u)
+    lane = kernels.choose_lane(candidates, u, *kernels.lane_tables(6))
     assert lane == numpy_choose(np.array([candidates]), np.array([u]), 6)[0]
     assert (lane == 0) == (candidates == 0) and lane & candidates == lane
     assert lane & (lane - 1) == 0  # one lane
