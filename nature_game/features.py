@@ -44,26 +44,33 @@ __all__ = [
 
 
 @njit(cache=True, nogil=True)
-def phi_into(out, lane, paved, collision, lanes, with_lanes, with_paved):
-    """One state's ``phi`` into ``out`` (float ``(k,)``): the features of the module docstring.
+def feature(k, lane, paved, collision, lanes, with_lanes, with_paved):
+    """Feature ``k`` of one state: the features of the module docstring.
 
-    The one statement of the features; :meth:`FeatureMap.values` and the compiled
-    sums (:meth:`FeatureMap.add_discounted`, MC control's returns) all write them
-    with it.
+    The one statement of the features: :func:`phi_into`, :meth:`FeatureMap.values`,
+    the compiled sums (:meth:`FeatureMap.add_discounted`) and MC control's returns
+    all compute them with it. ``lanes`` is the road's; ``with_lanes`` and
+    ``with_paved`` say which features the map has (:meth:`FeatureMap.kernel_arguments`).
+    """
+    first = lanes if with_lanes else 0  # the column of the next feature
+    if k < first:
+        return 1.0 if lane == k else 0.0
+    if with_paved and k == first:
+        return 1.0 if paved else 0.0
+    return 0.0 if collision else 1.0
+
+
+@njit(cache=True, nogil=True)
+def phi_into(out, lane, paved, collision, lanes, with_lanes, with_paved):
+    """One state's ``phi`` into ``out`` (float ``(k,)``), by :func:`feature`.
 
     Raises:
         IndexError: for a lane outside ``0 .. lanes - 1``.
     """
     if lane < 0 or lane >= lanes:
         raise IndexError("a lane outside the road")
-    first = lanes if with_lanes else 0  # the column of the next feature
-    for k in range(first):
-        out[k] = 0.0
-    if with_lanes:
-        out[lane] = 1.0
-    if with_paved:
-        out[first] = 1.0 if paved else 0.0
-    out[out.size - 1] = 0.0 if collision else 1.0
+    for k in range(out.size):
+        out[k] = feature(k, lane, paved, collision, lanes, with_lanes, with_paved)
 
 
 @njit(cache=True, nogil=True)

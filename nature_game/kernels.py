@@ -35,6 +35,7 @@ __all__ = [
     "RANDOM_LANE",
     "RANDOM_PAVED_LANE",
     "TWO_CARS",
+    "check_table",
     "choose_lane",
     "free_lanes",
     "lane_tables",
@@ -183,6 +184,26 @@ def sample_rows(table: np.ndarray, rows: np.ndarray, u: np.ndarray, out: np.ndar
     """
     for i in range(rows.size):
         out[i] = _sample(table, rows[i], u[i])
+
+
+@njit("int64(float64[:, ::1], float64)", cache=True, nogil=True)
+def check_table(table: np.ndarray, tolerance: float) -> int:
+    """What is wrong with a policy's table of action probabilities (float ``(n, 3)``), in one pass.
+
+    0: nothing; 1: a probability that is not finite or is negative; 2: a row whose sum
+    ``p_0 + p_1 + p_2`` is farther than ``tolerance`` from 1.
+    """
+    status = 0
+    for row in range(table.shape[0]):
+        total = 0.0
+        for action in range(table.shape[1]):
+            p = table[row, action]
+            if not (np.isfinite(p) and p >= 0):
+                return 1
+            total += p
+        if not abs(total - 1.0) <= tolerance:
+            status = 2
+    return status
 
 
 # the step's arrays are C-contiguous (a third faster to index than any strides)

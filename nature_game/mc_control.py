@@ -37,7 +37,7 @@ from numba import njit
 
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
-from nature_game.features import FeatureMap, feature_map, phi_into
+from nature_game.features import FeatureMap, feature, feature_map
 from nature_game.policy import NATURE, Policy
 from nature_game.rules import Rules
 from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
@@ -254,6 +254,10 @@ class MonteCarloControl:
         self.return_sums_ += sums
 
 
+#: Episodes whose returns :func:`_first_visit_returns` computes side by side.
+_GAMES = 64
+
+
 @njit(
     "void(int64[:, ::1], int64[:, ::1], boolean[:, ::1], boolean[:, ::1], int64, boolean, boolean,"
     " float64, int64[::1], float64[:, ::1])",
@@ -265,44 +269,50 @@ def _first_visit_returns(
     """Each episode's first visits of its pairs, counted, and their returns summed.
 
     ``phi`` of step ``t`` of episode ``game`` is that of its state ``lane[t, game]``,
-    ``paved[t, game]``, ``collision[t, game]`` (:func:`~nature_game.features.phi_into`,
+    ``paved[t, game]``, ``collision[t, game]`` (:func:`~nature_game.features.feature`,
     with ``lanes``, ``with_lanes``, ``with_paved`` of the feature map's
     :meth:`~nature_game.features.FeatureMap.kernel_arguments`). The discounted return of
     every feature from each credited step on (``credit = pairs.shape[1]`` steps, then the
-    rest of the steps as the tail), computed from
-    the last step back as ``phi[t] + gamma * return``; then, episode by episode in
-    time order, each pair's first visit adds 1 to ``counts[pair]`` and its returns
-    to ``sums[pair]``. So every pair's sum adds the episodes' returns in episode
-    order: the same floating-point sums as ``np.bincount`` of the first visits, in
-    the order of ``np.unique`` of (episode, pair).
+    rest of the steps as the tail) is computed from the last step back as
+    ``phi[t] + gamma * return``; then, episode by episode in time order, each pair's
+    first visit adds 1 to ``counts[pair]`` and its returns to ``sums[pair]``. So every
+    pair's sum adds the episodes' returns in episode order: the same floating-point sums
+    as ``np.bincount`` of the first visits, in the order of ``np.unique`` of (episode,
+    pair). The returns of :data:`_GAMES` episodes are computed side by side (their
+    loop vectorises); the sums still go episode by episode.
+
+    Raises:
+        IndexError: for a lane outside the road.
     """
     games, credit = pairs.shape
     steps = lane.shape[0]
     features = sums.shape[1]
+    for t in range(steps):
+        for game in range(games):
+            if lane[t, game] < 0 or lane[t, game] >= lanes:
+                raise IndexError("a lane outside the road")
     seen = np.full(counts.size, -1, dtype=np.int64)
-    credited = np.empty((credit, features))
-    returns = np.empty(features)
-    phi = np.empty(features)
-    for game in range(games):
+    returns = np.empty((features, _GAMES))
+    credited = np.empty((credit, features, _GAMES))
+    for start in range(0, games, _GAMES):
+        n = min(_GAMES, games - start)
         returns[:] = 0.0
         for t in range(steps - 1, -1, -1):
-            phi_into(
-                phi,
-                lane[t, game],
-                paved[t, game],
-                collision[t, game],
-                lanes,
-                with_lanes,
-                with_paved,
-            )
             for k in range(features):
-                returns[k] = phi[k] + gamma * returns[k]
+                for i in range(n):
+                    g = start + i
+                    phi = feature(
+                        k, lane[t, g], paved[t, g], collision[t, g], lanes, with_lanes, with_paved
+                    )
+                    returns[k, i] = phi + gamma * returns[k, i]
             if t < credit:
                 credited[t] = returns
-        for t in range(credit):
-            pair = pairs[game, t]
-            if seen[pair] != game:
-                seen[pair] = game
-                counts[pair] += 1
-                for k in range(features):
-                    sums[pair, k] += credited[t, k]
+        for i in range(n):
+            game = start + i
+            for t in range(credit):
+                pair = pairs[game, t]
+                if seen[pair] != game:
+                    seen[pair] = game
+                    counts[pair] += 1
+                    for k in range(features):
+                        sums[pair, k] += credited[t, k, i]

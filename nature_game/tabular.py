@@ -203,6 +203,11 @@ class KernelRows(NamedTuple):
     u: np.ndarray
 
 
+#: How far a row of a policy's table may sum from 1: ``np.allclose``'s default
+#: ``rtol`` (1e-5) and an ``atol`` of 1e-6, as the numpy check before.
+_ROW_SUM_TOLERANCE = 1e-6 + 1e-5
+
+
 class TabularPolicy(Policy):
     """A stochastic driver policy: three action probabilities per observation.
 
@@ -229,10 +234,10 @@ class TabularPolicy(Policy):
             raise ParameterError(
                 f"the table must have shape ({space.n_states}, {N_ACTIONS}), not {table.shape}"
             )
-        if not np.all(np.isfinite(table)) or table.min() < 0:
+        status = kernels.check_table(table, _ROW_SUM_TOLERANCE)
+        if status == 1:
             raise ParameterError("a policy's probabilities must be finite and non-negative")
-        # the rows' sums by columns: numpy sums rows of three slowly
-        if not np.allclose(table[:, 0] + table[:, 1] + table[:, 2], 1.0, atol=1e-6):
+        if status == 2:
             raise ParameterError("each row of a policy's table must sum to 1")
         self.table = table
         self.space = space

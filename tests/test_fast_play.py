@@ -183,7 +183,7 @@ def random_states(rng, shape, lanes):
 
 @settings(max_examples=40, deadline=None)
 @given(
-    st.integers(1, 30),
+    st.integers(1, 150),  # more than one block of episodes side by side (64)
     st.integers(1, 12),
     st.integers(0, 8),
     st.sampled_from(["lanes", "terrain", "lanes+terrain"]),

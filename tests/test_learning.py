@@ -109,6 +109,30 @@ def test_policy_files_round_trip_with_metadata(tmp_path):
     assert again.space == space and again.metadata == {"road": "R9", "note": "test"}
 
 
+@pytest.mark.parametrize(
+    "row, error",
+    [
+        ([0.5, 0.6, -0.1], "finite and non-negative"),
+        ([np.nan, 0.5, 0.5], "finite and non-negative"),
+        ([np.inf, 0.0, 0.0], "finite and non-negative"),
+        ([0.5, 0.5, 0.1], "must sum to 1"),
+        ([0.5, 0.5, 2e-5], "must sum to 1"),  # beyond allclose's 1.1e-5
+        ([0.5, 0.5, 5e-6], None),  # within it
+    ],
+)
+def test_a_policy_table_is_checked_as_np_allclose_would(row, error):
+    space = StateSpace(2, 1, 1)
+    table = np.full((space.n_states, 3), 1 / 3)
+    table[-1] = row
+    if error != "finite and non-negative":  # the oracle of the sums: numpy's allclose
+        assert np.allclose(table.sum(axis=1), 1.0, atol=1e-6) == (error is None)
+    if error is None:
+        np.testing.assert_array_equal(TabularPolicy(table, space).table, table)
+    else:
+        with pytest.raises(ParameterError, match=error):
+            TabularPolicy(table, space)
+
+
 def test_bad_policy_files_are_refused(tmp_path):
     with pytest.raises(PolicyFileError, match="no such policy file"):
         TabularPolicy.load(tmp_path / "none.npz")
