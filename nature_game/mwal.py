@@ -47,6 +47,7 @@ from typing import Protocol
 
 import numpy as np
 import pandas as pd
+from numba import njit
 
 from agents import Learner, learn_from
 from agents import learner as make_learner
@@ -135,14 +136,13 @@ def _estimate(
     """``mu`` and the discounted visit counts of ``policy``, from ``games`` rollouts.
 
     The occupancy of state ``s`` is ``sum_t gamma^t n_t(s)``, ``n_t(s)`` the games in ``s``
-    at step ``t``, summed in step order. The counts of each (step, state) pair that occurs
-    are taken at the end, with one sort, rather than a count over every state at every step.
+    at step ``t``, summed in step order (:func:`_add_visits`, step by step).
     """
-    indices, discounts = [], []
+    occupancy = np.zeros(space.n_states)
+    counts = np.zeros(space.n_states, dtype=np.int64)  # a step's, zero between steps
 
     def visit(state: np.ndarray, discount: float) -> None:
-        indices.append(state)
-        discounts.append(discount)
+        _add_visits(occupancy, counts, np.ascontiguousarray(state, dtype=np.int64), discount)
 
     totals = discounted_rollout(
         policy,
@@ -155,13 +155,29 @@ def _estimate(
         seed=seed,
         on_state=visit,
     )
-    step_of = np.repeat(np.arange(len(indices)), [len(i) for i in indices])
-    keys, counts = np.unique(step_of * space.n_states + np.concatenate(indices), return_counts=True)
-    step, state = np.divmod(keys, space.n_states)  # by step, then state: in step order
-    occupancy = np.bincount(
-        state, weights=counts * np.array(discounts)[step], minlength=space.n_states
-    )
     return totals.mean(axis=0), occupancy
+
+
+@njit("void(float64[::1], int64[::1], int64[::1], float64)", cache=True, nogil=True)
+def _add_visits(occupancy, counts, state, discount):
+    """``occupancy[s] += n(s) * discount`` for each state ``s`` the games are in.
+
+    ``n(s)`` is the number of games in ``s`` (counted in ``counts``, which is zero again
+    after). One addition per state and step, in step order: the sums of ``np.bincount``
+    of the step's counts weighted by the discount, step after step.
+
+    Raises:
+        IndexError: for a state outside the space.
+    """
+    for game in range(state.size):
+        if state[game] < 0 or state[game] >= counts.size:
+            raise IndexError("a state outside the space")
+        counts[state[game]] += 1
+    for game in range(state.size):
+        s = state[game]
+        if counts[s]:
+            occupancy[s] += counts[s] * discount
+            counts[s] = 0
 
 
 def mwal(
@@ -217,6 +233,7 @@ def mwal(
     action_mass = np.zeros((space.n_states, N_ACTIONS))
     state_mass = np.zeros(space.n_states)
     average = np.zeros((space.n_states, N_ACTIONS))
+    scratch = np.empty((space.n_states, N_ACTIONS))  # the terms below, without fresh pages
     steps = truncation_steps(gamma)
     mus, weights, kept, rows = [], [], [], []
     for t, estimate_seed in enumerate(estimate_seeds, start=1):
@@ -238,9 +255,9 @@ def mwal(
         game = game_matrix_entry(mu, expert.mean, gamma)
         # the apprentice's shortfall; for mw, W(t+1)(i) = W(t)(i) * beta ** G(i, mu(t))
         learn_from(player, -(1 - gamma) * (mu - expert.mean))
-        action_mass += occupancy[:, None] * policy.table
+        action_mass += np.multiply(occupancy[:, None], policy.table, out=scratch)
         state_mass += occupancy
-        average += policy.table / iterations
+        average += np.divide(policy.table, iterations, out=scratch)
         mus.append(mu)
         weights.append(w)
         if keep_policies:

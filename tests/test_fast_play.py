@@ -18,6 +18,7 @@ from nature_game import Rules
 from nature_game.episodes import Episodes
 from nature_game.features import feature_map
 from nature_game.mc_control import MonteCarloControl, _first_visit_returns
+from nature_game.mwal import _add_visits
 from nature_game.nature import Mixture, Nature, NoCars, RandomLane, TwoCars, nature_policy
 from nature_game.policy import RandomDriver
 from nature_game.stacked import Assigned, AssignedTables
@@ -228,6 +229,21 @@ def test_property_compiled_features_are_the_plain_statement(features, lanes, n, 
     plain = total + discount * expected  # the numpy statement add_discounted replaces
     fmap.add_discounted(total, discount, lane, paved, collision, lanes)
     np.testing.assert_array_equal(total, plain)
+
+
+@given(st.integers(1, 40), st.integers(1, 30), st.integers(1, 8), st.integers(0, 2**32 - 1))
+def test_property_discounted_visits_are_bincounts_step_after_step(n_states, games, steps, seed):
+    rng = np.random.default_rng(seed)
+    occupancy, counts = np.zeros(n_states), np.zeros(n_states, dtype=np.int64)
+    expected = np.zeros(n_states)
+    for discount in 0.9 ** np.arange(steps):
+        state = rng.integers(0, n_states, games)
+        _add_visits(occupancy, counts, state, discount)
+        expected += np.bincount(state, minlength=n_states) * discount
+    np.testing.assert_array_equal(occupancy, expected)
+    assert not counts.any()
+    with pytest.raises(IndexError, match="a state outside the space"):
+        _add_visits(occupancy, counts, np.array([n_states]), 1.0)
 
 
 def test_a_lane_outside_the_road_has_no_features():
