@@ -292,6 +292,19 @@ def test_property_collision_exactly_when_the_car_reaches_the_drivers_new_lane(
     assert (engine.distance == horizon + 1).all()  # the car is gone either way
 
 
+@given(roads(), st.integers(0, 12), st.integers(0, 2**32 - 1))
+def test_property_the_rows_ahead_are_the_rows_the_games_step_through(road, steps, seed):
+    rules = Rules(road, max_spawn=min(2, road.lanes))
+    engine = Engine(rules, batch_size=6)
+    rng = np.random.default_rng(seed)
+    engine.reset(seed=seed, row=rng.integers(0, road.length, 6))
+    ahead = engine.rows_ahead(steps)
+    assert ahead.shape == (steps, 6)
+    for t in range(steps):
+        np.testing.assert_array_equal(ahead[t], engine.row)
+        engine.step(np.zeros(6, dtype=np.int64), rng.integers(0, 3, 6))
+
+
 def test_cars_further_away_do_not_collide():
     engine = Engine(Rules(Road(np.ones((5, 3)))))
     engine.set_state(row=0, lane=1, distance=[6, 2, 6])
