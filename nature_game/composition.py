@@ -187,7 +187,11 @@ def sample_payoffs(
     reward = np.zeros(total)
     if visits is None:
         visits = np.zeros((n, space.n_states))
-    elif visits.shape != (n, space.n_states) or not visits.flags.c_contiguous:
+    elif (
+        visits.shape != (n, space.n_states)
+        or visits.dtype != np.float64
+        or not visits.flags.c_contiguous
+    ):
         raise ParameterError(f"visits must be C-contiguous float ({n}, {space.n_states})")
     for step in episodes.play_states(steps):
         _count(visits.reshape(-1), driver.which, space.n_states, step.state)

@@ -569,6 +569,9 @@ def test_payoffs_count_their_visits_into_a_given_array():
     assert visits.sum(axis=1).tolist() == [4 * 3 * 6] * 2  # every game-step once
     with pytest.raises(ParameterError, match=r"visits must be C-contiguous float \(2, "):
         sample_payoffs(primitives, rules, nature_policy("mixture"), visits=visits[:1], **options)
+    with pytest.raises(ParameterError, match="visits must be C-contiguous float"):
+        integers = np.zeros((2, space.n_states), dtype=np.int64)
+        sample_payoffs(primitives, rules, nature_policy("mixture"), visits=integers, **options)
 
 
 def test_the_action_mixture_formula_on_a_hand_worked_case():
