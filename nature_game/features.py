@@ -61,14 +61,20 @@ def feature(k, lane, paved, collision, lanes, with_lanes, with_paved):
 
 
 @njit(cache=True, nogil=True)
+def check_lane(lane, lanes):
+    """Raise ``IndexError`` for a lane outside ``0 .. lanes - 1`` (the features have none)."""
+    if lane < 0 or lane >= lanes:
+        raise IndexError("a lane outside the road")
+
+
+@njit(cache=True, nogil=True)
 def phi_into(out, lane, paved, collision, lanes, with_lanes, with_paved):
     """One state's ``phi`` into ``out`` (float ``(k,)``), by :func:`feature`.
 
     Raises:
         IndexError: for a lane outside ``0 .. lanes - 1``.
     """
-    if lane < 0 or lane >= lanes:
-        raise IndexError("a lane outside the road")
+    check_lane(lane, lanes)
     for k in range(out.size):
         out[k] = feature(k, lane, paved, collision, lanes, with_lanes, with_paved)
 
@@ -115,6 +121,12 @@ class FeatureMap:
             )
         return lane, on_paved, collision
 
+    def _check_rows(self, array: np.ndarray, n: int, lanes: int, what: str) -> None:
+        """Refuse ``array`` unless it is C-contiguous float ``(n, k)``: features, a row a state."""
+        width = len(self.names(lanes))
+        if array.shape != (n, width) or array.dtype != np.float64 or not array.flags.c_contiguous:
+            raise ParameterError(f"{what} must be C-contiguous float ({n}, {width})")
+
     def names(self, lanes: int) -> tuple[str, ...]:
         """The features' names for a road of ``lanes`` lanes."""
         out = [f"lane_{lane}" for lane in range(lanes)] if self.lanes else []
@@ -144,13 +156,9 @@ class FeatureMap:
             IndexError: for a lane outside the road.
         """
         lane, on_paved, collision = self._states(lane, on_paved, collision)
-        width = len(self.names(lanes))
         if out is None:
-            out = np.empty((lane.size, width))
-        elif (
-            out.shape != (lane.size, width) or out.dtype != np.float64 or not out.flags.c_contiguous
-        ):
-            raise ParameterError(f"out must be C-contiguous float ({lane.size}, {width})")
+            out = np.empty((lane.size, len(self.names(lanes))))
+        self._check_rows(out, lane.size, lanes, "out")
         _rows(lane, on_paved, collision, *self.kernel_arguments(lanes), out)
         return out
 
@@ -169,12 +177,10 @@ class FeatureMap:
         ``total``: C-contiguous float ``(B, k)``.
         """
         lane, on_paved, collision = self._states(lane, on_paved, collision)
-        width = len(self.names(lanes))
-        if total.shape != (lane.size, width) or not total.flags.c_contiguous:
-            raise ParameterError(f"total must be C-contiguous float ({lane.size}, {width})")
+        self._check_rows(total, lane.size, lanes, "total")
         arguments = self.kernel_arguments(lanes)
         _add_discounted(
-            lane, on_paved, collision, *arguments, float(discount), total, np.empty(width)
+            lane, on_paved, collision, *arguments, float(discount), total, np.empty(total.shape[1])
         )
 
 

@@ -37,7 +37,7 @@ from numba import njit
 
 from nature_game.episodes import Episodes
 from nature_game.errors import ParameterError
-from nature_game.features import FeatureMap, feature, feature_map
+from nature_game.features import FeatureMap, check_lane, feature, feature_map
 from nature_game.policy import NATURE, Policy
 from nature_game.rules import Rules
 from nature_game.tabular import N_ACTIONS, StateSpace, TabularPolicy
@@ -289,8 +289,7 @@ def _first_visit_returns(
     features = sums.shape[1]
     for t in range(steps):
         for game in range(games):
-            if lane[t, game] < 0 or lane[t, game] >= lanes:
-                raise IndexError("a lane outside the road")
+            check_lane(lane[t, game], lanes)
     seen = np.full(counts.size, -1, dtype=np.int64)
     returns = np.empty((features, _GAMES))
     credited = np.empty((credit, features, _GAMES))

@@ -252,6 +252,9 @@ def test_a_lane_outside_the_road_has_no_features():
         fmap.values(np.array([0, 3]), np.ones(2, bool), np.zeros(2, bool), 3)
     with pytest.raises(ValueError, match="one per state"):
         fmap.values(np.array([0, 1]), np.ones(3, bool), np.zeros(2, bool), 3)
+    with pytest.raises(ValueError, match=r"total must be C-contiguous float \(2, 4\)"):
+        total = np.zeros((2, 4), dtype=np.float32)
+        fmap.add_discounted(total, 0.5, np.array([0, 1]), np.ones(2, bool), np.zeros(2, bool), 3)
 
 
 @given(st.integers(1, 50), st.integers(0, 2**32 - 1))
