@@ -11,72 +11,85 @@ import pettingzoo
 import pytest
 from gymnasium import spaces
 from pettingzoo.test import api_test, parallel_api_test, render_test, seed_test
+from pettingzoo.utils.wrappers import BaseWrapper
 
 import nature_game
 import scenarios
 from nature_game import Engine, IllegalActionError, ParameterError, nature_policy
 from nature_game.multilane import raw_env
 
-# The warnings PettingZoo's suite gives because the two agents observe different
-# things: nature a Dict with its action mask (which the suite only exempts for its own
-# environments, by name), the driver a Box of another size.
-TOLERATED = (
-    "Observation is not a NumPy array",
-    "Observation space for each agent probably should be "
-    "gymnasium.spaces.box or gymnasium.spaces.discrete",
-    "The class of observation spaces is different between two agents",
-    "Agents have different observation space sizes",
+# PettingZoo's suite asserts what is an API problem (an observation outside its space, a
+# dtype other than its space's, a wrong key) and *warns* about the rest. Some of its
+# warnings still report a real problem in the data: those fail the tests. The others are
+# advice for environments whose agents are alike; ours are not by design (nature observes a
+# Dict with its action mask, the driver a Box; nature's action is a lane set, or a
+# MultiDiscrete with terrain control, the driver's one of three moves), so the suite advises
+# on the difference, and each release may phrase or add such advice ("Agents have different
+# action space sizes" came with 1.28). Advice is recorded, never a failure.
+PROBLEMS = re.compile(
+    r"NaN|infinity|not a numeric dtype|all zeros|not boolean|more than 1 dimension"
+    r"|can not be|was not given|dead last turn|No agents present|Reward should be"
+    r"|does not have .* defined|has not defined",
+    re.IGNORECASE,
 )
-# With terrain control nature's action is a MultiDiscrete, as SPEC section 2 says.
-TOLERATED_TERRAIN = (
-    "Action space for each agent probably should be "
-    "gymnasium.spaces.box or gymnasium.spaces.discrete",
-)
-
-
-def run_quietly(check, tolerated, capsys):
-    """Run a PettingZoo check; fail on any warning it gives but the tolerated ones."""
+def run_quietly(check, capsys):
+    """Run a PettingZoo check; fail on a warning that reports a real problem."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check()
     capsys.readouterr()
-    unexpected = sorted({str(w.message) for w in caught} - set(tolerated))
-    assert not unexpected, unexpected
-    return {str(w.message) for w in caught}
+    messages = {str(w.message) for w in caught}
+    problems = sorted(m for m in messages if PROBLEMS.search(m))
+    assert not problems, problems
 
 
 @pytest.mark.parametrize("road", scenarios.names())
 def test_pettingzoo_suite_on_every_builtin_road(road, capsys):
-    seen = run_quietly(
-        lambda: api_test(nature_game.env(road=road), num_cycles=1000), TOLERATED, capsys
-    )
-    assert seen == set(TOLERATED)  # the heterogeneity is really there
+    run_quietly(lambda: api_test(nature_game.env(road=road), num_cycles=1000), capsys)
     run_quietly(
-        lambda: parallel_api_test(nature_game.parallel_env(road=road), num_cycles=1000),
-        TOLERATED,
-        capsys,
+        lambda: parallel_api_test(nature_game.parallel_env(road=road), num_cycles=1000), capsys
     )
-    run_quietly(lambda: seed_test(lambda: nature_game.env(road=road)), TOLERATED, capsys)
+    run_quietly(lambda: seed_test(lambda: nature_game.env(road=road)), capsys)
 
 
 @pytest.mark.parametrize("road", ["R3", "fig4", "k"])
 def test_pettingzoo_suite_with_terrain_control(road, capsys):
-    tolerated = TOLERATED + TOLERATED_TERRAIN
     run_quietly(
         lambda: api_test(nature_game.env(road=road, terrain_control=True), num_cycles=1000),
-        tolerated,
         capsys,
     )
     run_quietly(
         lambda: parallel_api_test(nature_game.parallel_env(road=road, terrain_control=True)),
-        tolerated,
         capsys,
     )
     run_quietly(
-        lambda: seed_test(lambda: nature_game.env(road=road, terrain_control=True)),
-        tolerated,
-        capsys,
+        lambda: seed_test(lambda: nature_game.env(road=road, terrain_control=True)), capsys
     )
+
+
+class _Broken(BaseWrapper):
+    """The environment with one fault injected into the driver's observation."""
+
+    def __init__(self, env, fault):
+        super().__init__(env)
+        self.fault = fault
+
+    def observe(self, agent):
+        observation = super().observe(agent)
+        if agent != "driver_0":
+            return observation
+        if self.fault == "dtype":
+            return observation.astype(np.float32)
+        if self.fault == "outside":
+            return observation + 100
+        return np.full(observation.shape, np.nan)
+
+
+@pytest.mark.parametrize("fault", ["dtype", "outside", "nan"])
+def test_the_suite_still_fails_on_a_real_problem(fault, capsys):
+    """Tolerating advice must not tolerate a broken environment."""
+    with pytest.raises(AssertionError):
+        run_quietly(lambda: api_test(_Broken(nature_game.env(road="R3"), fault)), capsys)
 
 
 @pytest.mark.parametrize("road", ["R1", "fig5"])
@@ -85,7 +98,6 @@ def test_render_suite(road, capsys):
         lambda: render_test(
             lambda render_mode: nature_game.env(road=road, render_mode=render_mode)
         ),
-        (),
         capsys,
     )
 
