@@ -1,6 +1,6 @@
-"""The paper's claims (SPEC section 6), checked on a run's tables.
+"""The paper's claims, checked on a run's tables.
 
-Each claim of Rosman & Ramamoorthy's section III that SPEC section 6 pins is
+Each claim of Rosman & Ramamoorthy's section III that ``docs/reproduction.md`` pins is
 turned into a test on the tidy tables of ``nature-game reproduce``, with the
 threshold written in its statement; :func:`check_claims` returns one row per
 claim (and road or region where a claim is about each of them): whether it
@@ -213,11 +213,11 @@ def _figure8(assessment: pd.DataFrame) -> list[tuple]:
 
 
 def check_claims(tables: Mapping[str, pd.DataFrame | None]) -> pd.DataFrame:
-    """Check SPEC section 6's claims on a run's tables.
+    """Check the paper's claims (``docs/reproduction.md``) on a run's tables.
 
     Args:
         tables: ``"primitives"``, ``"composition"`` and ``"assessment"`` (the tidy
-            tables of SPEC section 7); a missing one skips its claims.
+            tables of ``docs/interface.md``); a missing one skips its claims.
 
     Returns:
         One row per claim and place: ``figure``, ``claim``, ``where``, ``held``, ``measured``.

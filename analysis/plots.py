@@ -63,7 +63,7 @@ METRICS: dict[str, str] = {
     "deviations_per_step": "deviations from the paved road per step",
     "collisions_per_step": "collisions per step",
 }
-#: The paper's "broad" basis roads (SPEC section 5); the others are "narrow".
+#: The paper's "broad" basis roads (docs/game.md); the others are "narrow".
 _BROAD = frozenset({"R1", "R2", "R4", "R5"})
 #: The drivers of the primitives table, in the order they are drawn.
 _DRIVERS = ("expert", "apprentice")

@@ -521,7 +521,7 @@ def _claims_blocks(results: Results) -> list[Block]:
             "assessment": results.assessment,
         }
     )
-    blocks: list[Block] = [Heading(2, "The paper's claims (SPEC section 6)", "claims")]
+    blocks: list[Block] = [Heading(2, "The paper's claims", "claims")]
     if claims.empty:
         return [*blocks, Paragraph(f"The tables the claims need are {_NOT_IN_RUN}.")]
     held = int(claims["held"].sum())

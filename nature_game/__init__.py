@@ -8,7 +8,7 @@ changes the terrain.
 
 The public names:
 
-* roads: :class:`Road` (the text format of SPEC section 1); built-in roads
+* roads: :class:`Road` (the text format of docs/game.md, "Roads"); built-in roads
   are in the :mod:`scenarios` package;
 * the game: :class:`Rules`, the batched rules engine :class:`Engine`, and the
   PettingZoo environment :func:`env`, :class:`raw_env`, :func:`parallel_env`

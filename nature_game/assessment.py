@@ -23,7 +23,7 @@ from nature_game.stacked import Assigned
 
 __all__ = ["ASSESSMENT_COLUMNS", "assess"]
 
-#: The columns of the assessment table (SPEC section 7).
+#: The columns of the assessment table (docs/interface.md).
 ASSESSMENT_COLUMNS = (
     "road",
     "policy",

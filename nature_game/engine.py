@@ -1,4 +1,4 @@
-"""The rules engine: ``B`` independent driving games stepped at once (SPEC section 2).
+"""The rules engine: ``B`` independent driving games stepped at once (docs/game.md).
 
 The rules of a time step are written once, in :func:`nature_game.kernels.step`
 (compiled, game by game), which :meth:`Engine.step` calls after checking the actions.
@@ -77,7 +77,7 @@ class Step(NamedTuple):
         return -self.reward
 
     def driver_info(self, game: int = 0) -> dict[str, int]:
-        """The driver's ``info`` for one game (SPEC section 7): row, lane, deviation, collision."""
+        """The driver's ``info`` of a game (docs/interface.md): row, lane, deviation, collision."""
         return {
             "row": self.row.item(game),
             "lane": self.lane.item(game),
@@ -217,7 +217,7 @@ class Engine:
             seed: re-seed the start-lane generator (else it continues).
             row: the start row (or one per game).
             lane: the start lane (or one per game); drawn uniformly from the
-                ``W`` lanes when ``None``, as SPEC section 2 says.
+                ``W`` lanes when ``None``, as docs/game.md says.
         """
         if seed is not None:
             self._np_random = np.random.default_rng(seed)

@@ -30,7 +30,7 @@ class ParameterError(NatureGameError, ValueError):
 
 
 class RoadFormatError(NatureGameError, ValueError):
-    """A road text (SPEC section 1) that cannot be read.
+    """A road text (docs/game.md, "Roads") that cannot be read.
 
     Attributes:
         source: the file the text came from, or ``None`` for a string.

@@ -1,4 +1,4 @@
-r"""The exact model of the game against a stationary nature: a finite MDP (SPEC section 2).
+r"""The exact model of the game against a stationary nature: a finite MDP (docs/game.md).
 
 A lane holds at most one car within the horizon, so the state of a game, the
 driver's row ``r``, its lane ``l`` and each lane's car distance (``1..H``, or
@@ -268,7 +268,7 @@ class ExactModel:
         next_lane: the lane the step moves into, int ``(S, 3)``.
         paved: whether the cell moved into is paved, bool ``(S, 3)``.
         collision: whether the step is a collision, bool ``(S, 3)``.
-        reward: the driver's reward of the step (SPEC section 2, step 4), float ``(S, 3)``.
+        reward: the driver's reward of the step (docs/game.md, step 4), float ``(S, 3)``.
 
     The step's outcomes and the successor configurations are the engine's
     (:class:`~nature_game.engine.Engine`, stepped from every state), so the model
@@ -362,7 +362,7 @@ class ExactModel:
         return (np.asarray(row) * rules.lanes + np.asarray(lane)) * self.n_configs + rank
 
     def observations(self) -> np.ndarray:
-        """The driver's observation of every state (SPEC section 2), int ``(S, 2 + W)``."""
+        """The driver's observation of every state (docs/game.md), int ``(S, 2 + W)``."""
         out = np.empty((self.n_states, 2 + self.rules.lanes), dtype=np.int64)
         out[:, 0] = self.lane
         out[:, 1] = self.row % self.rules.road.region_length
@@ -378,7 +378,7 @@ class ExactModel:
         return out
 
     def start(self, row: int = 0) -> np.ndarray:
-        """The start distribution (SPEC section 2): ``row``, a uniform lane, no cars, ``(S,)``."""
+        """The start distribution (docs/game.md): ``row``, a uniform lane, no cars, ``(S,)``."""
         rules = self.rules
         if not 0 <= row < rules.road.length:
             raise ParameterError(f"the start row must be in 0..{rules.road.length - 1}, not {row}")
@@ -975,7 +975,7 @@ class FullStatePolicy(Policy):
     """A full-state table over a model's states as a driver policy that plays the game.
 
     It reads the driver's row from ``info["row"]`` (the engine and the
-    environment give it, SPEC section 7) beside its observation, so it can
+    environment give it, docs/interface.md) beside its observation, so it can
     play what :func:`value_iteration` finds on a road of several regions,
     where no observation policy may act the same.
 

@@ -1,4 +1,4 @@
-"""The expert driver: documented if-then rules with random effects (SPEC section 4).
+"""The expert driver: documented if-then rules with random effects (docs/game.md).
 
 Rosman & Ramamoorthy's expert "navigates the road using a set of if-then rules
 with some additional random effects" (section III.A). Ours, in every game and

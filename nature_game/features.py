@@ -1,4 +1,4 @@
-r"""Feature maps and discounted feature expectations (SPEC section 4; the paper's section II.A).
+r"""Feature maps and discounted feature expectations (docs/game.md; the paper's section II.A).
 
 A feature map gives each state a vector ``phi(s)`` in ``[-1, 1]^k``; the true
 reward is assumed to be ``w* . phi(s)``. The feature expectations of a policy

@@ -1,11 +1,11 @@
 """The game's compiled kernels (numba): the step, free lanes, nature's strategies, draws.
 
-:func:`step` is the rule of a time step (SPEC section 2), for every game;
+:func:`step` is the rule of a time step (docs/game.md, "One time step"), for every game;
 :class:`nature_game.engine.Engine` validates the actions and calls it.
 :func:`free_lanes` is the rule of which lanes hold no car (the engine's mask and
 nature's strategies both ask it). The rules of :mod:`nature_game.nature`'s
 ``random_lane``, ``random_paved_lane``,
-``two_cars`` and ``none`` (SPEC section 3), and the ``mixture`` of them, are
+``two_cars`` and ``none`` (docs/game.md, "Nature's strategies"), and the ``mixture`` of them, are
 written here once, game by game, on lane bitmasks (lane ``j`` is bit ``j``).
 The classes of :mod:`nature_game.nature` draw the uniforms with the nature
 policy's generator and call :func:`spawn_bits`; they hold no second copy of the
@@ -64,7 +64,7 @@ def _free(distance: np.ndarray, game: int, horizon: int) -> int:
 def free_lanes(distance: np.ndarray, horizon: int, out: np.ndarray) -> None:
     """Each game's bitmask of free lanes into ``out``: those whose car is beyond ``horizon``.
 
-    SPEC section 2: a lane's distance is ``H + 1`` when it holds no car, so a lane
+    docs/game.md ("One time step"): a lane's distance is ``H + 1`` when it holds no car, so a lane
     is free when its distance exceeds the horizon. ``distance``: int ``(B, W)``.
     """
     for game in range(distance.shape[0]):

@@ -1,4 +1,4 @@
-"""The meta-game (SPEC section 3): a matrix game between driver policies and nature's strategies.
+"""The meta-game (docs/game.md): a matrix game between driver policies and nature's strategies.
 
 ``G[i, j]`` is the driver's expected reward per step when policy ``i`` drives
 against nature's strategy ``j``, on a road or a region; the driver maximises,

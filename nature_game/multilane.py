@@ -22,7 +22,7 @@ an explicit agent**. A driver drives a multi-lane road, a grid of `W` lanes by
 repeats). It wants to stay on the paved cells and avoid the cars. Nature
 generates the cars and, when terrain control is on, changes the terrain of
 each region the driver is about to enter. The rules are those of
-`nature_game/engine.py` (SPEC section 2); this environment is that engine with
+`nature_game/engine.py` (docs/game.md, "One time step"); this environment is that engine with
 one game.
 
 Each cycle, **nature acts first, then the driver**, then the world advances:

@@ -1,4 +1,4 @@
-"""Nature's built-in strategies (SPEC section 3), as seeded per-step policies.
+"""Nature's built-in strategies (docs/game.md, "Nature's strategies"), as seeded per-step policies.
 
 Nature's policy has a *car* part and, when nature controls the terrain, a
 *terrain* part. Car strategies, each spawning with probability ``p`` (default

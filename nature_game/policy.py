@@ -38,7 +38,7 @@ from nature_game.rules import Rules
 
 __all__ = ["DRIVER", "NATURE", "Policy", "RandomDriver", "load_policy"]
 
-#: The agent ids of SPEC section 2; nature acts first in every cycle.
+#: The agent ids of docs/game.md, "One time step"; nature acts first in every cycle.
 NATURE, DRIVER = "nature_0", "driver_0"
 
 SeedLike = int | np.random.SeedSequence | None

@@ -190,7 +190,7 @@ def load_library(directory: str | PathLike[str], *, expect: Sequence[str] | None
 def lane_use_table(
     rows: Sequence[tuple[str, str, np.ndarray, float]],
 ) -> pd.DataFrame:
-    """SPEC section 7's ``primitives`` table, from ``(primitive, driver, lane_use, collisions)``."""
+    """The ``primitives`` table (docs/interface.md) of (primitive, driver, lane_use, collisions)."""
     records = [
         (primitive, driver, lane, float(use), float(collisions))
         for primitive, driver, lane_use, collisions in rows

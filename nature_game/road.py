@@ -1,4 +1,4 @@
-r"""Roads: a grid of lanes by rows with a navigability per cell (SPEC section 1).
+r"""Roads: a grid of lanes by rows with a navigability per cell (docs/game.md, "Roads").
 
 A road is ``W`` lanes (numbered ``0 .. W-1`` left to right) by ``L`` rows
 (numbered ``0 .. L-1`` in the direction of travel), cut into regions of
@@ -35,7 +35,7 @@ from nature_game.errors import ParameterError, RoadFormatError
 
 __all__ = ["PAVED_THRESHOLD", "Road", "cell_symbol"]
 
-#: A cell is paved when its navigability is at least this (SPEC section 1).
+#: A cell is paved when its navigability is at least this (docs/game.md, "Roads").
 PAVED_THRESHOLD = 0.5
 
 _PAVED, _UNPAVED = "#", "."
@@ -173,7 +173,7 @@ class Road:
         source: str | None = None,
         name: str | None = None,
     ) -> Road:
-        """Parse the text format of SPEC section 1.
+        """Parse the text format of docs/game.md, "Roads".
 
         Args:
             text: the drawing, the last line being row 0.

@@ -1,4 +1,4 @@
-"""The game's fixed parameters and nature's action table (SPEC section 2).
+"""The game's fixed parameters and nature's action table (docs/game.md, "One time step").
 
 :class:`Rules` holds everything about a game that does not change while it is
 played: the road, the horizon ``H``, nature's spawn limit, the rewards and
@@ -39,7 +39,7 @@ _DRIVER_ACTIONS = ("left", "stay", "right")
 
 @dataclass(frozen=True)
 class Rules:
-    """The fixed parameters of one driving game (SPEC section 2).
+    """The fixed parameters of one driving game (docs/game.md, "One time step").
 
     Args:
         road: the road the driver drives, lap after lap.

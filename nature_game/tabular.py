@@ -1,7 +1,7 @@
 """Tabular driver policies: an action distribution for every driver observation.
 
 The driver observes its lane, its row within the region and, per lane, the
-distance to the car ahead (``1..H``, or ``H + 1`` for none): SPEC section 2.
+distance to the car ahead (``1..H``, or ``H + 1`` for none): docs/game.md, "One time step".
 :class:`StateSpace` numbers these observations ``0 .. n_states - 1``, and a
 :class:`TabularPolicy` holds a row of three action probabilities (left, stay,
 right) per state. Policies are saved to and loaded from ``.npz`` files with

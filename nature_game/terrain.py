@@ -1,4 +1,4 @@
-"""Nature's terrain catalogue: the concrete changes it may make to a region (SPEC section 3).
+"""Nature's terrain catalogue: the concrete changes it may make to a region (docs/game.md).
 
 With terrain control on, nature picks one entry of this catalogue each time
 the driver is about to enter a region, and the region's navigability becomes
@@ -52,7 +52,7 @@ class TerrainCatalogue:
         names += [
             f"pothole({r}, {l})"
             for r in range(self.region_length)
-            for l in range(self.lanes)  # noqa: E741 - l is the lane, as in SPEC's pothole(r, l)
+            for l in range(self.lanes)  # noqa: E741 - l is the lane, as in docs/game.md's pothole(r, l)
         ]
         names.append("narrowing")
         object.__setattr__(self, "names", tuple(names))

@@ -1,7 +1,7 @@
-"""The roads of the paper, built in by name (SPEC section 5), and user road files.
+"""The roads of the paper, built in by name (docs/game.md), and user road files.
 
 Every built-in road is a text file in this package's ``roads/`` folder, in the
-format of SPEC section 1 (see :mod:`nature_game.road`):
+format of docs/game.md, "Roads" (see :mod:`nature_game.road`):
 
 * the **basis** ``R1`` .. ``R8`` (figure 2 of Rosman & Ramamoorthy, ICRA 2010);
   ``R1``, ``R2``, ``R4``, ``R5`` are the "broad" roads and ``R3``, ``R6``,

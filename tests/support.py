@@ -25,7 +25,7 @@ def roads(draw, *, max_lanes: int = 6, max_regions: int = 3, region_lengths=(1, 
 
 
 class ReferenceGame:
-    """One game played by the words of SPEC section 2, in plain Python: the oracle.
+    """One game played by the words of docs/game.md ("One time step"), in plain Python: the oracle.
 
     It shares no code with the engine: cars are a dict ``lane -> distance``.
     """

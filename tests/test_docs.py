@@ -5,6 +5,7 @@ from __future__ import annotations
 import doctest
 import importlib
 import re
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -43,3 +44,37 @@ def test_ci_runs_the_readme_test_command():
     command = re.search(r"<!-- test command -->\s*```sh\n(.+?)\n```", readme, re.S).group(1)
     assert "pytest" in command
     assert "<!-- test command -->" in ci  # .ci/run reads the command from the README
+
+
+def _tracked_text_files():
+    listed = subprocess.run(
+        ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True
+    ).stdout.split(b"\0")
+    for name in filter(None, listed):
+        path = ROOT / name.decode()
+        if path.suffix in {".py", ".md", ".toml", ".road", ".txt", ""} and path.is_file():
+            yield path
+
+
+def test_the_project_stands_on_its_own():
+    """Nothing points outside the repository: a user who clones it has no ../shared."""
+    outside = re.compile(r"\.\./shared|SPEC\.md|SPEC section|SPEC's")
+    offenders = [
+        f"{path.relative_to(ROOT)}:{number}"
+        for path in _tracked_text_files()
+        for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1)
+        if outside.search(line) and path.name != "test_docs.py"
+    ]
+    assert not offenders, offenders
+
+
+def test_every_doc_a_file_names_exists():
+    """``docs/NAME.md``, wherever it is named, is a file of the repository."""
+    named = {
+        match
+        for path in _tracked_text_files()
+        if path.name != "test_docs.py"
+        for match in re.findall(r"docs/[\w.-]+\.md", path.read_text(errors="replace"))
+    }
+    assert named, "no doc is named anywhere"
+    assert sorted(n for n in named if not (ROOT / n).is_file()) == []

@@ -1,4 +1,4 @@
-"""The rules engine against SPEC section 2: scripted episodes, an oracle, properties."""
+"""The rules engine against docs/game.md: scripted episodes, an oracle, properties."""
 
 from __future__ import annotations
 
@@ -100,7 +100,7 @@ def test_the_batch_view_is_of_the_state_it_was_made_in():
 
 
 def test_a_car_at_distance_one_still_masks_its_lane():
-    # SPEC: the mask rules out lanes that *hold* a car when nature acts
+    # docs/game.md: the mask rules out lanes that *hold* a car when nature acts
     engine = r3_engine(horizon=1)
     engine.step([engine.rules.action_of((0,))], [STAY])
     assert engine.distance.tolist() == [[1, 2, 2, 2, 2]]
@@ -213,7 +213,7 @@ def games(draw):
 
 @given(games())
 def test_property_engine_agrees_with_the_oracle(game):
-    """Random legal play: every step of every game matches SPEC's words, and the invariants hold."""
+    """Random legal play: every step of every game follows docs/game.md, and the invariants hold."""
     road, horizon, max_spawn, rewards, batch, seed = game
     rules = Rules(
         road,
@@ -249,7 +249,7 @@ def test_property_engine_agrees_with_the_oracle(game):
             assert (int(step.row[b]), int(step.lane[b])) == (oracle.row, oracle.lane)
             assert engine.distance[b].tolist() == oracle.distances()
             assert step.spawned_lanes(b) == chosen[b]
-        # invariants of SPEC section 2
+        # invariants of docs/game.md ("One time step")
         dist = engine.distance
         assert ((dist >= 1) & (dist <= horizon + 1)).all()
         assert ((engine.lane >= 0) & (engine.lane < road.lanes)).all()

@@ -166,7 +166,7 @@ def numpy_first_visits(pairs, phi, gamma, n_pairs):
 
 
 def plain_phi(lane, paved, collision, lanes, fmap):
-    """SPEC section 4's features by hand: one column per lane, on_paved, no_collision."""
+    """The features of docs/game.md by hand: one column per lane, on_paved, no_collision."""
     columns = [lane[..., None] == np.arange(lanes)] if fmap.lanes else []
     if fmap.paved:
         columns.append(paved[..., None])

@@ -1,4 +1,4 @@
-"""Nature's built-in strategies (SPEC section 3) and the random driver, batched and single."""
+"""Nature's built-in strategies (docs/game.md) and the random driver, batched and single."""
 
 from __future__ import annotations
 
@@ -228,7 +228,7 @@ def numpy_choose(candidates, u, lanes):
 
 
 def numpy_spawn_bits(strategy, free, paved, lanes, rng):
-    """SPEC section 3's car strategies in plain numpy, drawing as the numpy strategies drew:
+    """The car strategies of docs/game.md in plain numpy, drawing as the numpy strategies drew:
     each component in turn (``on``, then its lane or lanes, a row of ``B`` uniforms each),
     then the mixture's pick. The oracle of the compiled strategies."""
     n = len(free)

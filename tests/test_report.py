@@ -43,7 +43,7 @@ SECTIONS = [
     "Composition (figures 4 and 5)",
     "Assessment (figures 7 and 8)",
     "MWAL convergence",
-    "The paper's claims (SPEC section 6)",
+    "The paper's claims",
 ]
 #: How many figures each table gives in the report.
 FIGURES = {"primitives": 1, "composition": 4, "assessment": 2, "mwal": 1}

@@ -1,4 +1,4 @@
-"""Roads: the text format of SPEC section 1, its errors, regions and navigability."""
+"""Roads: the text format of docs/game.md, its errors, regions and navigability."""
 
 from __future__ import annotations
 

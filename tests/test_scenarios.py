@@ -1,4 +1,4 @@
-"""The built-in roads against SPEC section 5, and reading user road files."""
+"""The built-in roads against docs/game.md's drawings, and reading user road files."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pytest
 import scenarios
 from nature_game import ParameterError, Road, RoadFormatError, UnknownNameError
 
-# SPEC section 5, copied as the oracle: top line = farthest row, last line = row 0.
-SPEC_TEMPLATES = """
+# docs/game.md's drawings ("The roads of the paper"), copied as the oracle: top line = farthest row, last line = row 0.
+DRAWN_TEMPLATES = """
 R1 broad      R2 full       R3 split      R4 left       R5 right      R6 narrow     R7 n.left     R8 n.right
 .###.         #####         .#.#.         ###..         ..###         ..#..         #....         ....#
 .###.         #####         .#.#.         ###..         ..###         ..#..         .#...         ...#.
@@ -24,7 +24,7 @@ NARROW        WIDEN         CORNERS       LEFT2         RIGHT2        OFFSPLIT  
 #####         ..#..         .###.         ##...         ...##         #.#..         ...##         ##...
 """
 
-SPEC_COMPOSITES = {
+DRAWN_COMPOSITES = {
     "fig4": ["NARROW", "CORNERS", "NARROW"],
     "fig5": ["MEANDER_L", "MEANDER_R", "MEANDER_L", "MEANDER_R"],
     "a": ["R1", "NARROW"],
@@ -42,7 +42,7 @@ SPEC_COMPOSITES = {
 
 
 def _spec_templates() -> dict[str, str]:
-    blocks = [b for b in SPEC_TEMPLATES.strip().split("\n\n")]
+    blocks = [b for b in DRAWN_TEMPLATES.strip().split("\n\n")]
     drawings: dict[str, str] = {}
     for block in blocks:
         header, *rows = block.splitlines()
@@ -56,7 +56,7 @@ TEMPLATES = _spec_templates()
 
 
 def test_names_cover_spec_section_5_in_order():
-    assert scenarios.names() == list(TEMPLATES) + list(SPEC_COMPOSITES)
+    assert scenarios.names() == list(TEMPLATES) + list(DRAWN_COMPOSITES)
     assert tuple(f"R{k}" for k in range(1, 9)) == scenarios.BASIS
     assert set(scenarios.BROAD) == {"R1", "R2", "R4", "R5"}
     assert set(scenarios.NARROW) == {"R3", "R6", "R7", "R8"}
@@ -71,11 +71,11 @@ def test_templates_are_drawn_as_spec_says(name):
     assert scenarios.composition(name) == (name,)
 
 
-@pytest.mark.parametrize("name", list(SPEC_COMPOSITES))
+@pytest.mark.parametrize("name", list(DRAWN_COMPOSITES))
 def test_composites_are_their_templates_region_0_first(name):
-    parts = [Road.from_text(TEMPLATES[p]) for p in SPEC_COMPOSITES[name]]
+    parts = [Road.from_text(TEMPLATES[p]) for p in DRAWN_COMPOSITES[name]]
     assert scenarios.get(name) == Road.concatenate(parts)
-    assert scenarios.composition(name) == tuple(SPEC_COMPOSITES[name])
+    assert scenarios.composition(name) == tuple(DRAWN_COMPOSITES[name])
 
 
 def test_region_0_is_the_bottom_of_the_drawing():
