@@ -157,6 +157,10 @@ def load_library(directory: str | PathLike[str], *, expect: Sequence[str] | None
             "`nature-game train`)"
         )
     entries = manifest.get("primitives") or {}
+    if not isinstance(entries, Mapping) or not all(
+        isinstance(entry, Mapping) for entry in entries.values()
+    ):
+        raise LibraryError(f"{manifest_path}: 'primitives' must map each name to its file")
     if expect is not None:
         missing = [name for name in expect if name not in entries]
         if missing:

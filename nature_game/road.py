@@ -13,7 +13,9 @@ figure 2) draw their roads, the direction of travel up the page::
 
 ``#`` is paved (navigability 1), ``.`` unpaved (0) and a digit ``d`` has
 navigability ``d/9``. Blank lines and lines starting with ``;`` are ignored.
-A cell *is paved* when its navigability is at least :data:`PAVED_THRESHOLD`.
+A file is UTF-8 text; a byte-order mark at its start and the line ends (LF, CRLF or CR)
+are not part of the road (:mod:`nature_game.inputs`). A cell *is paved* when its
+navigability is at least :data:`PAVED_THRESHOLD`.
 
 Example:
     >>> road = Road.from_text(".#.#.\n" * 5)
@@ -32,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from nature_game.errors import ParameterError, RoadFormatError
+from nature_game.inputs import NotUTF8Error, decode_text, split_lines, without_bom
 
 __all__ = ["PAVED_THRESHOLD", "Road", "cell_symbol"]
 
@@ -188,7 +191,7 @@ class Road:
         """
         rows: list[list[float]] = []
         line_numbers: list[int] = []
-        for number, line in enumerate(text.splitlines(), start=1):
+        for number, line in enumerate(split_lines(without_bom(text)), start=1):
             stripped = line.strip()
             if not stripped or stripped.startswith(";"):
                 continue
@@ -232,12 +235,12 @@ class Road:
         """Read a road file; errors name the file. The road is named after its stem."""
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
-        except UnicodeDecodeError as err:
+            text = decode_text(path.read_bytes())
+        except NotUTF8Error as err:
             raise RoadFormatError(
                 f"the file is not UTF-8 text ({err.reason})",
-                line=_line_of_offset(path.read_bytes(), err.start),
-                column=1,
+                line=err.line,
+                column=err.column,
                 source=str(path),
             ) from None
         return cls.from_text(text, region_length, source=str(path), name=path.stem)
@@ -327,8 +330,3 @@ def _cell_symbol(value: float, *, row: int, lane: int) -> str:
             "text format cannot write (it holds 0, 1 and multiples of 1/9)"
         )
     return cell_symbol(value)
-
-
-def _line_of_offset(data: bytes, offset: int) -> int:
-    """The 1-based line of ``data`` that holds byte ``offset``."""
-    return data.count(b"\n", 0, offset) + 1

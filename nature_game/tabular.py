@@ -32,6 +32,7 @@ import numpy as np
 
 from nature_game import kernels
 from nature_game.errors import NatureGameError, ParameterError
+from nature_game.inputs import load_arrays, real_array
 from nature_game.policy import DRIVER, Policy, SeedLike
 from nature_game.rules import Rules
 
@@ -334,26 +335,56 @@ class TabularPolicy(Policy):
                 another format version, or whose table is malformed.
         """
         path = Path(path)
+        if not path.is_file():
+            raise PolicyFileError(f"{path}: no such policy file")
+        if path.suffix.lower() != ".npz":
+            raise PolicyFileError(f"{path}: a policy file is an .npz file")
+        arrays = load_arrays(path, PolicyFileError, "a nature-game policy file")
+        missing = [name for name in ("header", "table") if name not in arrays]
+        if missing:
+            raise PolicyFileError(
+                f"{path}: not a nature-game policy file (no array {missing[0]!r}; it holds "
+                f"{', '.join(map(repr, sorted(arrays))) or 'none'})"
+            )
+        header_array = arrays["header"]
         try:
-            with np.load(path, allow_pickle=False) as data:
-                header = json.loads(str(data["header"]))
-                table = data["table"]
-        except FileNotFoundError:
-            raise PolicyFileError(f"{path}: no such policy file") from None
-        except (OSError, ValueError, KeyError, json.JSONDecodeError) as err:
-            raise PolicyFileError(f"{path}: not a nature-game policy file ({err})") from None
-        if header.get("format") != _FORMAT:
+            if header_array.dtype.kind != "U" or header_array.ndim != 0:
+                raise ValueError(f"{header_array.shape} {header_array.dtype}")
+            header = json.loads(str(header_array))
+        except (ValueError, RecursionError) as err:
+            raise PolicyFileError(
+                f"{path}, array 'header': not a policy file's header, JSON text ({err})"
+            ) from None
+        if not isinstance(header, dict) or header.get("format") != _FORMAT:
             raise PolicyFileError(f"{path}: not a nature-game policy file")
         if header.get("version") != _FORMAT_VERSION:
             raise PolicyFileError(
                 f"{path}: policy file version {header.get('version')}; this nature-game reads "
                 f"version {_FORMAT_VERSION}"
             )
+        fields = header.get("space")
+        sizes = ("lanes", "region_length", "horizon")
+        if (
+            not isinstance(fields, dict)
+            or sorted(fields) != sorted(sizes)
+            or not all(type(fields[k]) is int and fields[k] >= 1 for k in sizes)
+        ):
+            raise PolicyFileError(
+                f"{path}, array 'header': its space must give {', '.join(sizes)} as positive "
+                f"integers, not {fields!r}"
+            )
+        metadata = header.get("metadata")
+        if metadata is not None and not isinstance(metadata, dict):
+            raise PolicyFileError(f"{path}, array 'header': its metadata is not a JSON object")
         try:
-            space = StateSpace(**header["space"])
-            return cls(table, space, metadata=header.get("metadata"), seed=seed)
-        except (ParameterError, TypeError, KeyError) as err:
-            raise PolicyFileError(f"{path}: {err}") from None
+            space = StateSpace(**fields)
+        except ParameterError as err:
+            raise PolicyFileError(f"{path}, array 'header': {err}") from None
+        table = real_array(arrays["table"], f"{path}, array 'table'", PolicyFileError)
+        try:
+            return cls(table, space, metadata=metadata, seed=seed)
+        except ParameterError as err:
+            raise PolicyFileError(f"{path}, array 'table': {err}") from None
 
 
 KERNEL_DRIVERS.add(TabularPolicy)

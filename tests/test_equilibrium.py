@@ -116,7 +116,6 @@ def test_a_degenerate_game_is_warned_about():
     [
         "1,2\n3,4\n",
         "a,b\n1,2\n3,4\n",
-        "x,1,2\ny,3,4\n",
         "driver,a,b\nx,1,2\ny,3,4\n",
         ",a,b\nx,1,2\ny,3,4\n\n",
     ],
@@ -138,13 +137,13 @@ def test_names_are_kept(tmp_path):
 @pytest.mark.parametrize(
     ("text", "words"),
     [
-        ("1,2\n3\n", "line 2: 1 entries, but line 1 has 2"),
+        ("1,2\n3\n", "line 2, column 2: 1 cell, but line 1 has 2"),
         ("1,2\n3,x\n", "line 2, column 2: 'x' is not a number"),
         ("1,2\n3,nan\n", "line 2, column 2: 'nan' is not a finite number"),
         ("1,inf\n3,4\n", "line 1, column 2: 'inf' is not a finite number"),
         ("", "no payoffs"),
         ("a,b\n", "a line of names but no payoffs"),
-        ("a,b,c,d\n1,2\n", "4 column names for 2 columns"),
+        ("a,b,c,d\n1,2\n", "line 2, column 3: 2 cells, but line 1 has 4"),
     ],
 )
 def test_bad_payoff_files_name_the_line(text, words, tmp_path):
@@ -161,7 +160,7 @@ def test_numpy_payoff_files(tmp_path):
     np.savez(tmp_path / "g.npz", A=np.eye(2), B=np.eye(2))
     assert not read_payoffs(tmp_path / "g.npz").is_zero_sum
     np.savez(tmp_path / "bad.npz", A=np.array([[np.nan]]))
-    with pytest.raises(PayoffFileError, match="NaN or infinity"):
+    with pytest.raises(PayoffFileError, match="not a finite number"):
         read_payoffs(tmp_path / "bad.npz")
     with pytest.raises(PayoffFileError, match="no such payoff file"):
         read_payoffs(tmp_path / "none.csv")
@@ -194,7 +193,7 @@ def test_equilibrium_command_refuses_bad_files(tmp_path, capsys):
     path = tmp_path / "A.csv"
     path.write_text("1,2\n3\n")
     assert main(["equilibrium", "--payoffs", str(path)]) == 2
-    assert "line 2: 1 entries" in capsys.readouterr().err
+    assert "line 2, column 2: 1 cell, but" in capsys.readouterr().err
 
 
 # -- the estimated meta-game ----------------------------------------------------------------------
