@@ -23,7 +23,10 @@ figure embedded as a base64 PNG, the style sheet inline, no script, font or link
 page), :func:`render_markdown` the same content in Markdown, and :func:`write_document` writes
 both into a directory (``figures/*.png``, ``report.md``, then ``report.html``), each file
 through :func:`write_atomic`, so that a failure never leaves a half-written file. All text is
-escaped: data cannot inject markup.
+escaped in both formats, so data (a strategy's name from a user's file, say) cannot inject
+markup: in HTML with ``html.escape``; in Markdown, ``&``, ``<`` and ``>`` as HTML entities and
+Markdown's own punctuation with backslashes, so that a name shows as itself in a table, a
+heading or a caption, and never as HTML, a link or a table's border.
 
 The tables a report reads are tidy Parquet files with a known schema: :func:`read_table`
 reads one and checks that it has its columns, each of its kind (:data:`TEXT`,
@@ -61,6 +64,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import itertools
 import json
 import math
 import os
@@ -118,6 +122,14 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _MISSING = "—"
 _ANCHOR = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.:-]*")
 _FIGURE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
+#: A span of running text shown as code: in backticks, not empty.
+_CODE = re.compile(r"`([^`]+)`")
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+#: What Markdown text must escape to show as itself (see ``_markdown_plain``).
+_ENTITIES = {"&": "&amp;", "<": "&lt;", ">": "&gt;"}
+_MARKDOWN_SPECIALS = frozenset("\\`*[]~$|#")
+#: What starts a list item, a thematic break or a setext underline at a block's start.
+_BLOCK_START = re.compile(r"[-+=]|[0-9]{1,9}[.)]")
 
 
 class ReportError(NatureGameError, ValueError):
@@ -240,8 +252,10 @@ def draw_figure(name: str, caption: str, draw: Callable[[], Any]) -> Figure:
     """Draw a matplotlib figure, encode it as PNG and close every figure the drawing opened.
 
     The PNG is drawn at 100 dpi, cropped to what was drawn and has no time stamp or software
-    name in its metadata, so the same drawing gives the same bytes. The figures ``draw``
-    opened are closed whether it succeeds or raises; figures open before are left alone.
+    name in its metadata, so the same drawing gives the same bytes. Its text is shown as
+    written: a ``$`` in a name is not matplotlib's mathematics (``text.parse_math`` off).
+    The figures ``draw`` opened are closed whether it succeeds or raises; figures open
+    before are left alone.
 
     Args:
         name: the figure's name (see :class:`Figure`).
@@ -264,18 +278,21 @@ def draw_figure(name: str, caption: str, draw: Callable[[], Any]) -> Figure:
         >>> figure.png.startswith(PNG_SIGNATURE), plt.get_fignums()
         (True, [])
     """
-    import matplotlib.pyplot as plt  # only when drawing: importing this module stays light
+    import matplotlib  # only when drawing: importing this module stays light
+    import matplotlib.pyplot as plt
 
     before = set(plt.get_fignums())
     try:
-        drawn = draw()
-        figure = getattr(drawn, "figure", None)
-        if figure is None or not hasattr(figure, "savefig"):
-            raise TypeError(
-                f"figure {name!r}: the drawing returned {type(drawn).__name__}, which has no "
-                "matplotlib figure (return the Axes, Figure or FacetGrid drawn on)"
-            )
-        return Figure(name, _encode(figure), caption)
+        # names from users' files reach titles, legends and ticks: "$" there is text, not math
+        with matplotlib.rc_context({"text.parse_math": False}):
+            drawn = draw()
+            figure = getattr(drawn, "figure", None)
+            if figure is None or not hasattr(figure, "savefig"):
+                raise TypeError(
+                    f"figure {name!r}: the drawing returned {type(drawn).__name__}, which has "
+                    "no matplotlib figure (return the Axes, Figure or FacetGrid drawn on)"
+                )
+            return Figure(name, _encode(figure), caption)
     finally:
         for opened in set(plt.get_fignums()) - before:
             plt.close(opened)
@@ -449,7 +466,7 @@ nav ul { columns: 2; }
 
 
 def _inline_html(text: str) -> str:
-    return re.sub(r"`([^`]+)`", r"<code>\1</code>", html.escape(text))
+    return _CODE.sub(r"<code>\1</code>", html.escape(text))
 
 
 def _checked(blocks: Iterable[Block]) -> list[Block]:
@@ -522,10 +539,52 @@ def render_html(blocks: Iterable[Block]) -> str:
     return "\n".join(parts)
 
 
+def _markdown_plain(text: str) -> str:
+    """Plain text as Markdown that shows as itself: nothing in it is markup.
+
+    ``&``, ``<`` and ``>`` become HTML entities (a Markdown renderer passes raw HTML on to
+    the page); every character that could start a Markdown construct within a line
+    (emphasis, code, links, strikethrough, math, a table's cell border, a heading's closing
+    ``#``) is escaped with a backslash, ``_`` only where it could emphasise (not between
+    two letters or digits, as in ``random_lane``); a line break becomes a space.
+    """
+    text = _LINE_BREAK.sub(" ", text)
+    shown = []
+    for at, char in enumerate(text):
+        if char in _ENTITIES:
+            shown.append(_ENTITIES[char])
+        elif char in _MARKDOWN_SPECIALS or (
+            char == "_"
+            and not (0 < at < len(text) - 1 and text[at - 1].isalnum() and text[at + 1].isalnum())
+        ):
+            shown.append("\\" + char)
+        else:
+            shown.append(char)
+    return "".join(shown)
+
+
+def _markdown_inline(text: str) -> str:
+    """Running text as Markdown: spans in backticks as code (as in HTML), the rest plain."""
+    parts = _CODE.split(text)  # plain, code, plain, code, ..., plain
+    return "".join(
+        f"`{_LINE_BREAK.sub(' ', part)}`" if odd else _markdown_plain(part)
+        for odd, part in zip(itertools.cycle((False, True)), parts)
+    )
+
+
+def _markdown_block(text: str) -> str:
+    """A paragraph as Markdown: inline text that cannot start a list, a quote or code."""
+    shown = _markdown_inline(text.strip())
+    start = _BLOCK_START.match(shown)
+    if start is None:
+        return shown
+    at = start.end() - 1  # before the list's or the rule's punctuation
+    return shown[:at] + "\\" + shown[at:]
+
+
 def _markdown_cell(value: object) -> str:
     missing = value is None or (isinstance(value, float) and math.isnan(value))
-    text = _MISSING if missing else str(value)
-    return text.replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
+    return _MISSING if missing else _markdown_plain(str(value))
 
 
 def _markdown_table(frame: pd.DataFrame) -> str:
@@ -553,14 +612,16 @@ def render_markdown(blocks: Iterable[Block]) -> str:
     parts = []
     for block in _checked(blocks):
         if isinstance(block, Heading):
-            parts.append(f"{'#' * block.level} {block.text}")
+            parts.append(f"{'#' * block.level} {_markdown_plain(block.text)}")
         elif isinstance(block, Paragraph):
-            parts.append(block.text)
+            parts.append(_markdown_block(block.text))
         elif isinstance(block, Table):
-            parts.append(f"{block.caption}\n\n{_markdown_table(block.frame)}")
+            parts.append(f"{_markdown_block(block.caption)}\n\n{_markdown_table(block.frame)}")
         else:
-            alt = block.name.replace("[", "(").replace("]", ")")
-            parts.append(f"![{alt}]({FIGURES_DIR}/{block.name}.png)\n\n*{block.caption}*")
+            parts.append(
+                f"![{_markdown_plain(block.name)}]({FIGURES_DIR}/{block.name}.png)\n\n"
+                f"*{_markdown_inline(block.caption.strip())}*"
+            )
     return "\n\n".join(parts) + "\n"
 
 

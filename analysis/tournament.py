@@ -187,9 +187,11 @@ def parse_entrant(text: str) -> Entrant:
         for keyword in call.keywords:
             if keyword.arg is None:
                 raise ParameterError(f"entrant {text!r}: give parameters as key=value")
+            if keyword.arg in params:
+                raise ParameterError(f"entrant {text!r}: {keyword.arg} is given twice")
             try:
                 params[keyword.arg] = ast.literal_eval(keyword.value)
-            except ValueError as err:
+            except (ValueError, TypeError, RecursionError) as err:  # TypeError: {[1]: 2}
                 raise ParameterError(
                     f"entrant {text!r}: {keyword.arg} must be a Python literal "
                     "(a number, a string in quotes, a list ...)"

@@ -12,7 +12,9 @@ rules, so that a file is either read as what it says it is or refused in one lin
 * **Numpy files** are recognised by their contents, not only their names: an ``.npy``
   file starts with numpy's magic string, an ``.npz`` file is a zip archive
   (:func:`load_arrays`); a file that is not (a CSV file named ``.npy``, say), a
-  truncated or damaged one, or one that holds Python objects, is refused by name.
+  truncated or damaged one (every member of an archive is checked against its CRC-32;
+  an ``.npy`` file has no checksum, so only a damaged header is seen there), or one that
+  holds Python objects, is refused by name.
   Pickles are never loaded (``allow_pickle=False``: loading a pickle runs code).
   :func:`real_array` refuses an array that does not hold real numbers (strings, objects,
   booleans, complex numbers, dates) and one whose numbers would change on becoming
@@ -23,7 +25,6 @@ from __future__ import annotations
 
 import re
 import zipfile
-import zlib
 from pathlib import Path
 
 import numpy as np
@@ -131,11 +132,15 @@ def load_arrays(path: Path, error: type[Exception], what: str) -> dict[str, np.n
             + (f"it is {_KIND_WORDS[found]})" if found else f"it starts with {start!r})")
         )
     try:
-        loaded = np.load(path, allow_pickle=False)
-        if isinstance(loaded, np.ndarray):
-            return {"": loaded}
-        with loaded:
-            return {name: loaded[name] for name in loaded.files}
+        with open(path, "rb") as handle:  # np.load leaves a path it fails on open
+            if kind == ".npy":
+                return {"": np.load(handle, allow_pickle=False)}
+            with zipfile.ZipFile(handle) as archive:
+                damaged = archive.testzip()  # every member's CRC: numpy reads only a part
+            if damaged is None:
+                handle.seek(0)
+                with np.load(handle, allow_pickle=False) as loaded:
+                    return {name: loaded[name] for name in loaded.files}
     except ValueError as err:
         if "allow_pickle" in str(err) or "Object arrays" in str(err):
             raise error(
@@ -143,8 +148,12 @@ def load_arrays(path: Path, error: type[Exception], what: str) -> dict[str, np.n
                 "could run code); save numbers only"
             ) from None
         raise error(f"{path}: a damaged or truncated numpy file ({err})") from None
-    except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+    except Exception as err:
+        # numpy's and zipfile's parsers of a damaged file raise many kinds (BadZipFile,
+        # zlib.error, struct.error, NotImplementedError, tokenize.TokenError, EOFError,
+        # MemoryError for a shape in a damaged header ...): each means the same thing
         raise error(f"{path}: a damaged or truncated numpy file ({err})") from None
+    raise error(f"{path}: a damaged numpy file ({damaged} does not match its checksum)")
 
 
 def real_array(array: np.ndarray, where: str, error: type[Exception]) -> np.ndarray:

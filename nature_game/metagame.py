@@ -194,8 +194,9 @@ class MatrixGame:
             The files written: ``path``, then the standard errors' file if any.
 
         Raises:
-            ParameterError: for a general-sum game in CSV, or names that a CSV file cannot
-                hold (empty, with spaces around them, or twice on one side).
+            ParameterError: for a general-sum game in CSV, names that a CSV file cannot
+                hold (empty, with spaces around them, or twice on one side), or names with
+                a NUL character in ``.npz``.
         """
         path = Path(path)
         se_path = path.with_name(path.stem + ".se.csv")
@@ -205,6 +206,8 @@ class MatrixGame:
             arrays = {"A": self.payoffs[0], "B": self.payoffs[1]}
             if np.array_equal(self.payoffs[1], -self.payoffs[0]):
                 del arrays["B"]
+            if any("\0" in name for name in (*self.row_names, *self.col_names)):
+                raise ParameterError(f"{path}: numpy drops a name's NUL characters; remove them")
             arrays["row_names"] = np.array(self.row_names, dtype=str)
             arrays["col_names"] = np.array(self.col_names, dtype=str)
             if self.standard_errors is not None:

@@ -149,8 +149,10 @@ def test_render_html_titles_lists_and_escapes(figure):
 
 def test_render_markdown_escapes_cells_and_links_figures(figure):
     markdown = document.render_markdown(blocks(figure))
-    assert markdown.startswith("# Title <1>\n\nSome `code` & text.\n\n## First\n\nTwo rows.\n")
-    assert "| a\\|b | 1.5 |" in markdown and "| <i> | — |" in markdown
+    assert markdown.startswith(
+        "# Title &lt;1&gt;\n\nSome `code` &amp; text.\n\n## First\n\nTwo rows.\n"
+    )
+    assert "| a\\|b | 1.5 |" in markdown and "| &lt;i&gt; | — |" in markdown
     assert "![a_line](figures/a_line.png)\n\n*A line that goes up and down.*\n" in markdown
 
 
