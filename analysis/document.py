@@ -64,7 +64,6 @@ from __future__ import annotations
 import base64
 import html
 import io
-import itertools
 import json
 import math
 import os
@@ -564,12 +563,21 @@ def _markdown_plain(text: str) -> str:
 
 
 def _markdown_inline(text: str) -> str:
-    """Running text as Markdown: spans in backticks as code (as in HTML), the rest plain."""
+    """Running text as Markdown: spans in backticks as code (as in HTML), the rest plain.
+
+    Two code spans with nothing between them are written as one: written one after the
+    other, their backticks would meet and make one code span of ``a``b``.
+    """
     parts = _CODE.split(text)  # plain, code, plain, code, ..., plain
-    return "".join(
-        f"`{_LINE_BREAK.sub(' ', part)}`" if odd else _markdown_plain(part)
-        for odd, part in zip(itertools.cycle((False, True)), parts)
-    )
+    shown, codes = [_markdown_plain(parts[0])], []
+    for code, plain in zip(parts[1::2], parts[2::2], strict=True):
+        codes.append(_LINE_BREAK.sub(" ", code))
+        if plain:
+            shown += [f"`{''.join(codes)}`", _markdown_plain(plain)]
+            codes = []
+    if codes:
+        shown.append(f"`{''.join(codes)}`")
+    return "".join(shown)
 
 
 def _markdown_block(text: str) -> str:
