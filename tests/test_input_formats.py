@@ -7,6 +7,7 @@ are ``nature_game.inputs``. Learner specs keep their hyperparameters literal-onl
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -60,19 +61,26 @@ def test_a_bom_does_not_change_the_columns_of_a_payoff_file(tmp_path):
     assert named.col_names == ("a", "b") and named.row_names == ("x",)
 
 
-def test_a_word_in_the_first_line_of_numbers_is_refused_not_taken_for_a_header(tmp_path):
-    path = written(tmp_path, "g.csv", "1,2,x\n3,4,5\n6,7,8\n")
-    assert "line 1, column 3: 'x' is not a number" in refusal(path)
-
-
-def test_a_blank_first_cell_of_a_later_line_is_refused_not_taken_for_a_row_name(tmp_path):
-    path = written(tmp_path, "g.csv", "1,2,3\n,4,5\n6,7,8\n")
-    assert "line 2, column 1: an empty cell is not a number" in refusal(path)
-
-
-def test_a_word_under_a_line_of_numbers_is_refused(tmp_path):
-    path = written(tmp_path, "g.csv", "1,2\nx,3\n")
-    assert "line 2, column 1: 'x' is not a number" in refusal(path)
+@pytest.mark.parametrize(
+    ("text", "where"),
+    [
+        pytest.param(
+            "1,2,x\n3,4,5\n6,7,8\n",
+            "line 1, column 3: 'x' is not a number",
+            id="a word in a first line of numbers is not a header",
+        ),
+        pytest.param(
+            "1,2,3\n,4,5\n6,7,8\n",
+            "line 2, column 1: an empty cell is not a number",
+            id="a blank first cell of a later line is not a row name",
+        ),
+        pytest.param(
+            "1,2\nx,3\n", "line 2, column 1: 'x' is not a number", id="a word under numbers"
+        ),
+    ],
+)
+def test_a_cell_that_is_not_a_payoff_is_refused_not_taken_for_a_name(tmp_path, text, where):
+    assert where in refusal(written(tmp_path, "g.csv", text))
 
 
 def test_row_names_without_a_line_of_column_names_are_refused_with_the_rule(tmp_path):
@@ -348,7 +356,7 @@ def test_a_road_file_with_a_bom_is_the_same_road(tmp_path):
 @pytest.mark.parametrize("end", ["\r\n", "\r"])
 def test_a_road_file_with_windows_or_old_mac_line_ends_is_the_same_road(tmp_path, end):
     text = "; a comment\n" + scenarios.get("fig4").to_text() + "\n"
-    road = scenarios.get(written(tmp_path, "r.road", BOM + text.replace("\n", end).encode()))
+    road = scenarios.get(written(tmp_path, "r.road", text.replace("\n", end)))
     assert road == scenarios.get("fig4")
 
 
@@ -379,12 +387,8 @@ def test_a_bom_elsewhere_than_the_start_is_refused_where_it_is(tmp_path):
 # --- policy files ---------------------------------------------------------------------------------
 
 SPACE = StateSpace(2, 1, 1)
-HEADER = {
-    "format": "nature-game tabular policy",
-    "version": 1,
-    "space": {"lanes": 2, "region_length": 1, "horizon": 1},
-    "metadata": {},
-}
+FORMAT = {"format": "nature-game tabular policy", "version": 1}
+HEADER = {**FORMAT, "space": dataclasses.asdict(SPACE), "metadata": {}}
 
 
 def policy_file(path: Path, table=None, header=HEADER, **extra) -> Path:
