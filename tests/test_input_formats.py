@@ -222,6 +222,17 @@ def test_a_general_sum_game_written_to_npz_reads_back_the_same(tmp_path_factory,
     np.testing.assert_array_equal(again.payoffs, game.payoffs)
 
 
+@settings(max_examples=40, deadline=None)
+@given(
+    values=st.lists(st.lists(PAYOFFS, min_size=3, max_size=3), min_size=1, max_size=4),
+)
+def test_a_bare_matrix_written_by_numpy_savetxt_reads_back_exactly(tmp_path_factory, values):
+    # the tests' and the docs' payoff files are written so (np.savetxt's "%.18e")
+    path = tmp_path_factory.mktemp("g") / "g.csv"
+    np.savetxt(path, np.array(values), delimiter=",")
+    np.testing.assert_array_equal(read_payoffs(path).row_payoffs, np.array(values))
+
+
 def test_an_estimated_metagame_written_by_the_command_reads_back_the_same(tmp_path, capsys):
     out = tmp_path / "m.csv"
     command = ["metagame", "R3", "--drivers", "random,expert", "--natures", "none,mixture"]
