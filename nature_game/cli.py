@@ -194,18 +194,15 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_train(args: argparse.Namespace) -> int:
     from nature_game import demonstrations as demos
-    from nature_game.pipeline import commit_output, demonstrate, prepare_output, train
-    from nature_game.primitives import MANIFEST
+    from nature_game.pipeline import demonstrate, library_layout, train
+    from nature_game.rundir import writing
 
     settings = _settings(args)
     roads = args.roads.split(",") if args.roads else list(scenarios.BASIS)
     for road in roads:
         scenarios.get(road)
     given = demos.load(args.demonstrations) if args.demonstrations else None
-    tmp = prepare_output(
-        Path(args.out), force=args.force, marker=MANIFEST, what="primitive library"
-    )
-    try:
+    with writing(args.out, library_layout(roads), force=args.force) as output:
 
         def run(bars):
             frame = (
@@ -223,14 +220,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
             )
 
         frame, library = _with_bars(args, run)
-        library.save(tmp)
-        demos.save(frame, tmp / "demonstrations.parquet")
-        out = commit_output(tmp, Path(args.out))
-    except BaseException:
-        import shutil
-
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        library.save(output.staging)
+        demos.save(frame, output.staging / "demonstrations.parquet")
+        out = output.commit()
     table = library.tables["primitives.parquet"]
     summary = (
         table.groupby(["primitive", "driver"], sort=False)["collisions_per_step"].first().unstack()
@@ -246,67 +238,68 @@ def _library(args: argparse.Namespace):
     return load_library(args.primitives)
 
 
-def _write_tables(out: Path | None, tables: dict, force: bool, what: str) -> None:
-    if out is None:
+def _output(out: Path | None, layout, force: bool):
+    """The results directory ``out`` opened for writing, checked first (none without --out)."""
+    import contextlib
+
+    from nature_game.rundir import writing
+
+    return contextlib.nullcontext() if out is None else writing(out, layout, force=force)
+
+
+def _write_tables(output, tables: dict) -> None:
+    if output is None:
         return
-    from nature_game.pipeline import commit_output, prepare_output
-
-    tmp = prepare_output(out, force=force, marker=next(iter(tables)), what=what)
-    try:
-        for name, table in tables.items():
-            table.to_parquet(tmp / name, index=False)
-        commit_output(tmp, out)
-    except BaseException:
-        import shutil
-
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    print(f"wrote {', '.join(tables)} to {out}")
+    for name, table in tables.items():
+        table.to_parquet(output.staging / name, index=False)
+    print(f"wrote {', '.join(tables)} to {output.commit()}")
 
 
 def _cmd_compose(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from nature_game.pipeline import compose_roads, final_weights
+    from nature_game.pipeline import COMPOSITION, compose_roads, final_weights
 
     settings = _settings(args)
     library = _library(args)
     road = scenarios.resolve(args.road)
     label = road.name or str(args.road)
     library.check_fits(Rules(road), label)
-    compositions = _with_bars(
-        args, lambda bars: compose_roads(settings, library, [args.road], jobs=1, progress=bars)
-    )
-    composition = next(iter(compositions.values()))
-    weights = final_weights([composition])
-    print(f"final weights on {label} (rows: regions, region 0 first):")
-    print(
-        weights.pivot(index="region", columns="primitive", values="weight")[composition.names]
-        .round(3)
-        .to_string()
-    )
-    values = composition.log.groupby(["region", "iteration"])["game_value"].first().unstack(0)
-    print("game value, first and last tenth of the iterations:")
-    tenth = max(1, len(values) // 10)
-    print(
-        pd.DataFrame({"first": values.head(tenth).mean(), "last": values.tail(tenth).mean()})
-        .round(4)
-        .to_string()
-    )
-    tables = {"composition.parquet": composition.log, "composites.parquet": weights}
-    if composition.nature_log is not None:
-        last = composition.nature_log[
-            composition.nature_log["iteration"] == composition.nature_log["iteration"].max()
-        ]
-        print("nature's strategy at the last iteration (rows: regions):")
-        print(last.pivot(index="region", columns="strategy", values="weight").round(3).to_string())
-        tables["composition_nature.parquet"] = composition.nature_log
-    _write_tables(args.out, tables, args.force, "composition")
+    with _output(args.out, COMPOSITION, args.force) as output:
+        compositions = _with_bars(
+            args, lambda bars: compose_roads(settings, library, [args.road], jobs=1, progress=bars)
+        )
+        composition = next(iter(compositions.values()))
+        weights = final_weights([composition])
+        print(f"final weights on {label} (rows: regions, region 0 first):")
+        print(
+            weights.pivot(index="region", columns="primitive", values="weight")[composition.names]
+            .round(3)
+            .to_string()
+        )
+        values = composition.log.groupby(["region", "iteration"])["game_value"].first().unstack(0)
+        print("game value, first and last tenth of the iterations:")
+        tenth = max(1, len(values) // 10)
+        print(
+            pd.DataFrame({"first": values.head(tenth).mean(), "last": values.tail(tenth).mean()})
+            .round(4)
+            .to_string()
+        )
+        tables = {"composition.parquet": composition.log, "composites.parquet": weights}
+        if composition.nature_log is not None:
+            log = composition.nature_log
+            last = log[log["iteration"] == log["iteration"].max()]
+            print("nature's strategy at the last iteration (rows: regions):")
+            print(
+                last.pivot(index="region", columns="strategy", values="weight").round(3).to_string()
+            )
+            tables["composition_nature.parquet"] = log
+        _write_tables(output, tables)
     return 0
 
 
 def _cmd_assess(args: argparse.Namespace) -> int:
-    from nature_game.pipeline import assess_roads, compose_roads
+    from nature_game.pipeline import ASSESSMENT, assess_roads, compose_roads
 
     settings = _settings(args)
     library = _library(args)
@@ -316,13 +309,16 @@ def _cmd_assess(args: argparse.Namespace) -> int:
         compositions = compose_roads(settings, library, roads, jobs=args.jobs, progress=bars)
         return assess_roads(settings, library, compositions, roads, jobs=args.jobs, progress=bars)
 
-    assessment = _with_bars(args, run)
-    table = (
-        assessment.groupby(["road", "policy"], sort=False)["deviations_per_step"].mean().unstack()
-    )
-    print("deviations per step (mean over seeds):")
-    print(table.round(3).to_string())
-    _write_tables(args.out, {"assessment.parquet": assessment}, args.force, "assessment")
+    with _output(args.out, ASSESSMENT, args.force) as output:
+        assessment = _with_bars(args, run)
+        table = (
+            assessment.groupby(["road", "policy"], sort=False)["deviations_per_step"]
+            .mean()
+            .unstack()
+        )
+        print("deviations per step (mean over seeds):")
+        print(table.round(3).to_string())
+        _write_tables(output, {"assessment.parquet": assessment})
     return 0
 
 

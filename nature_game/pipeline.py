@@ -24,7 +24,6 @@ import dataclasses
 import json
 import multiprocessing
 import os
-import shutil
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -41,25 +40,37 @@ from agents import learner_class
 from nature_game import demonstrations as demos
 from nature_game.assessment import assess
 from nature_game.composition import Composition, compose_road
-from nature_game.errors import NatureGameError, ParameterError
+from nature_game.errors import ParameterError
 from nature_game.exact_solver import SOLVERS, ExactSolver
 from nature_game.expert import Expert
 from nature_game.features import feature_expectations, feature_map
 from nature_game.mc_control import MonteCarloControl
 from nature_game.mwal import mwal
 from nature_game.nature import PAPER_STRATEGIES, nature_policy
-from nature_game.primitives import Library, lane_use_table, load_library, rules_signature
+from nature_game.primitives import (
+    MANIFEST,
+    Library,
+    lane_use_table,
+    load_library,
+    rules_signature,
+)
 from nature_game.rollout import rollout
 from nature_game.rules import Rules
+from nature_game.rundir import Layout, ResultsDirectoryError, writing
 
 __all__ = [
+    "ASSESSMENT",
     "COMPOSED_ROADS",
+    "COMPOSITION",
+    "LIBRARY",
     "QUICK",
+    "RUN",
     "RunDirectoryError",
     "Settings",
     "assess_roads",
     "compose_roads",
     "demonstrate",
+    "library_layout",
     "reproduce",
     "train",
 ]
@@ -72,8 +83,8 @@ _RUN_FILE = "run.json"
 Progress = Callable[[str, int, int], None]
 
 
-class RunDirectoryError(NatureGameError, ValueError):
-    """An output directory that already holds something the run must not overwrite."""
+#: An output directory the run must not write (:class:`nature_game.rundir.ResultsDirectoryError`).
+RunDirectoryError = ResultsDirectoryError
 
 
 @dataclass(frozen=True)
@@ -483,44 +494,49 @@ def assess_roads(
     return pd.concat(frames, ignore_index=True)
 
 
-# -- the output directory ---------------------------------------------------------------
+# -- the output directories ---------------------------------------------------------------
+
+#: What ``reproduce`` writes (:mod:`nature_game.rundir` replaces these names, and only these).
+RUN = Layout(
+    "run",
+    _RUN_FILE,
+    (
+        _RUN_FILE,
+        "demonstrations.parquet",
+        "primitives",
+        "primitives.parquet",
+        "mwal.parquet",
+        "features.parquet",
+        "composition.parquet",
+        "composites.parquet",
+        "composition_nature.parquet",
+        "assessment.parquet",
+        "report.html",
+        "report.md",
+        "figures",
+    ),
+)
+#: What ``train`` writes: the library (:meth:`Library.save`: a ``ROAD.npz`` per primitive,
+#: added by :func:`library_layout`) and the demonstrations it learned from.
+LIBRARY = Layout(
+    "primitive library",
+    MANIFEST,
+    (MANIFEST, "primitives.parquet", "mwal.parquet", "features.parquet", "demonstrations.parquet"),
+    patterns=("*.npz",),
+)
+#: What ``compose --out`` writes.
+COMPOSITION = Layout(
+    "composition",
+    "composition.parquet",
+    ("composition.parquet", "composites.parquet", "composition_nature.parquet"),
+)
+#: What ``assess --out`` writes.
+ASSESSMENT = Layout("assessment", "assessment.parquet", ("assessment.parquet",))
 
 
-def prepare_output(out: Path, *, force: bool, marker: str = _RUN_FILE, what: str = "run") -> Path:
-    """Check ``out`` and return a fresh temporary directory beside it to build the results in.
-
-    ``out`` may not exist yet, or be empty; with ``force`` it may hold earlier
-    results of the same kind (it has a ``marker`` file), which are replaced at
-    the end. Anything else is refused.
-    """
-    out = Path(out)
-    if out.exists():
-        if not out.is_dir():
-            raise RunDirectoryError(f"{out} is a file, not a directory")
-        if any(out.iterdir()):
-            if not (out / marker).is_file():
-                raise RunDirectoryError(
-                    f"{out} is not empty and holds no nature-game {what}: choose another "
-                    f"--out (--force only replaces an earlier {what})"
-                )
-            if not force:
-                raise RunDirectoryError(
-                    f"{out} already holds a {what} ({marker}); use --force to replace it"
-                )
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    return tmp
-
-
-def commit_output(tmp: Path, out: Path) -> Path:
-    """Move the finished run from ``tmp`` into ``out`` (replacing an earlier run there)."""
-    if out.exists():
-        shutil.rmtree(out)
-    tmp.rename(out)
-    return out
+def library_layout(roads: Sequence[str]) -> Layout:
+    """:data:`LIBRARY` with the policy file of each road's primitive."""
+    return LIBRARY.with_names(f"{road}.npz" for road in roads)
 
 
 def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
@@ -562,15 +578,17 @@ def reproduce(
         report: write ``report.html`` at the end.
 
     Returns:
-        ``out``. Nothing is written to ``out`` until the run has finished.
+        ``out``. The run is built in a staging directory and committed whole when it has
+        finished (:mod:`nature_game.rundir`: ``out`` is locked meanwhile, and holds the old run
+        or the new one at every instant); a failure or an interrupt leaves ``out`` as it was.
     """
     out = Path(out)
     library = load_library(primitives, expect=scenarios.BASIS) if primitives is not None else None
     if library is not None:
         library.check_fits(_rules("R1"), "R1")
     given = demos.load(demonstrations) if demonstrations is not None else None
-    tmp = prepare_output(out, force=force)
-    try:
+    with writing(out, RUN, force=force) as output:
+        tmp = output.staging
         timings: dict[str, float] = {}
         started = time.perf_counter()
         frame = given if given is not None else demonstrate(settings, jobs=jobs, progress=progress)
@@ -625,10 +643,7 @@ def reproduce(
             (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
             from analysis.report import write_report
 
-            write_report(tmp, name=out.name)  # not the temporary folder's name
+            write_report(tmp, name=output.name)  # not the staging directory's name
             timings["report"] = time.perf_counter() - started
         (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
-        return commit_output(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        return output.commit()
