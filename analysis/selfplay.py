@@ -44,12 +44,17 @@ from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 from nature_game.seeding import as_seed_sequence, children
 
-__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "play_matches", "self_play"]
+__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "logged_rounds", "play_matches", "self_play"]
 
 #: The two kinds of full-information feedback (see the module docstring).
 PAYOFFS = ("expected", "sampled")
 PLAYERS = ("driver", "nature")
 _BLOCK = 256  # uniforms drawn at a time for each player
+
+
+def logged_rounds(iterations: int, log_every: int) -> list[int]:
+    """The rounds a match of ``iterations`` rounds logs: every ``log_every``-th, and the last."""
+    return [t for t in range(1, iterations + 1) if t % log_every == 0 or t == iterations]
 
 
 @dataclass(frozen=True, eq=False)
@@ -400,7 +405,7 @@ def play_matches(
     played_sum, filled = np.zeros(count), 0
     drivers = where[0::2]
     at_log = where.reshape(k, 2)
-    logged = [t for t in range(1, iterations + 1) if t % log_every == 0 or t == iterations]
+    logged = logged_rounds(iterations, log_every)
     shape = (len(logged), k)
     value, conv, regret = np.zeros(shape), np.zeros(shape), np.zeros((*shape, 2))
     current_log, average_log = np.zeros((*shape, 2, width)), np.zeros((*shape, 2, width))

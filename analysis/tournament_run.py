@@ -17,6 +17,11 @@ each unit's results as soon as it arrives:
 A unit's results depend only on the tournament, so all three give the same
 tables. Interrupted (Ctrl-C, or the process killed), the finished units stay
 on disk and ``resume=True`` plays the rest.
+
+Before anything is written, the results directory is locked for the whole run
+(:func:`nature_game.rundir.locked`: a second run on it is refused), the scenarios are
+prepared and every entrant is made and plays one round (:func:`rehearse`), so a setting
+refused only when play starts (``hedge(eta=-1)``) leaves the directory as it was.
 """
 
 from __future__ import annotations
@@ -28,11 +33,14 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import closing
 from typing import Any
 
-from analysis.tournament import Tournament, TournamentError, play_unit
+from agents import learner
+from analysis.selfplay import Match, play_matches
+from analysis.tournament import Prepared, Tournament, TournamentError, parse_entrant, play_unit
 from analysis.tournament_store import TournamentResult, TournamentStore
+from nature_game import rundir
 from nature_game.errors import NatureGameError
 
-__all__ = ["SchedulerError", "connect", "run_tasks", "run_tournament"]
+__all__ = ["SchedulerError", "connect", "rehearse", "run_tasks", "run_tournament"]
 
 #: How long to wait for a Dask scheduler to answer, in seconds.
 CONNECT_TIMEOUT = 10.0
@@ -169,16 +177,54 @@ def run_tournament(
         ResultsDirectoryError: ``out`` cannot take the tournament (nothing is written).
         SchedulerError: the scheduler cannot be used (nothing is written).
     """
-    store = TournamentStore.start(out, tournament, resume=resume, force=force)
-    prepared = tournament.prepare()
-    # connect before writing anything
-    client = connect(scheduler, timeout=connect_timeout) if scheduler is not None else None
-    try:
-        store.begin(prepared)
-        return _play(store, tournament, prepared, jobs, client, progress)
-    finally:
-        if client is not None:
-            client.close()
+    TournamentStore.check_directory(out)
+    with rundir.locked(out):
+        store = TournamentStore.start(out, tournament, resume=resume, force=force)
+        prepared = tournament.prepare()
+        rehearse(tournament, prepared)
+        # connect before writing anything
+        client = connect(scheduler, timeout=connect_timeout) if scheduler is not None else None
+        try:
+            store.begin(prepared)
+            return _play(store, tournament, prepared, jobs, client, progress)
+        finally:
+            if client is not None:
+                client.close()
+
+
+def rehearse(tournament: Tournament, prepared: Sequence[Prepared]) -> None:
+    """Make every entrant and play it one round on every scenario's game; keep nothing.
+
+    Each entrant plays against the uniform strategy (a ``fixed`` learner), so a refusal
+    names the entrant at fault: a learner setting checked only when play starts
+    (``hedge(eta=-1)``) is refused here, before the results directory is written.
+
+    Raises:
+        TournamentError: naming the entrant, the scenario and the learner's complaint.
+    """
+    seed = tournament.match_seed(0)  # a rehearsal's draws are thrown away
+    for ready in prepared:
+        game = ready.game
+        uniform = {
+            side: learner("fixed", strategy=[1 / size] * size)
+            for side, size in zip(("driver", "nature"), game.shape, strict=True)
+        }
+        for side, entrants, names in (
+            ("driver", tournament.drivers, game.row_names),
+            ("nature", tournament.natures, game.col_names),
+        ):
+            for text in entrants:
+                made = parse_entrant(text).make(names, side)
+                other = uniform["nature" if side == "driver" else "driver"].clone()
+                players = (made, other) if side == "driver" else (other, made)
+                try:
+                    play_matches(
+                        [Match(game, *players, seed)], iterations=1, payoffs=tournament.payoffs
+                    )
+                except NatureGameError as err:
+                    raise TournamentError(
+                        f"{side} entrant {text!r} on scenario {ready.name!r}: {err}"
+                    ) from err
 
 
 def _play(

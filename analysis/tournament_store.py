@@ -26,16 +26,30 @@
 ``leaderboard.parquet``     :func:`analysis.leaderboard.leaderboard` of the summary
 ==========================  ===================================================================
 
-Every file is written to a temporary file and renamed into place, a unit's
+Every file is written to a temporary file, synced and renamed into place, a unit's
 summary after its other parts, so a unit is finished exactly when its summary
 exists: a tournament killed at any moment resumes (``resume=True``) from its
 finished units and loses none of them. The last four tables are written when
 every unit is finished (the long tables of a tournament of one unit are copies of its parts).
+Every Parquet file is written with page checksums (CRC-32 of each data page) and read back
+verifying them.
 
 A directory is refused, and nothing in it changed, when it is not a
-tournament's, when it holds another tournament (unless ``force``, which
-replaces it), or when resuming finds a manifest or a part that cannot be read
-or does not fit the tournament.
+tournament's, when it holds another tournament (unless ``force``), or when resuming
+finds a manifest or a part that cannot be read or does not fit the tournament. A part
+fits when it is readable (its checksums right) and holds exactly its unit's matches,
+each with the rows the plan gives it: one summary row, a log row per logged round
+(:func:`analysis.selfplay.logged_rounds`) and a strategies row per logged round and
+strategy of either player. A damaged part is refused by name, not replayed: parts are
+written atomically, so damage is not a kill's doing but the disk's or another program's,
+and the user decides (deleting the unit's parts replays it).
+
+``force`` never deletes the tournament there first: the new one is played in a staging
+directory and replaces the old one only when it is complete
+(:func:`nature_game.rundir.commit`: the user's own files stay). A forced tournament
+interrupted or killed leaves the old one as it was; run again (``force`` or ``resume``), it
+goes on from its staging directory's finished units, which are checked like a resume's.
+The caller holds the directory's lock (:func:`nature_game.rundir.locked`) throughout.
 """
 
 from __future__ import annotations
@@ -52,12 +66,16 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from analysis.selfplay import logged_rounds
 from analysis.tournament import SUMMARY_MEASURES, Prepared, Tournament, Unit
+from nature_game import rundir
 from nature_game.errors import NatureGameError
 from nature_game.metagame import MatrixGame
+from nature_game.rundir import ResultsDirectoryError
 
 __all__ = [
     "FORMAT",
+    "LAYOUT",
     "MANIFEST",
     "ResultsDirectoryError",
     "TournamentResult",
@@ -78,20 +96,21 @@ _GAMES = "games.parquet"
 _TABLES = ("summary", "log", "strategies", "leaderboard")
 _PART_TABLES = ("log", "strategies", "summary")  # in the order written: the summary last
 _LABELS = ["match", "scenario", "seed", "driver", "nature"]
-#: What ``force`` removes (the tournament's own files; anything else is left alone).
-_OURS = (
+_DAMAGED = "nothing was changed (delete parts/{unit:05d}.* to play that unit again)"
+#: What a tournament writes (``force`` replaces these names; anything else is left alone).
+LAYOUT = rundir.Layout(
+    "tournament",
     MANIFEST,
-    _GAMES,
-    _PARTS,
-    *(f"{t}.parquet" for t in _TABLES),
-    "report.html",
-    "report.md",
-    "figures",
+    (
+        MANIFEST,
+        _GAMES,
+        _PARTS,
+        *(f"{t}.parquet" for t in _TABLES),
+        "report.html",
+        "report.md",
+        "figures",
+    ),
 )
-
-
-class ResultsDirectoryError(NatureGameError, ValueError):
-    """A results directory that cannot be used as asked; the message names the file and why."""
 
 
 def _write_atomic(path: Path, write) -> None:
@@ -120,7 +139,11 @@ def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
     _write_atomic(
         path,
         lambda file: frame.to_parquet(
-            file, index=False, use_dictionary=labels, write_statistics=False
+            file,
+            index=False,
+            use_dictionary=labels,
+            write_statistics=False,
+            write_page_checksum=True,
         ),
     )
 
@@ -137,8 +160,9 @@ def _write_json(data: Mapping[str, Any], path: Path) -> None:
 
 
 def _read_parquet(path: Path, what: str) -> pd.DataFrame:
+    """``path``'s table, its page checksums verified (files written without them read too)."""
     try:
-        return pd.read_parquet(path)
+        return pd.read_parquet(path, page_checksum_verification=True)
     except (OSError, ValueError, pa.ArrowException) as err:
         raise ResultsDirectoryError(f"{path}: {what} cannot be read ({err})") from err
 
@@ -256,14 +280,21 @@ class TournamentResult:
 
 
 class TournamentStore:
-    """The results directory of one tournament, opened by :meth:`start`."""
+    """The results directory of one tournament, opened by :meth:`start`.
+
+    ``directory`` is the results directory; ``root`` is where this session writes: the
+    directory itself, or, for a tournament that replaces another (``force``), a staging
+    directory committed into ``directory`` when the tournament is complete.
+    """
 
     def __init__(self, directory: Path, tournament: Tournament, fingerprint: str) -> None:
         self.directory = directory
+        self.root = directory
         self.tournament = tournament
         self.fingerprint = fingerprint
         self.units = tournament.units()
         self._fresh = True
+        self._staged = False
         self._games: dict[str, MatrixGame] = {}
         self._played: dict[int, Mapping[str, pd.DataFrame]] = {}  # this session's units
         self._plan = tournament.plan()  # one row per match, the match number its position
@@ -285,47 +316,88 @@ class TournamentStore:
     ) -> TournamentStore:
         """Check that ``directory`` can take ``tournament`` (afresh, or to finish it).
 
-        :meth:`begin` then writes. Checking first means a tournament that cannot
-        start (a bad entrant, an unreadable file) leaves the directory as it was.
+        The caller holds the directory's lock (:func:`nature_game.rundir.locked`); the
+        leftovers of killed runs are cleaned up here. :meth:`begin` then writes. Checking
+        first means a tournament that cannot start (a bad entrant, an unreadable file)
+        leaves the directory as it was.
 
         Raises:
             ResultsDirectoryError: see the module docstring.
         """
         directory = Path(directory)
-        fingerprint = tournament.fingerprint()
-        store = cls(directory, tournament, fingerprint)
-        store._fresh = not resume
-        if directory.exists() and not directory.is_dir():
-            raise ResultsDirectoryError(f"{directory} is a file, not a directory")
+        cls.check_directory(directory)
+        store = cls(directory, tournament, tournament.fingerprint())
         has_manifest = (directory / MANIFEST).is_file()
-        if resume:
+        staged = store._staged_before() if force or resume else None
+        if (
+            staged is not None
+            and not force
+            and has_manifest
+            and _read_manifest(directory)["fingerprint"] == store.fingerprint
+        ):
+            staged = None  # resuming: the tournament in the directory itself, this one
+        rundir.clean(directory, LAYOUT, keep=[staged] if staged else [])
+        if staged is not None:
+            # the same tournament, begun by an earlier --force: go on from its finished units
+            store.root, store._staged, store._fresh = staged, True, False
+            store.finished()
+        elif resume:
             if not has_manifest:
                 raise ResultsDirectoryError(
                     f"nothing to resume: {directory} holds no tournament ({MANIFEST} is missing)"
                 )
             store._check_same(_read_manifest(directory))
+            store._fresh = False
             store.finished()  # every part readable and in its place, or refuse
-        elif directory.exists() and any(directory.iterdir()):
-            if not has_manifest:
-                raise ResultsDirectoryError(
-                    f"{directory} is not empty and holds no tournament: choose another --out "
-                    "(--force only replaces a tournament)"
-                )
+        elif rundir.contents(directory, LAYOUT):
             if not force:
                 store._refuse_existing()
+            store._staged = True  # replace it only once the new one is complete
         return store
 
+    @staticmethod
+    def check_directory(directory: str | os.PathLike[str]) -> None:
+        """Refuse, writing nothing, a ``directory`` that is a file or holds no tournament.
+
+        Raises:
+            ResultsDirectoryError: naming the directory.
+        """
+        directory = Path(directory)
+        if directory.exists() and not directory.is_dir():
+            raise ResultsDirectoryError(f"{directory} is a file, not a directory")
+        if rundir.contents(directory, LAYOUT) and not (directory / MANIFEST).is_file():
+            raise ResultsDirectoryError(
+                f"{directory} is not empty and holds no tournament: choose another --out "
+                "(--force only replaces a tournament)"
+            )
+
+    def _staging_token(self) -> str:
+        return f"t{self.fingerprint[:16]}"
+
+    def _staged_before(self) -> Path | None:
+        """This tournament's staging directory, left by an earlier ``force`` run, if any."""
+        if not self.directory.is_dir():
+            return None
+        staging = rundir.staging_path(self.directory, self._staging_token())
+        try:
+            manifest = _read_manifest(staging)
+        except ResultsDirectoryError:
+            return None
+        return staging if manifest["fingerprint"] == self.fingerprint else None
+
     def begin(self, prepared: Sequence[Prepared]) -> None:
-        """Start writing: a fresh directory (replacing a tournament there) or the resumed one.
+        """Start writing: a fresh directory (or staging directory) or the resumed one.
 
         Writes the manifest and ``games.parquet``; when resuming, checks the games
         are those played before.
         """
         if self._fresh:
-            if self.directory.exists():
-                self._remove()
-            self.directory.mkdir(parents=True, exist_ok=True)
-            (self.directory / _PARTS).mkdir()
+            if self._staged:
+                self.root = rundir.new_staging(self.directory, self._staging_token())
+            else:
+                self.directory.mkdir(parents=True, exist_ok=True)
+                rundir.record(self.directory, LAYOUT, LAYOUT.names)
+            (self.root / _PARTS).mkdir()
             self._write_manifest(complete=False)
         self._save_games(prepared)
         self._games = {ready.name: ready.game for ready in prepared}
@@ -358,14 +430,6 @@ class TournamentStore:
             "afresh"
         )
 
-    def _remove(self) -> None:
-        for name in _OURS:
-            path = self.directory / name
-            if path.is_dir():
-                shutil.rmtree(path)
-            elif path.exists():
-                path.unlink()
-
     def _write_manifest(self, *, complete: bool) -> None:
         from nature_game import __version__
 
@@ -381,21 +445,34 @@ class TournamentStore:
                 "complete": complete,
                 "nature_game": __version__,
             },
-            self.directory / MANIFEST,
+            self.root / MANIFEST,
         )
 
     # -- parts ---------------------------------------------------------------------------------
 
     def _part(self, unit: int, table: str) -> Path:
-        return self.directory / _PARTS / f"{unit:05d}.{table}.parquet"
+        return self.root / _PARTS / f"{unit:05d}.{table}.parquet"
+
+    def _rows(self) -> dict[str, int]:
+        """Each table's rows per match: 1 summary, ``L`` log, ``L (m + n)`` strategies rows.
+
+        ``L`` is the number of logged rounds, ``m`` and ``n`` the game's strategies, read
+        from ``games.parquet`` (by scenario name; empty when it is missing).
+        """
+        path = self.root / _GAMES
+        if not path.exists():
+            return {}
+        logged = len(logged_rounds(self.tournament.iterations, self.tournament.log_every))
+        games = _games(_read_parquet(path, "the games"), path)
+        return {name: (logged, logged * sum(game.shape)) for name, game in games.items()}
 
     def finished(self) -> list[int]:
-        """The finished units, each checked: its parts readable, its matches the unit's.
+        """The finished units, each checked: its parts readable, its rows the plan's.
 
         Raises:
-            ResultsDirectoryError: for a part that cannot be read or does not fit.
+            ResultsDirectoryError: for a part that cannot be read or does not fit, by name.
         """
-        folder = self.directory / _PARTS
+        folder = self.root / _PARTS
         names = (
             {p.name for p in folder.iterdir() if not p.name.startswith(".")}
             if folder.is_dir()
@@ -409,32 +486,48 @@ class TournamentStore:
                 "writes; nothing was changed"
             )
         done = []
+        rows: dict[str, tuple[int, int]] | None = None
         for unit in self.units:
             path = self._part(unit.index, "summary")
             if not path.exists():
                 continue
+            if rows is None:
+                rows = self._rows()
+            scenario = self.tournament.scenarios[unit.scenario].name
+            if scenario not in rows:
+                raise ResultsDirectoryError(
+                    f"{self.root / _GAMES} is missing or lacks scenario {scenario!r}, though "
+                    f"unit {unit.index} is finished; nothing was changed"
+                )
+            per_match = dict(zip(("log", "strategies"), rows[scenario], strict=True))
             summary = _read_parquet(path, "the unit's summary")
             if "match" not in summary or summary["match"].tolist() != list(unit.matches):
                 raise ResultsDirectoryError(
-                    f"{path}: holds other matches than unit {unit.index}'s; nothing was changed"
+                    f"{path}: holds other matches than unit {unit.index}'s; "
+                    f"{_DAMAGED.format(unit=unit.index)}"
                 )
             for table in ("log", "strategies"):
                 part = self._part(unit.index, table)
                 if not part.exists():
                     raise ResultsDirectoryError(
-                        f"{part} is missing though its unit's summary exists; nothing was changed"
+                        f"{part} is missing though its unit's summary exists; "
+                        f"{_DAMAGED.format(unit=unit.index)}"
                     )
                 frame = _read_parquet(part, f"the unit's {table}")
-                if not set(frame.get("match", pd.Series(dtype=np.int64))) <= set(unit.matches):
+                counts = frame.get("match", pd.Series(dtype=np.int64)).value_counts()
+                want = per_match[table]
+                if set(counts.index) != set(unit.matches) or (counts != want).any():
                     raise ResultsDirectoryError(
-                        f"{part}: holds other matches than unit {unit.index}'s"
+                        f"{part}: {len(frame)} rows, not the {want * len(unit.matches)} of unit "
+                        f"{unit.index} ({want} for each of its {len(unit.matches)} matches); "
+                        f"{_DAMAGED.format(unit=unit.index)}"
                     )
             done.append(unit.index)
         return done
 
     def _save_games(self, prepared: Sequence[Prepared]) -> None:
         frame = games_frame({ready.name: ready.game for ready in prepared})
-        path = self.directory / _GAMES
+        path = self.root / _GAMES
         if path.exists():
             before = _read_parquet(path, "the games")
             if not before.equals(frame):
@@ -489,6 +582,8 @@ class TournamentStore:
     def complete(self) -> TournamentResult:
         """Join the parts into the tables, rank the entrants and mark the tournament complete.
 
+        A tournament played in a staging directory then replaces the one in ``directory``.
+
         Returns:
             The tables, equal to what :func:`load_tournament` reads back.
         """
@@ -508,12 +603,15 @@ class TournamentStore:
                 copies[table] = self._part(self.units[0].index, table)
         tables["leaderboard"] = leaderboard(tables["summary"])
         for table in _TABLES:
-            path = self.directory / f"{table}.parquet"
+            path = self.root / f"{table}.parquet"
             if table in copies:
                 _copy_atomic(copies[table], path)
             else:
                 _write_parquet(tables[table], path)
         self._write_manifest(complete=True)
+        if self._staged:  # the old tournament is replaced only now, whole
+            rundir.commit(self.root, self.directory, LAYOUT)
+            self.root = self.directory
         return TournamentResult(
             self.directory, self.tournament, self.fingerprint, dict(self._games), **tables
         )

@@ -245,6 +245,15 @@ class _Interrupts:
 
 
 def _play(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
+    from analysis.tournament_store import TournamentStore
+    from nature_game import rundir
+
+    TournamentStore.check_directory(args.out)  # refused before the lock writes anything there
+    with rundir.locked(args.out):  # the report too is written under the run's lock
+        return _play_and_report(args, tournament, bar, **options)
+
+
+def _play_and_report(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
     from analysis.tournament_run import run_tournament
 
     def progress(done: int, total: int) -> None:
@@ -333,7 +342,21 @@ def _cmd_selfplay(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from analysis.report import write_report
+    from analysis.report import _RUN_FILE, TABLES, write_report
+    from analysis.tournament_store import MANIFEST
+    from nature_game import rundir
 
-    print(f"wrote {write_report(args.directory)}")
+    directory = args.directory
+    if not directory.is_dir():
+        write_report(directory)  # refuses it, in its words
+    markers = (MANIFEST, _RUN_FILE, *(spec[0] for spec in TABLES.values()))
+    if not any((directory / name).is_file() for name in markers):
+        raise NatureGameError(
+            f"{directory} holds no nature-game run (neither a reproduce run nor a tournament: "
+            f"none of {', '.join(markers)}); nothing was written"
+        )
+    with rundir.locked(directory):
+        written = write_report(directory)
+        rundir.claim(directory, ("report.html", "report.md", "figures"))
+    print(f"wrote {written}")
     return 0

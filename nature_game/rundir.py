@@ -85,6 +85,8 @@ __all__ = [
     "owned",
     "record",
     "resolve",
+    "staging_path",
+    "stagings",
     "writing",
 ]
 
@@ -278,15 +280,35 @@ class _Held:
 _HELD: dict[Path, _Held] = {}
 
 
-def _holder_line(directory: Path) -> str:
+def _alive(pid: int) -> bool:
     try:
-        holder = json.loads((directory / BOOKKEEPING / _HOLDER).read_text(encoding="utf-8"))
-        return (
-            f"pid {int(holder['pid'])} on {holder['host']}, since {holder['since']}: "
-            f"{holder['command']}"
-        )
-    except (OSError, ValueError, KeyError, TypeError):
-        return "its holder is still starting"
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process
+        return True
+    return True
+
+
+def _holder_line(directory: Path, *, wait: float = 2.0) -> str:
+    """Who holds the lock of ``directory``, from the holder file it writes once it has it.
+
+    The file of a killed holder may still be there when the next one has just taken the
+    lock and not yet written its own: a holder on this host whose process is gone is not
+    believed, and the file is read again for up to ``wait`` seconds.
+    """
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            holder = json.loads((directory / BOOKKEEPING / _HOLDER).read_text(encoding="utf-8"))
+            pid, host = int(holder["pid"]), str(holder["host"])
+            if host != socket.gethostname() or _alive(pid):
+                return f"pid {pid} on {host}, since {holder['since']}: {holder['command']}"
+        except (OSError, ValueError, KeyError, TypeError):
+            pass
+        if time.monotonic() > deadline:
+            return "its holder has not said who it is"
+        time.sleep(0.05)
 
 
 def _command() -> str:
@@ -403,19 +425,25 @@ def _exchange_at(real: Path) -> bool:
     return _exchange_works(real / BOOKKEEPING)
 
 
-def new_staging(out: str | os.PathLike[str], token: str | None = None) -> Path:
-    """A new, empty staging directory for a run of ``out`` (whose lock the caller holds).
+def staging_path(out: str | os.PathLike[str], token: str) -> Path:
+    """Where the staging directory ``token`` of a run of ``out`` goes (not created).
 
     Beside ``out`` (``.OUT.partial-TOKEN``) when the commit will swap directories, else in
-    ``out``'s bookkeeping; ``token`` names it (default: the process id and a random one).
+    ``out``'s bookkeeping (``OUT/.nature-game/staging-TOKEN``).
     """
     real = resolve(out)
     _require_lock(real)
-    token = token or f"{os.getpid()}-{secrets.token_hex(4)}"
     if _exchange_at(real):
-        staging = real.parent / f"{_partial_prefix(real)}{token}"
-    else:
-        staging = real / BOOKKEEPING / f"staging-{token}"
+        return real.parent / f"{_partial_prefix(real)}{token}"
+    return real / BOOKKEEPING / f"staging-{token}"
+
+
+def new_staging(out: str | os.PathLike[str], token: str | None = None) -> Path:
+    """A new, empty staging directory for a run of ``out`` (whose lock the caller holds).
+
+    At :func:`staging_path`; ``token`` names it (default: the process id and a random one).
+    """
+    staging = staging_path(out, token or f"{os.getpid()}-{secrets.token_hex(4)}")
     if staging.exists():
         shutil.rmtree(staging)
     staging.mkdir()
