@@ -113,6 +113,13 @@ LAYOUT = rundir.Layout(
 )
 
 
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        path.unlink()
+
+
 def _write_atomic(path: Path, write) -> None:
     """``write(file)`` into a temporary file beside ``path``, synced, then renamed into place."""
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -340,6 +347,8 @@ class TournamentStore:
         if staged is not None:
             # the same tournament, begun by an earlier --force: go on from its finished units
             store.root, store._staged, store._fresh = staged, True, False
+            for name in rundir.contents(staged) - set(LAYOUT.names):
+                _remove(staged / name)  # the user's files a killed commit had carried over
             store.finished()
         elif resume:
             if not has_manifest:

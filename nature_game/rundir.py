@@ -626,10 +626,11 @@ def _swap(staging: Path, real: Path, users: set[str], old: set[str]) -> None:
     for name in sorted(users):
         _carry(real / name, staging / name)
     # the lock's file goes over as the same file: the lock stays held through the swap
+    for name in (_LOCK, _HOLDER):  # (a staging directory reused after a kill may have them)
+        (staging / BOOKKEEPING / name).unlink(missing_ok=True)
     _link_or_copy(str(real / BOOKKEEPING / _LOCK), str(staging / BOOKKEEPING / _LOCK))
-    for name in (_HOLDER,):
-        if (real / BOOKKEEPING / name).exists():
-            shutil.copy2(real / BOOKKEEPING / name, staging / BOOKKEEPING / name)
+    if (real / BOOKKEEPING / _HOLDER).exists():
+        shutil.copy2(real / BOOKKEEPING / _HOLDER, staging / BOOKKEEPING / _HOLDER)
     _sync_directory(staging / BOOKKEEPING)
     exchange(staging, real)
     _sync_directory(real.parent)
