@@ -177,7 +177,7 @@ def run_tournament(
         ResultsDirectoryError: ``out`` cannot take the tournament (nothing is written).
         SchedulerError: the scheduler cannot be used (nothing is written).
     """
-    TournamentStore.check_directory(out)
+    TournamentStore.check(out, tournament, resume=resume, force=force)  # before the lock writes
     with rundir.locked(out):
         store = TournamentStore.start(out, tournament, resume=resume, force=force)
         prepared = tournament.prepare()

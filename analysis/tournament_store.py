@@ -313,7 +313,7 @@ class TournamentStore:
     # -- opening -------------------------------------------------------------------------------
 
     @classmethod
-    def start(
+    def check(
         cls,
         directory: str | os.PathLike[str],
         tournament: Tournament,
@@ -321,15 +321,10 @@ class TournamentStore:
         resume: bool = False,
         force: bool = False,
     ) -> TournamentStore:
-        """Check that ``directory`` can take ``tournament`` (afresh, or to finish it).
-
-        The caller holds the directory's lock (:func:`nature_game.rundir.locked`); the
-        leftovers of killed runs are cleaned up here. :meth:`begin` then writes. Checking
-        first means a tournament that cannot start (a bad entrant, an unreadable file)
-        leaves the directory as it was.
+        """Refuse what can be refused without the lock, writing nothing; the store to start.
 
         Raises:
-            ResultsDirectoryError: see the module docstring.
+            ResultsDirectoryError: see the module docstring (all but a damaged part).
         """
         directory = Path(directory)
         cls.check_directory(directory)
@@ -343,13 +338,9 @@ class TournamentStore:
             and _read_manifest(directory)["fingerprint"] == store.fingerprint
         ):
             staged = None  # resuming: the tournament in the directory itself, this one
-        rundir.clean(directory, LAYOUT, keep=[staged] if staged else [])
         if staged is not None:
             # the same tournament, begun by an earlier --force: go on from its finished units
             store.root, store._staged, store._fresh = staged, True, False
-            for name in rundir.contents(staged) - set(LAYOUT.names):
-                _remove(staged / name)  # the user's files a killed commit had carried over
-            store.finished()
         elif resume:
             if not has_manifest:
                 raise ResultsDirectoryError(
@@ -357,11 +348,40 @@ class TournamentStore:
                 )
             store._check_same(_read_manifest(directory))
             store._fresh = False
-            store.finished()  # every part readable and in its place, or refuse
         elif rundir.contents(directory, LAYOUT):
             if not force:
                 store._refuse_existing()
             store._staged = True  # replace it only once the new one is complete
+        return store
+
+    @classmethod
+    def start(
+        cls,
+        directory: str | os.PathLike[str],
+        tournament: Tournament,
+        *,
+        resume: bool = False,
+        force: bool = False,
+    ) -> TournamentStore:
+        """Check that ``directory`` can take ``tournament`` (afresh, or to finish it).
+
+        :meth:`check`, then, under the directory's lock (:func:`nature_game.rundir.locked`,
+        which the caller holds), the leftovers of killed runs are cleaned up and the parts
+        to go on from are checked. :meth:`begin` then writes. Checking first means a
+        tournament that cannot start (a bad entrant, an unreadable file) leaves the
+        directory as it was.
+
+        Raises:
+            ResultsDirectoryError: see the module docstring.
+        """
+        store = cls.check(directory, tournament, resume=resume, force=force)
+        reused = store.root if store.root != store.directory else None
+        rundir.clean(store.directory, LAYOUT, keep=[reused] if reused else [])
+        if reused is not None:
+            for name in rundir.contents(reused) - set(LAYOUT.names):
+                _remove(reused / name)  # the user's files a killed commit had carried over
+        if not store._fresh:
+            store.finished()  # every part readable and in its place, or refuse
         return store
 
     @staticmethod
@@ -385,14 +405,15 @@ class TournamentStore:
 
     def _staged_before(self) -> Path | None:
         """This tournament's staging directory, left by an earlier ``force`` run, if any."""
-        if not self.directory.is_dir():
-            return None
-        staging = rundir.staging_path(self.directory, self._staging_token())
-        try:
-            manifest = _read_manifest(staging)
-        except ResultsDirectoryError:
-            return None
-        return staging if manifest["fingerprint"] == self.fingerprint else None
+        for staging in rundir.stagings(self.directory):
+            if staging.name.endswith(self._staging_token()):
+                try:
+                    manifest = _read_manifest(staging)
+                except ResultsDirectoryError:
+                    continue
+                if manifest["fingerprint"] == self.fingerprint:
+                    return staging
+        return None
 
     def begin(self, prepared: Sequence[Prepared]) -> None:
         """Start writing: a fresh directory (or staging directory) or the resumed one.

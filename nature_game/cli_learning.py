@@ -248,7 +248,8 @@ def _play(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
     from analysis.tournament_store import TournamentStore
     from nature_game import rundir
 
-    TournamentStore.check_directory(args.out)  # refused before the lock writes anything there
+    check = {name: options.get(name, False) for name in ("resume", "force")}
+    TournamentStore.check(args.out, tournament, **check)  # refused before the lock writes
     with rundir.locked(args.out):  # the report too is written under the run's lock
         return _play_and_report(args, tournament, bar, **options)
 
