@@ -55,6 +55,7 @@ import contextlib
 import ctypes
 import errno
 import fnmatch
+import glob
 import json
 import os
 import secrets
@@ -148,6 +149,9 @@ def _label(out: str | os.PathLike[str]) -> str:
 # -- what a directory holds --------------------------------------------------------------------
 
 
+_REPORT = ("report.html", "report.md")  # ``nature-game report`` writes them into any run
+
+
 def _is_leftover(name: str, layout: Layout | None) -> bool:
     """A temporary file a killed run of ``layout``'s kind left at the top of its directory."""
     if not name.endswith(".tmp"):
@@ -160,9 +164,6 @@ def _is_leftover(name: str, layout: Layout | None) -> bool:
             for candidate in (base, stem[1:])
         )
     return layout is not None and layout.writes(stem)  # NAME.tmp
-
-
-_REPORT = ("report.html", "report.md")
 
 
 def contents(directory: Path, layout: Layout | None = None) -> set[str]:
@@ -453,15 +454,10 @@ def new_staging(out: str | os.PathLike[str], token: str | None = None) -> Path:
 def stagings(out: str | os.PathLike[str]) -> list[Path]:
     """The staging directories of runs of ``out`` on disk."""
     real = resolve(out)
-    found = list(real.parent.glob(f"{_glob_escape(_partial_prefix(real))}*"))
+    found = list(real.parent.glob(f"{glob.escape(_partial_prefix(real))}*"))
     if (real / BOOKKEEPING).is_dir():
         found += (real / BOOKKEEPING).glob("staging-*")
-        found += (real / BOOKKEEPING).glob("old-*")
     return [path for path in found if path.is_dir() and not path.is_symlink()]
-
-
-def _glob_escape(text: str) -> str:
-    return "".join(f"[{c}]" if c in "*?[" else c for c in text)
 
 
 def clean(
@@ -469,31 +465,42 @@ def clean(
 ) -> list[Path]:
     """Delete what killed runs of ``out`` left: stagings (but ``keep``), temporary files.
 
-    Only while holding ``out``'s lock (so no live run is using them). Temporary files are
-    those of :func:`contents`'s leftovers, and any ``*.tmp`` inside a directory the project
-    wrote (a tournament's ``parts/``). Returns what was deleted.
+    Only while holding ``out``'s lock (so no live run is using them): the staging
+    directories of :func:`stagings`, whatever else is in the bookkeeping but the lock, its
+    holder and the record (an in-place commit's old entries, a probe, a temporary file),
+    :func:`contents`'s leftovers, and any ``*.tmp`` inside a directory the project wrote (a
+    tournament's ``parts/``). Returns what was deleted.
     """
     real = resolve(out)
     _require_lock(real)
     kept = {Path(path) for path in keep}
-    removed = []
-    for staging in stagings(real):
-        if staging not in kept:
-            shutil.rmtree(staging, ignore_errors=True)
-            removed.append(staging)
+    doomed = [staging for staging in stagings(real) if staging not in kept]
+    if (real / BOOKKEEPING).is_dir():
+        doomed += [
+            entry
+            for entry in (real / BOOKKEEPING).iterdir()
+            if entry.name not in (_LOCK, _HOLDER, _RECORD, _JOURNAL) and entry not in kept
+        ]
     if real.is_dir():
-        for entry in list(real.iterdir()):
-            if entry.is_file() and _is_leftover(entry.name, layout):
-                entry.unlink(missing_ok=True)
-                removed.append(entry)
+        doomed += [
+            entry
+            for entry in real.iterdir()
+            if entry.is_file() and _is_leftover(entry.name, layout)
+        ]
         for name in owned(real, layout) if layout is not None else ():
             directory = real / name
             if directory.is_dir() and not directory.is_symlink():
-                for entry in list(directory.iterdir()):
-                    if entry.name.endswith(".tmp") and entry.is_file():
-                        entry.unlink(missing_ok=True)
-                        removed.append(entry)
-    return removed
+                doomed += [
+                    entry
+                    for entry in directory.iterdir()
+                    if entry.name.endswith(".tmp") and entry.is_file()
+                ]
+    for path in dict.fromkeys(doomed):
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+    return doomed
 
 
 # -- the commit -----------------------------------------------------------------------------------
@@ -654,15 +661,22 @@ def _recover(real: Path) -> None:
     journal_path = real / BOOKKEEPING / _JOURNAL
     try:
         journal = json.loads(journal_path.read_text(encoding="utf-8"))
+        staging = real / BOOKKEEPING / str(journal["staging"])
+        old = real / BOOKKEEPING / str(journal["old"])
+        remove, add = set(journal["remove"]), set(journal["add"])
     except FileNotFoundError:
         return
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        journal_path.unlink()  # torn before it was in place: the commit had not begun
-        return
-    staging = real / BOOKKEEPING / journal["staging"]
-    old = real / BOOKKEEPING / journal["old"]
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as err:
+        raise ResultsDirectoryError(
+            f"{journal_path}: an interrupted commit's journal cannot be read ({err}); move it "
+            "away to use the directory as it is"
+        ) from err
+    if not staging.is_dir():  # it goes only after the journal: someone else removed it
+        raise ResultsDirectoryError(
+            f"{real} holds an unfinished commit whose new run is gone ({staging} is missing); "
+            f"move {journal_path} away to use the directory as it is"
+        )
     old.mkdir(exist_ok=True)
-    remove, add = set(journal["remove"]), set(journal["add"])
     for name in sorted(remove | add):
         target = real / name
         pending = (staging / name).exists() or (staging / name).is_symlink()
@@ -703,9 +717,14 @@ class Output:
         self.committed = False
 
     def commit(self) -> Path:
-        """Move the finished run into ``out`` (:func:`commit`); return ``out`` as given."""
-        commit(self.staging, self.out, self.layout)
+        """Move the finished run into ``out`` (:func:`commit`); return ``out`` as given.
+
+        From here on the staging directory is the commit's: a commit that fails half way
+        leaves it to the next run (which finishes the commit or deletes it), never deleted
+        under the journal that needs it.
+        """
         self.committed = True
+        commit(self.staging, self.out, self.layout)
         return self.out
 
 
