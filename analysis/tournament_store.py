@@ -120,20 +120,6 @@ def _remove(path: Path) -> None:
         path.unlink()
 
 
-def _write_atomic(path: Path, write) -> None:
-    """``write(file)`` into a temporary file beside ``path``, synced, then renamed into place."""
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(temporary, "wb") as file:
-            write(file)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        temporary.unlink(missing_ok=True)
-        raise
-
-
 def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
     """``frame`` as Parquet, dictionary-encoding the labels and counters but not the floats.
 
@@ -143,7 +129,7 @@ def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
     they could let a reader skip little, and they took a third of a large table's writing.
     """
     labels = [str(column) for column in frame.columns if frame[column].dtype.kind != "f"]
-    _write_atomic(
+    rundir.write_atomic(
         path,
         lambda file: frame.to_parquet(
             file,
@@ -156,14 +142,14 @@ def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
 
 
 def _copy_atomic(source: Path, path: Path) -> None:
-    """``source``'s bytes into ``path``, as :func:`_write_atomic` writes."""
+    """``source``'s bytes into ``path``, as :func:`nature_game.rundir.write_atomic` writes."""
     with open(source, "rb") as original:
-        _write_atomic(path, lambda file: shutil.copyfileobj(original, file))
+        rundir.write_atomic(path, lambda file: shutil.copyfileobj(original, file))
 
 
 def _write_json(data: Mapping[str, Any], path: Path) -> None:
     text = json.dumps(data, indent=2, sort_keys=True) + "\n"
-    _write_atomic(path, lambda file: file.write(text.encode("utf-8")))
+    rundir.write_atomic(path, lambda file: file.write(text.encode("utf-8")))
 
 
 def _read_parquet(path: Path, what: str) -> pd.DataFrame:
@@ -356,25 +342,20 @@ class TournamentStore:
 
     @classmethod
     def start(
-        cls,
-        directory: str | os.PathLike[str],
-        tournament: Tournament,
-        *,
-        resume: bool = False,
-        force: bool = False,
+        cls, directory: str | os.PathLike[str], tournament: Tournament, **options: bool
     ) -> TournamentStore:
         """Check that ``directory`` can take ``tournament`` (afresh, or to finish it).
 
-        :meth:`check`, then, under the directory's lock (:func:`nature_game.rundir.locked`,
-        which the caller holds), the leftovers of killed runs are cleaned up and the parts
-        to go on from are checked. :meth:`begin` then writes. Checking first means a
-        tournament that cannot start (a bad entrant, an unreadable file) leaves the
-        directory as it was.
+        :meth:`check` (``options``: its ``resume`` and ``force``), then, under the
+        directory's lock (:func:`nature_game.rundir.locked`, which the caller holds), the
+        leftovers of killed runs are cleaned up and the parts to go on from are checked.
+        :meth:`begin` then writes. Checking first means a tournament that cannot start (a
+        bad entrant, an unreadable file) leaves the directory as it was.
 
         Raises:
             ResultsDirectoryError: see the module docstring.
         """
-        store = cls.check(directory, tournament, resume=resume, force=force)
+        store = cls.check(directory, tournament, **options)
         reused = store.root if store.root != store.directory else None
         rundir.clean(store.directory, LAYOUT, keep=[reused] if reused else [])
         if reused is not None:

@@ -88,6 +88,7 @@ __all__ = [
     "resolve",
     "staging_path",
     "stagings",
+    "write_atomic",
     "writing",
 ]
 
@@ -197,19 +198,28 @@ def owned(directory: Path, layout: Layout) -> set[str]:
     return {name for name in present if layout.writes(name)}
 
 
-def _write_json(path: Path, data: Any) -> None:
-    """``data`` as JSON into ``path``, through a synced temporary file renamed into place."""
+def write_atomic(path: Path, write: Any) -> None:
+    """``write(file)`` into a temporary file beside ``path``, synced, then renamed into place.
+
+    The temporary file is ``.NAME.PID.tmp``: one a killed run leaves is a leftover that
+    :func:`clean` deletes. A reader sees the old file or the new one, never part of one.
+    """
     temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(temporary, "w", encoding="utf-8") as file:
-            json.dump(data, file, indent=2, sort_keys=True)
-            file.write("\n")
+        with open(temporary, "wb") as file:
+            write(file)
             file.flush()
             os.fsync(file.fileno())
         os.replace(temporary, path)
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise
+
+
+def _write_json(path: Path, data: Any) -> None:
+    """``data`` as JSON into ``path``, atomically (:func:`write_atomic`)."""
+    text = json.dumps(data, indent=2, sort_keys=True) + "\n"
+    write_atomic(path, lambda file: file.write(text.encode("utf-8")))
 
 
 def record(directory: Path, layout: Layout, names: Iterable[str]) -> None:
