@@ -178,15 +178,19 @@ def contents(directory: Path, layout: Layout | None = None) -> set[str]:
     }
 
 
-def _read_record(directory: Path) -> list[str] | None:
+def _read_record(directory: Path) -> dict[str, Any] | None:
+    """The record of the names the project wrote in ``directory``, if it has a sound one."""
     try:
         data = json.loads((directory / BOOKKEEPING / _RECORD).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
-    if not isinstance(data, dict) or data.get("format") != _RECORD_FORMAT:
+    if (
+        not isinstance(data, dict)
+        or data.get("format") != _RECORD_FORMAT
+        or not isinstance(data.get("files"), list)
+    ):
         return None
-    files = data.get("files")
-    return [str(name) for name in files] if isinstance(files, list) else None
+    return data
 
 
 def owned(directory: Path, layout: Layout) -> set[str]:
@@ -194,7 +198,7 @@ def owned(directory: Path, layout: Layout) -> set[str]:
     present = contents(directory, layout)
     recorded = _read_record(directory)
     if recorded is not None:
-        return present & set(recorded)
+        return present & {str(name) for name in recorded["files"]}
     return {name for name in present if layout.writes(name)}
 
 
@@ -235,17 +239,28 @@ def claim(directory: str | os.PathLike[str], names: Iterable[str]) -> None:
     """Add ``names`` to the record of a directory that has one (the report's files)."""
     real = resolve(directory)
     recorded = _read_record(real)
-    if recorded is None:
-        return
-    data = json.loads((real / BOOKKEEPING / _RECORD).read_text(encoding="utf-8"))
-    data["files"] = sorted({*recorded, *names})
-    _write_json(real / BOOKKEEPING / _RECORD, data)
+    if recorded is not None:
+        recorded["files"] = sorted({*map(str, recorded["files"]), *names})
+        _write_json(real / BOOKKEEPING / _RECORD, recorded)
 
 
 def _refuse_foreign(out: str | os.PathLike[str], real: Path, layout: Layout) -> set[str]:
-    """Refuse a non-empty ``real`` without ``layout``'s marker; return what it holds."""
+    """Refuse a non-empty ``real`` that holds no run of ``layout``'s kind; what it holds.
+
+    It holds one when it has the kind's marker and, if it has a record, the record is of
+    that kind (``compose --out`` a reproduce run's directory, which has a
+    ``composition.parquet``, is refused).
+    """
     present = contents(real, layout)
-    if present and not (real / layout.marker).is_file():
+    if not present:
+        return present
+    recorded = _read_record(real)
+    if recorded is not None and recorded.get("what") != layout.what:
+        raise ResultsDirectoryError(
+            f"{out} holds a nature-game {recorded.get('what')}, not a {layout.what}: choose "
+            f"another --out (--force only replaces an earlier {layout.what})"
+        )
+    if not (real / layout.marker).is_file():
         raise ResultsDirectoryError(
             f"{out} is not empty and holds no nature-game {layout.what}: choose another "
             f"--out (--force only replaces an earlier {layout.what})"

@@ -173,6 +173,21 @@ def test_compose_and_assess_refuse_an_occupied_out_before_computing(
     assert os.listdir(occupied) == ["thesis.tex"]
 
 
+def test_compose_force_does_not_replace_a_reproduce_run_that_holds_a_composition(
+    base, tmp_path, capsys
+):
+    run = tmp_path / "run"
+    shutil.copytree(base, run)  # it holds composition.parquet, compose's marker, among the rest
+    before = snapshot(run)
+    arguments = ["compose", "fig4", "--primitives", str(base / "primitives"), "--quick"]
+    assert main([*arguments, "--iterations", "2", "--out", str(run), "--force"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"nature-game: error: {run} holds a nature-game run, not a composition: choose another "
+        "--out (--force only replaces an earlier composition)"
+    )
+    assert snapshot(run) == before
+
+
 def test_a_forced_tournament_whose_learner_is_refused_at_play_leaves_the_old_one(
     payoffs, tmp_path, capsys
 ):
