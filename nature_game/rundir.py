@@ -5,9 +5,11 @@ Every command that writes a results directory (``reproduce``, ``train``, ``compo
 What it promises, for a results directory ``OUT`` (``--out``):
 
 **Nothing is written when a run is refused.** :func:`check` refuses, before anything is
-written, an ``OUT`` that is a file, that is not empty and holds no run of the kind asked for
-(its :attr:`Layout.marker` is missing: even ``--force`` does not replace it), that holds one
-and ``force`` is not given, or that holds a file of the user's under a name the run writes.
+written (the lock included), an ``OUT`` that is a file, that is not empty and holds no run of
+the kind asked for (its :attr:`Layout.marker` is missing, or its record of names is another
+kind's: even ``--force`` replaces only a run of its own kind), that holds one and ``force``
+is not given, or that holds a file of the user's under a name the run writes. Each command
+makes its own checks (its inputs, a tournament's entrants) before it opens ``OUT``.
 
 **One run per directory at a time.** :func:`locked` holds an operating-system lock
 (:mod:`filelock`: ``flock`` on Unix) on ``OUT/.nature-game/lock`` for the whole run; a
@@ -16,6 +18,10 @@ in one line naming the directory and the holder's process id, host and start tim
 dies with its process, so a killed run never blocks the next; the holder file a killed run
 leaves behind is only read for that message, never taken for a live lock. The lock is
 re-entrant within a process (a tournament's command holds it, and so does the library call).
+The lock's file goes over to the new run as the same file (a hard link), so the lock is held
+through the swap below; where there are no hard links it is a copy, and a run that starts in
+the instant between the swap and the end of the commit may find ``OUT`` unlocked (it then
+sees the new run, whole).
 
 **Either the old or the new run, whole.** A run is built in a staging directory and
 :meth:`Output.commit` then moves it into place:
@@ -30,7 +36,8 @@ re-entrant within a process (a tournament's command holds it, and so does the li
   (``OUT/.nature-game/commit.json``, written once the new run is complete): a run killed
   during those moves leaves the whole new run on disk (half in ``OUT``, half in the
   staging directory), and the next command to lock ``OUT`` finishes the moves before
-  anything else (:func:`locked`). Each entry is replaced by one ``rename``.
+  anything else (:func:`locked`). Each entry is replaced by one ``rename``; a reader in
+  ``OUT`` during the moves may see part of each run.
 
 The files are synced to disk before the swap, and the directories after it.
 
@@ -43,10 +50,14 @@ kind's :class:`Layout`. A symlinked ``OUT`` is resolved to its target, which is 
 link stays a link.
 
 **Leftovers are cleaned up.** Staging directories (``.OUT.partial-*`` beside ``OUT``, and
-``OUT/.nature-game/staging-*``) and temporary files (``.NAME.*.tmp`` of a name the project
-writes) of killed runs are deleted by the next run that locks ``OUT`` (a tournament may
+``OUT/.nature-game/staging-*``), the bookkeeping's leftovers and temporary files
+(``.NAME.*.tmp`` of a name the project writes, any ``*.tmp`` inside a directory it wrote) of
+killed runs are deleted by the next run that locks ``OUT`` (:func:`clean`; a tournament may
 reuse its own staging directory, :mod:`analysis.tournament_store`), and a directory that
-holds nothing but them counts as empty.
+holds nothing but them counts as empty. A run that fails or is interrupted deletes its own
+staging directory, and what taking the lock created when nothing else was written.
+
+``docs/results.md`` lists these promises with the tests that check them.
 """
 
 from __future__ import annotations
