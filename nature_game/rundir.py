@@ -686,7 +686,7 @@ def _swap(staging: Path, real: Path, users: set[str], old: set[str]) -> None:
             os.replace(before, after)
     for name in sorted(contents(staging) - users - old - contents(real)):
         os.rename(staging / name, real / name)  # appeared during the commit: the user's
-    shutil.rmtree(staging)
+    shutil.rmtree(staging, ignore_errors=True)  # the old run (a leftover if this fails)
 
 
 def _recover(real: Path) -> None:
