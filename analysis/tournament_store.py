@@ -314,6 +314,7 @@ class TournamentStore:
         """
         directory = Path(directory)
         cls.check_directory(directory)
+        rundir.refuse_in_use(directory)  # a tournament being played looks unfinished
         store = cls(directory, tournament, tournament.fingerprint())
         has_manifest = (directory / MANIFEST).is_file()
         staged = store._staged_before() if force or resume else None

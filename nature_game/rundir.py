@@ -96,6 +96,7 @@ __all__ = [
     "new_staging",
     "owned",
     "record",
+    "refuse_in_use",
     "resolve",
     "staging_path",
     "stagings",
@@ -288,6 +289,7 @@ def check(out: str | os.PathLike[str], layout: Layout, *, force: bool) -> None:
     real = resolve(out)
     if real.exists() and not real.is_dir():
         raise ResultsDirectoryError(f"{out} is a file, not a directory")
+    refuse_in_use(out)
     present = _refuse_foreign(out, real, layout)
     if not present:
         return
@@ -348,6 +350,50 @@ def _holder_line(directory: Path, *, wait: float = 2.0) -> str:
         time.sleep(0.05)
 
 
+def _in_use(out: str | os.PathLike[str], real: Path) -> DirectoryInUseError:
+    return DirectoryInUseError(
+        f"{out} is in use by another nature-game run ({_holder_line(real)}); wait for it "
+        "to finish, or choose another --out"
+    )
+
+
+def _held_elsewhere(real: Path) -> bool:
+    """Whether another process holds the lock of ``real``, asked without writing anything.
+
+    A shared ``flock`` is tried on the lock's file, opened read-only, and let go at once; it
+    fails exactly when a run holds the exclusive one. (Where there is no ``flock``, the
+    answer is no, and taking the lock says.)
+    """
+    if real in _HELD:
+        return False
+    try:
+        import fcntl
+    except ImportError:
+        return False
+    try:
+        handle = os.open(real / BOOKKEEPING / _LOCK, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(handle, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError as err:  # held, or no flock on this file system (then: not known)
+        return err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES)
+    finally:
+        os.close(handle)  # which lets go of a shared lock taken
+    return False
+
+
+def refuse_in_use(out: str | os.PathLike[str]) -> None:
+    """Refuse an ``out`` another run holds, before any other check (which it could confuse).
+
+    Raises:
+        DirectoryInUseError: naming ``out`` and the holder.
+    """
+    real = resolve(out)
+    if _held_elsewhere(real):
+        raise _in_use(out, real)
+
+
 def _command() -> str:
     return " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])[:200]
 
@@ -392,10 +438,7 @@ def locked(out: str | os.PathLike[str], layout: Layout | None = None) -> Iterato
         lock.acquire()
     except Timeout:
         _unmake(made)
-        raise DirectoryInUseError(
-            f"{out} is in use by another nature-game run ({_holder_line(real)}); wait for it "
-            "to finish, or choose another --out"
-        ) from None
+        raise _in_use(out, real) from None
     held = _HELD[real] = _Held(lock, made=made)
     try:
         _write_json(
