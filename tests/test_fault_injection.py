@@ -68,7 +68,7 @@ def test_a_killed_reproduce_never_loses_a_finished_run_and_runs_again_to_the_sam
     for delay in rng.uniform(0.05, server.seconds, size=3):
         job = {"kind": "reproduce", "out": str(fresh), "seed": 0, "force": True}
         kills += _outcome(server.run(job, after=float(delay)))
-        if rundir.contents(fresh):
+        if fresh.is_dir() and any(p.name != ".nature-game" for p in fresh.iterdir()):
             assert same_run(run_state(fresh), reference)
     assert _outcome(server.run(job)) is False
     assert same_run(run_state(fresh), reference)
