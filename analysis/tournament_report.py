@@ -27,9 +27,12 @@ those of its one match.
 
 The equilibrium of a zero-sum game is the exact one of linear programming
 (:func:`analysis.equilibrium.solve_zero_sum`: von Neumann's maximin strategies); of a
-general-sum game, the first equilibrium nashpy finds (:func:`analysis.equilibrium.nash_equilibria`,
-vertex enumeration; Lemke-Howson for games of more than :data:`VERTEX_ENUMERATION_LIMIT`
-strategies on both sides, or when enumeration finds none), and the report says which.
+general-sum game, the first equilibrium of vertex enumeration
+(:func:`analysis.equilibrium.nash_equilibria`; Lemke-Howson for a game past vertex
+enumeration's size guard, :data:`analysis.equilibrium.VERTEX_WORK_LIMIT`, or when enumeration
+gives none), and the report says which. Every equilibrium shown is verified
+(:func:`analysis.equilibrium.verify_equilibrium`); when no method gives one that passes, the
+report shows none and says why.
 
 A directory whose tournament is unfinished raises :class:`analysis.document.ReportError`
 ("finish it with --resume"); a missing or corrupt file raises the store's
@@ -61,7 +64,15 @@ from analysis.document import (
     with_ci,
     write_document,
 )
-from analysis.equilibrium import DegenerateGameWarning, Equilibrium, nash_equilibria, solve_zero_sum
+from analysis.equilibrium import (
+    VERTEX_WORK_LIMIT,
+    DegenerateGameWarning,
+    Equilibrium,
+    EquilibriumError,
+    nash_equilibria,
+    solve_zero_sum,
+    vertex_work,
+)
 from analysis.learning_plots import (
     SIDES,
     exploitability_plot,
@@ -77,7 +88,6 @@ from analysis.tournament_store import MANIFEST, TournamentResult, games_frame, l
 from nature_game.metagame import MatrixGame
 
 __all__ = [
-    "VERTEX_ENUMERATION_LIMIT",
     "SolvedGame",
     "final_strategies",
     "leaderboard_table",
@@ -88,9 +98,6 @@ __all__ = [
     "write_tournament_report",
 ]
 
-#: nashpy's vertex enumeration for general-sum games up to this many strategies on the smaller
-#: side; Lemke-Howson (one equilibrium) beyond.
-VERTEX_ENUMERATION_LIMIT = 6
 _FEEDBACK = {
     "expected": "expected: each learner is told its payoffs against the opponent's mixed strategy",
     "sampled": "sampled: each learner is told its payoffs against the opponent's drawn action",
@@ -105,11 +112,13 @@ class SolvedGame:
     """A game's equilibrium, as the report shows it.
 
     Attributes:
-        equilibrium: the equilibrium, or ``None`` when nashpy found none.
-        method: how it was found, in words (``"LP"`` or nashpy's method).
+        equilibrium: the equilibrium (verified: :func:`analysis.equilibrium.verify_equilibrium`),
+            or ``None`` when no method gave one that passes.
+        method: how it was found, in words (``"LP"`` or the general-sum method).
         zero_sum: whether the game is zero-sum.
         count: how many equilibria the method found (1 for the LP).
-        degenerate: whether nashpy warned that the game is degenerate.
+        degenerate: whether the game looks degenerate (equilibria may be missing).
+        refused: why no equilibrium is shown (the solver's refusal), when none is.
     """
 
     equilibrium: Equilibrium | None
@@ -117,16 +126,18 @@ class SolvedGame:
     zero_sum: bool
     count: int = 1
     degenerate: bool = False
+    refused: str = ""
 
     def describe(self) -> str:
         """One sentence: which equilibrium the report shows, and how it was found."""
+        if self.equilibrium is None:
+            kind = "zero-sum" if self.zero_sum else "general-sum"
+            return f"The game is {kind}; no equilibrium is shown: {self.refused}."
         if self.zero_sum:
             return (
                 "The game is zero-sum: its equilibrium is exact, both players' maximin "
                 "strategies by linear programming (`solve_zero_sum`, HiGHS)."
             )
-        if self.equilibrium is None:
-            return f"The game is general-sum and nashpy's {self.method} found no equilibrium."
         text = (
             f"The game is general-sum: the equilibrium shown is the first of {self.count} that "
             f"nashpy's {self.method} found (`nash_equilibria`)"
@@ -139,14 +150,21 @@ class SolvedGame:
 def solve_game(game: MatrixGame) -> SolvedGame:
     """The equilibrium the report shows for ``game`` (see the module docstring)."""
     if game.is_zero_sum:
-        return SolvedGame(solve_zero_sum(game), "LP", zero_sum=True)
+        try:
+            return SolvedGame(solve_zero_sum(game), "LP", zero_sum=True)
+        except EquilibriumError as err:
+            return SolvedGame(None, "LP", True, 0, refused=str(err))
     methods = {"vertex_enumeration": "vertex enumeration", "lemke_howson": "Lemke-Howson"}
-    if min(game.shape) > VERTEX_ENUMERATION_LIMIT:
+    if vertex_work(*game.shape) > VERTEX_WORK_LIMIT:
         del methods["vertex_enumeration"]
+    refused = ""
     for method, words in methods.items():
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", DegenerateGameWarning)
-            found = nash_equilibria(game, method)
+            try:
+                found = nash_equilibria(game, method)
+            except EquilibriumError as err:
+                refused, found = str(err), []
         degenerate = any(issubclass(w.category, DegenerateGameWarning) for w in caught)
         for warning in caught:
             if not issubclass(warning.category, DegenerateGameWarning):
@@ -155,7 +173,7 @@ def solve_game(game: MatrixGame) -> SolvedGame:
                 )
         if found:
             return SolvedGame(found[0], words, False, len(found), degenerate)
-    return SolvedGame(None, words, False, 0, degenerate)
+    return SolvedGame(None, words, False, 0, degenerate, refused)
 
 
 def _learners(entrants: Sequence[str]) -> list[str]:
