@@ -12,7 +12,7 @@ these same classes; the per-step policies that play the driving game itself
 live in :mod:`nature_game.policy` and :mod:`nature_game.nature`.
 """
 
-from agents.base import FEEDBACK, Learner, learn_from
+from agents.base import FEEDBACK, Learner, LearnerError, learn_from
 from agents.learners import (
     BestResponse,
     Exp3,
@@ -38,6 +38,7 @@ __all__ = [
     "Fixed",
     "Hedge",
     "Learner",
+    "LearnerError",
     "MultiplicativeWeights",
     "OptimisticHedge",
     "RegretMatching",

@@ -37,19 +37,175 @@ import abc
 import functools
 import inspect
 import math
+import sys
+import traceback
 from collections.abc import Sequence
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, NoReturn, Self
 
 import numpy as np
 
-from agents.kernels import choose, scale_gains
-from nature_game.errors import ParameterError
+from agents.kernels import choose, first_off_simplex, scale_gains
+from nature_game.errors import NatureGameError, ParameterError
 
-__all__ = ["FEEDBACK", "Batch", "Learner", "choose", "learn_from", "sample"]
+__all__ = [
+    "FEEDBACK",
+    "STRATEGY_TOLERANCE",
+    "Batch",
+    "Learner",
+    "LearnerError",
+    "check_payoff_range",
+    "choose",
+    "learn_from",
+    "sample",
+]
 
 #: The two kinds of feedback.
 FEEDBACK = ("full", "bandit")
 _TOLERANCE = 1e-9
+#: A strategy a learner returns must have finite entries of at least ``-STRATEGY_TOLERANCE``
+#: summing to within ``STRATEGY_TOLERANCE`` of 1: far above the rounding of a sum of a million
+#: probabilities (2e-10), far below any difference it makes to an expected payoff.
+STRATEGY_TOLERANCE = 1e-9
+_WHERE = {
+    "constructing": "constructing it",
+    "checking": "checking its parameters",
+    "starting": "starting it (reset)",
+    "strategy": "its strategy for round {round}",
+    "update": "its update at round {round}",
+}
+
+
+class LearnerError(NatureGameError, RuntimeError):
+    """A learner that raised, or returned a strategy that is not a probability distribution.
+
+    One line names the entrant (as the user wrote it), its side when it plays one, where
+    (constructing it, starting it, its strategy or its update at round ``round``) and what
+    went wrong (the exception's type and message, or the strategy). The full traceback of
+    an exception is kept as text in :attr:`details` (``--traceback`` prints it), so it
+    survives the trip back from a worker process.
+
+    Attributes:
+        entrant: the learner as the user wrote it (``hedge(eta=1e308)``, ``mymod:MyLearner``).
+        problem: what went wrong, without the place.
+        where: ``"constructing"``, ``"checking"``, ``"starting"``, ``"strategy"`` or ``"update"``.
+        round: the round (from 1), or None outside play.
+        side: ``"driver"`` or ``"nature"``, when known.
+        details: the traceback of the exception the learner raised, or ``""``.
+    """
+
+    def __init__(
+        self,
+        entrant: str,
+        problem: str,
+        *,
+        where: str,
+        round: int | None = None,
+        side: str | None = None,
+        details: str = "",
+    ) -> None:
+        self.entrant, self.problem, self.where = entrant, problem, where
+        self.round, self.side, self.details = round, side, details
+        place = _WHERE[where].format(round=round)
+        who = f"learner {entrant}" + (f" ({side})" if side else "")
+        super().__init__(f"{who}: {place}{problem}")
+
+    def __reduce__(self) -> tuple:
+        fields = (self.entrant, self.problem, self.where, self.round, self.side, self.details)
+        return (_learner_error, fields)
+
+
+def _learner_error(*fields: Any) -> LearnerError:
+    """A :class:`LearnerError` from its fields (how it is unpickled)."""
+    entrant, problem, where, round_, side, details = fields
+    return LearnerError(entrant, problem, where=where, round=round_, side=side, details=details)
+
+
+def raise_foreign(
+    err: Exception,
+    entrant: str,
+    where: str,
+    *,
+    round: int | None = None,
+    side: str | None = None,
+) -> NoReturn:
+    """Raise ``err`` as a :class:`LearnerError` of ``entrant``, unless it is one of ours.
+
+    A :class:`~nature_game.errors.NatureGameError` (a learner refusing a parameter, say)
+    already says what is wrong, and a ``SystemError`` is how a Ctrl-C in a compiled
+    kernel arrives (:mod:`agents.kernels`): both are raised as they are.
+    """
+    if isinstance(err, NatureGameError | SystemError):
+        raise err
+    details = "".join(traceback.format_exception(err))
+    problem = f" raised {type(err).__name__}: {err}".rstrip(": ")
+    raise LearnerError(
+        entrant, problem, where=where, round=round, side=side, details=details
+    ) from err
+
+
+def _off_simplex(strategy: np.ndarray, valid: np.ndarray) -> str:
+    """What is wrong with a strategy that is not a probability distribution, in words."""
+    shown = ", ".join(f"{p:.3g}" for p in strategy[valid][:6])
+    shown += ", ..." if valid.sum() > 6 else ""
+    extra = "" if (strategy[~valid] == 0).all() else "; non-zero beyond its strategies"
+    return (
+        f" is not a probability distribution: [{shown}] (sum {strategy[valid].sum():.6g}{extra}); "
+        f"every entry must be finite and non-negative and they must sum to 1, within "
+        f"{STRATEGY_TOLERANCE:g}"
+    )
+
+
+def check_strategies(
+    strategies: np.ndarray,
+    valid: np.ndarray,
+    entrants: Sequence[str],
+    round: int,
+    sides: Sequence[str | None] | None = None,
+) -> None:
+    """Refuse strategies that are not probability distributions (one compiled pass).
+
+    The one check of every strategy a learner returns, for a single learner and a batch
+    alike: :data:`STRATEGY_TOLERANCE`; masked entries must be 0.
+
+    Args:
+        strategies: float ``(k, n)``, the copies' strategies.
+        valid: bool ``(k, n)``, the strategies each copy has.
+        entrants: each copy's entrant, for the message.
+        round: the round the strategies are for (from 1).
+        sides: each copy's side, for the message.
+
+    Raises:
+        LearnerError: naming the first copy whose strategy is not one, and the round.
+    """
+    bad = first_off_simplex(strategies, valid, STRATEGY_TOLERANCE)
+    if bad >= 0:
+        raise LearnerError(
+            entrants[bad],
+            _off_simplex(strategies[bad], valid[bad]),
+            where="strategy",
+            round=round,
+            side=None if sides is None else sides[bad],
+        )
+
+
+def check_payoff_range(low: float, high: float, what: str) -> None:
+    """Refuse a payoff range that is not finite, empty, or wider than the largest float.
+
+    Learners scale their payoffs by ``high - low`` (to gains in [0, 1]), which must be a
+    finite number: payoffs from ``-1e308`` to ``1e308`` would give NaN gains.
+
+    Raises:
+        ParameterError: saying which and why, with what to do.
+    """
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise ParameterError(f"{what} must be finite, low < high; got ({low}, {high})")
+    if not math.isfinite(high - low):
+        raise ParameterError(
+            f"{what}: from {low:g} to {high:g}, a range wider than the largest float "
+            f"({sys.float_info.max:.3g}): divide the payoffs by a constant (the equilibria "
+            "and the learners' play do not change)"
+        )
+
 
 State = dict[str, Any]
 
@@ -77,6 +233,21 @@ class Learner(abc.ABC):
     def __init__(self, *, seed: int | np.random.SeedSequence | None = None) -> None:
         self.seed = seed
         self.n_: int | None = None
+
+    @property
+    def entrant(self) -> str:
+        """The learner as the user wrote it, what errors name it by.
+
+        Set when it is made from text (:func:`agents.registry.make`); otherwise its
+        ``repr`` (or its class's name, if even that fails).
+        """
+        given = getattr(self, "_entrant", None)
+        if given:
+            return given
+        try:
+            return repr(self)
+        except Exception:
+            return type(self).__name__
 
     # -- parameters ------------------------------------------------------------
 
@@ -149,11 +320,11 @@ class Learner(abc.ABC):
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ParameterError(f"{self.name}: n must be a positive integer, not {n!r}")
         low, high = (float(v) for v in payoff_range)
-        if not (math.isfinite(low) and math.isfinite(high) and low < high):
-            raise ParameterError(
-                f"{self.name}: payoff_range must be finite, low < high; got {payoff_range}"
-            )
-        self._check_params()
+        check_payoff_range(low, high, f"{self.name}: payoff_range")
+        try:
+            self._check_params()
+        except Exception as err:
+            raise_foreign(err, self.entrant, "checking")
         if seed is not None:
             self.seed = seed
         self.n_ = int(n)
@@ -163,10 +334,30 @@ class Learner(abc.ABC):
         self.strategy_sum_ = np.zeros(self.n_)
         self.weight_sum_ = 0.0
         self._valid = np.ones((1, self.n_), dtype=bool)
-        self.state_ = self._initial(self._valid)
         self._buffer = np.empty((1, self.n_))
-        self._current = self._policy(self.state_, self._valid, self._buffer)[0]
+        try:
+            self.state_ = self._initial(self._valid)
+        except Exception as err:
+            raise_foreign(err, self.entrant, "starting")
+        self._current = self._checked_policy()
         return self
+
+    def _checked_policy(self) -> np.ndarray:
+        """The strategy for the next round, from the rule, checked (:func:`check_strategies`)."""
+        round_ = self.rounds_ + 1
+        try:
+            current = np.asarray(self._policy(self.state_, self._valid, self._buffer), np.float64)
+        except Exception as err:
+            raise_foreign(err, self.entrant, "strategy", round=round_)
+        if current.shape != self._valid.shape:
+            raise LearnerError(
+                self.entrant,
+                f" has shape {current.shape}, not {self._valid.shape} (one row of {self.n_})",
+                where="strategy",
+                round=round_,
+            )
+        check_strategies(current, self._valid, (self.entrant,), round_)
+        return current[0]
 
     @property
     def rng_(self) -> np.random.Generator:
@@ -220,7 +411,10 @@ class Learner(abc.ABC):
                     f"{self.name}: need {self.n_} payoffs, got shape {gains.shape}"
                 )
             self._record(played)
-            self._learn(self.state_, gains[None], played[None], self._valid)
+            try:
+                self._learn(self.state_, gains[None], played[None], self._valid)
+            except Exception as err:
+                raise_foreign(err, self.entrant, "update", round=self.rounds_ + 1)
         else:
             if payoffs is not None:
                 raise ParameterError(
@@ -232,11 +426,14 @@ class Learner(abc.ABC):
                 raise ParameterError(f"{self.name}: action {action} is not in 0..{self.n_ - 1}")
             gain = self._scale(np.asarray([float(reward)]), f"{self.name}'s reward")
             self._record(played)
-            self._learn_bandit(
-                self.state_, np.array([int(action)]), gain, played[None], self._valid
-            )
+            try:
+                self._learn_bandit(
+                    self.state_, np.array([int(action)]), gain, played[None], self._valid
+                )
+            except Exception as err:
+                raise_foreign(err, self.entrant, "update", round=self.rounds_ + 1)
         self.rounds_ += 1
-        self._current = self._policy(self.state_, self._valid, self._buffer)[0]
+        self._current = self._checked_policy()
 
     def _scale(self, payoffs: np.ndarray, what: str) -> np.ndarray:
         """``payoffs`` scaled from the payoff range to ``[0, 1]`` (checked, compiled)."""
@@ -298,6 +495,10 @@ class Batch:
     each round. The caller passes gains already scaled to ``[0, 1]``, and 0 on
     masked strategies, so there are no checks in the loop.
 
+    Every strategy the copies return is checked (:func:`check_strategies`), and an
+    exception the rule raises becomes a :class:`LearnerError` naming the copy's entrant
+    and the round.
+
     Args:
         learner: the learner whose rule and hyperparameters to use (not changed).
         sizes: each copy's number of pure strategies.
@@ -305,6 +506,8 @@ class Batch:
         out: the buffer the copies' strategies live in, float ``(k, max(sizes))``
             (a view into a larger array lets a caller see every batch's
             strategies in one array, with no copying); a new one by default.
+        entrants: each copy's entrant, as errors name it (default: the learner's).
+        sides: each copy's side (``"driver"``, ``"nature"``), for errors.
     """
 
     def __init__(
@@ -314,9 +517,19 @@ class Batch:
         rng: np.random.Generator | None = None,
         *,
         out: np.ndarray | None = None,
+        entrants: Sequence[str] | None = None,
+        sides: Sequence[str | None] | None = None,
     ) -> None:
-        learner._check_params()
         self.learner = learner
+        self.entrants = tuple(entrants) if entrants is not None else (learner.entrant,) * len(sizes)
+        self.sides = tuple(sides) if sides is not None else None
+        # an exception of the rule is the batch's: its copies' entrants, each named once
+        self._who = " or ".join(dict.fromkeys(self.entrants))
+        self._side = None if self.sides is None or len(set(self.sides)) > 1 else self.sides[0]
+        try:
+            learner._check_params()
+        except Exception as err:
+            raise_foreign(err, self._who, "checking", side=self._side)
         width = max(sizes)
         self.valid = np.arange(width)[None, :] < np.asarray(sizes)[:, None]
         if out is None:
@@ -325,10 +538,17 @@ class Batch:
             raise ParameterError(f"out must have shape {self.valid.shape}, not {out.shape}")
         self.rng = rng
         self.rounds = 0
-        self.state = learner._initial(self.valid)
-        self.current = learner._policy(self.state, self.valid, out)
+        try:
+            self.state = learner._initial(self.valid)
+        except Exception as err:
+            raise_foreign(err, self._who, "starting", side=self._side)
+        try:
+            self.current = learner._policy(self.state, self.valid, out)
+        except Exception as err:
+            raise_foreign(err, self._who, "strategy", round=1, side=self._side)
         if self.current is not out:
             raise ParameterError(f"{learner.name}: _policy must write into out and return it")
+        check_strategies(self.current, self.valid, self.entrants, 1, self.sides)
         self.strategy_sum = np.zeros_like(self.current)
         self.weight_sum = 0.0
         self._plain = type(learner)._average_weight is Learner._average_weight
@@ -349,11 +569,19 @@ class Batch:
             weight = self.learner._average_weight(self.rounds)
             self.strategy_sum += weight * self.current
             self.weight_sum += weight
-        if actions is None:
-            self.learner._learn(self.state, gains, self.current, self.valid)
-        else:
-            self.learner._learn_bandit(self.state, actions, gains, self.current, self.valid)
-        self.learner._policy(self.state, self.valid, self.current)  # in place: the same buffer
+        try:
+            if actions is None:
+                self.learner._learn(self.state, gains, self.current, self.valid)
+            else:
+                self.learner._learn_bandit(self.state, actions, gains, self.current, self.valid)
+        except Exception as err:
+            raise_foreign(err, self._who, "update", round=self.rounds, side=self._side)
+        try:
+            self.learner._policy(self.state, self.valid, self.current)  # in place: one buffer
+        except Exception as err:
+            raise_foreign(err, self._who, "strategy", round=self.rounds + 1, side=self._side)
+        if first_off_simplex(self.current, self.valid, STRATEGY_TOLERANCE) >= 0:
+            check_strategies(self.current, self.valid, self.entrants, self.rounds + 1, self.sides)
 
     def average(self) -> np.ndarray:
         """The copies' average strategies, float ``(k, n)``."""

@@ -35,6 +35,7 @@ __all__ = [
     "add_importance_weighted",
     "choose",
     "exp_weights",
+    "first_off_simplex",
     "positive_part",
     "row_max",
     "scale_gains",
@@ -149,6 +150,31 @@ def scale_gains(
             status = 2
         out[j] = min(max(gain, 0.0), 1.0)
     return status
+
+
+@_compiled("int64(F2, B2, float64)")
+def first_off_simplex(strategies: np.ndarray, valid: np.ndarray, tolerance: float) -> int:
+    """The first row of ``strategies`` that is not a probability distribution, or -1.
+
+    Row ``r`` is one when every entry where ``valid[r]`` is finite and at least
+    ``-tolerance``, every other entry is 0, and the valid entries sum to within
+    ``tolerance`` of 1 (a NaN fails every comparison, so it is caught). One pass, no
+    allocation: the learners' strategies are checked every round.
+    """
+    k, n = strategies.shape
+    for r in range(k):
+        total = 0.0
+        for j in range(n):
+            p = strategies[r, j]
+            if valid[r, j]:
+                if not (p >= -tolerance and p < np.inf):
+                    return r
+                total += p
+            elif p != 0.0:
+                return r
+        if not abs(total - 1.0) <= tolerance:
+            return r
+    return -1
 
 
 @_compiled("F2(F2)")

@@ -10,9 +10,10 @@ Unknown names and parameters are refused, listing what is known.
 from __future__ import annotations
 
 import inspect
+from collections.abc import Mapping
 from typing import Any
 
-from agents.base import Learner, _keyword_only
+from agents.base import Learner, _keyword_only, raise_foreign
 from agents.learners import (
     BestResponse,
     Exp3,
@@ -28,7 +29,15 @@ from agents.learners import (
 from nature_game import plugins
 from nature_game.errors import ParameterError, UnknownNameError
 
-__all__ = ["BUILT_IN", "ENTRY_POINT_GROUP", "learner", "learner_class", "names", "register"]
+__all__ = [
+    "BUILT_IN",
+    "ENTRY_POINT_GROUP",
+    "learner",
+    "learner_class",
+    "make",
+    "names",
+    "register",
+]
 
 #: The entry-point group where installed packages offer learners.
 ENTRY_POINT_GROUP = "nature_game.learners"
@@ -98,11 +107,30 @@ def learner(spec: str | Learner, **params: Any) -> Learner:
         UnknownNameError: for a name that is not registered, listing the known ones.
         ParameterError: for a parameter the learner does not take.
         PluginError: for a user class that cannot be imported or is not a learner.
+        LearnerError: for a learner whose ``__init__`` raises (naming it).
     """
     if isinstance(spec, Learner):
         if params:
             raise ParameterError(f"{spec!r} is already made: give no parameters")
         return spec
+    return make(spec, params)
+
+
+def make(spec: str, params: Mapping[str, Any], *, entrant: str | None = None) -> Learner:
+    """The learner ``spec`` with ``params``, named ``entrant`` in every error it causes.
+
+    Args:
+        spec: a learner's name or ``"module:Class"``.
+        params: its hyperparameters.
+        entrant: the learner as the user wrote it (a tournament's entrant text); by
+            default ``spec`` with ``params``, as in ``hedge(eta=0.1)``.
+
+    Raises:
+        The errors of :func:`learner`.
+    """
+    if entrant is None:
+        written = ", ".join(f"{k}={v!r}" for k, v in params.items())
+        entrant = f"{spec}({written})" if params else spec
     cls = learner_class(spec)
     accepted = _keyword_only(cls.__init__)
     unknown = sorted(set(params) - set(accepted))
@@ -110,4 +138,9 @@ def learner(spec: str | Learner, **params: Any) -> Learner:
         raise ParameterError(
             f"learner {spec!r} takes {', '.join(accepted)}; not {', '.join(unknown)}"
         )
-    return cls(**params)
+    try:
+        made = cls(**params)
+    except Exception as err:
+        raise_foreign(err, entrant, "constructing")
+    made._entrant = entrant
+    return made

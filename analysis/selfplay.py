@@ -38,13 +38,13 @@ import pandas as pd
 
 from agents import Learner
 from agents import learner as make_learner
-from agents.base import Batch, choose
+from agents.base import Batch, check_payoff_range, choose
 from agents.kernels import row_max
 from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 from nature_game.seeding import as_seed_sequence, children
 
-__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "play_matches", "self_play"]
+__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "check_payoffs", "play_matches", "self_play"]
 
 #: The two kinds of full-information feedback (see the module docstring).
 PAYOFFS = ("expected", "sampled")
@@ -270,15 +270,36 @@ class _Uniforms:
         return self.block[self.at - 1]
 
 
+def _spread(values: np.ndarray, what: str) -> tuple[float, float]:
+    """The payoff range of ``values`` (a constant one widened to length 1), checked.
+
+    Raises:
+        ParameterError: when the range is wider than the largest float
+            (:func:`agents.base.check_payoff_range`).
+    """
+    low, high = float(values.min()), float(values.max())
+    low, high = (low, high) if high > low else (low, low + 1.0)
+    check_payoff_range(low, high, what)
+    return low, high
+
+
+def check_payoffs(game: MatrixGame) -> None:
+    """Refuse a game whose learners could not scale their payoffs (a range past the largest float).
+
+    Raises:
+        ParameterError: naming the player and the range.
+    """
+    _spread(game.row_payoffs, "the driver's payoffs")
+    _spread(game.col_payoffs, "nature's payoffs")
+
+
 def _payoff_range(match: Match, iterations: int) -> tuple[tuple[float, float], ...]:
     """Each player's payoff range (a constant game's range is widened to length 1)."""
-
-    def spread(values: np.ndarray) -> tuple[float, float]:
-        low, high = float(values.min()), float(values.max())
-        return (low, high) if high > low else (low, low + 1.0)
-
     if match.rounds is None:
-        return spread(match.game.row_payoffs), spread(match.game.col_payoffs)
+        return (
+            _spread(match.game.row_payoffs, "the driver's payoffs"),
+            _spread(match.game.col_payoffs, "nature's payoffs"),
+        )
     rounds = match.rounds
     if not match.game.is_zero_sum:
         raise ParameterError("a match with per-round payoffs needs a zero-sum game")
@@ -289,7 +310,7 @@ def _payoff_range(match: Match, iterations: int) -> tuple[tuple[float, float], .
         )
     if not np.isfinite(rounds[:iterations]).all():
         raise ParameterError("the per-round payoffs hold NaN or infinity")
-    low, high = spread(rounds[:iterations])
+    low, high = _spread(rounds[:iterations], "the per-round payoffs")
     return (low, high), (-high, -low)
 
 
@@ -367,7 +388,13 @@ def play_matches(
     for group in groups:
         rows = slice(at, at + len(group))
         w = int(sizes_int[rows].max())
-        batch = Batch(players[group[0]], sizes_int[rows], out=current[rows, :w])
+        batch = Batch(
+            players[group[0]],
+            sizes_int[rows],
+            out=current[rows, :w],
+            entrants=[players[slot].entrant for slot in group],
+            sides=[PLAYERS[slot % 2] for slot in group],
+        )
         batches.append((batch, rows, w, players[group[0]].feedback == "bandit"))
         at += len(group)
     bandit = np.zeros(count, dtype=bool)

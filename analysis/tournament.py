@@ -63,9 +63,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from agents import Learner, learner
-from agents.registry import learner_class
-from analysis.selfplay import PAYOFFS, Match, Played, play_matches
+from agents import Learner
+from agents.registry import learner_class, make
+from analysis.selfplay import PAYOFFS, Match, Played, check_payoffs, play_matches
 from nature_game.errors import NatureGameError, ParameterError, UnknownNameError
 from nature_game.metagame import MatrixGame, estimate, read_payoffs, sample_rounds
 from nature_game.policy import Policy
@@ -149,10 +149,10 @@ class Entrant:
     def make(self, strategies: Sequence[str], side: str) -> Learner:
         """A fresh learner for a game whose strategies on this side are ``strategies``."""
         if self.is_learner:
-            return learner(self.name, **self.params)
+            return make(self.name, self.params, entrant=self.label)
         if self.name in strategies and not self.params:
             pure = [float(s == self.name) for s in strategies]
-            return learner("fixed", strategy=pure)
+            return make("fixed", {"strategy": pure}, entrant=self.label)
         raise UnknownNameError(
             f"{side} entrant (a learner, or a {side} strategy of the game)",
             self.label,
@@ -579,6 +579,10 @@ class Tournament:
             scenario.check()  # a game too big to enumerate is refused before any is computed
         prepared = [s.prepare(self.scenario_seed(i)) for i, s in enumerate(self.scenarios)]
         for ready in prepared:
+            try:
+                check_payoffs(ready.game)
+            except ParameterError as err:
+                raise TournamentError(f"scenario {ready.name}: {err}") from err
             for side, entrants, names in (
                 ("driver", self.drivers, ready.game.row_names),
                 ("nature", self.natures, ready.game.col_names),

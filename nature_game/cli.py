@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -516,6 +517,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     def learners(sub: argparse.ArgumentParser) -> None:
         sub.add_argument(
+            "--traceback",
+            action="store_true",
+            help="when a learner raises, print its full traceback after the one-line error",
+        )
+        sub.add_argument(
             "--driver-learner",
             metavar="LEARNER",
             help="composition's learner: a name (see agents.names()) or module:Class "
@@ -644,7 +650,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.run(args)
     except NatureGameError as err:
-        print(f"nature-game: error: {err}", file=sys.stderr)
+        full = getattr(args, "traceback", False)
+        details = getattr(err, "details", "")  # a learner's own traceback (agents.LearnerError)
+        offer = details and hasattr(args, "traceback") and not full
+        hint = " (--traceback prints its traceback)" if offer else ""
+        print(f"nature-game: error: {err}{hint}", file=sys.stderr)
+        if full:
+            print(details or "".join(traceback.format_exception(err)), end="", file=sys.stderr)
         return 2
     except OSError as err:  # a file that cannot be read or written
         print(f"nature-game: error: {err}", file=sys.stderr)

@@ -158,6 +158,11 @@ def _scenario_options(sub: argparse.ArgumentParser, positive: Callable[[str], in
         help="full-information feedback against the opponent's mix or its drawn action",
     )
     sub.add_argument("--seed", type=int, default=0, metavar="S", help="the master seed (0)")
+    sub.add_argument(
+        "--traceback",
+        action="store_true",
+        help="when a learner raises, print its full traceback after the one-line error",
+    )
 
 
 def _scenarios(args: argparse.Namespace) -> tuple:
