@@ -260,8 +260,13 @@ class Learner(abc.ABC):
         return f"{type(self).__name__}({params})"
 
     def clone(self) -> Self:
-        """A fresh learner with the same hyperparameters (not reset)."""
-        return type(self)(**self.get_params())
+        """A fresh learner with the same hyperparameters (not reset), named as this one."""
+        try:
+            made = type(self)(**self.get_params())
+        except Exception as err:
+            raise_foreign(err, self.entrant, "constructing")
+        made._entrant = getattr(self, "_entrant", None)
+        return made
 
     def _check_params(self) -> None:  # noqa: B027 - an optional hook, empty by default
         """Refuse hyperparameters out of range (called by :meth:`reset`)."""
@@ -508,6 +513,10 @@ class Batch:
             strategies in one array, with no copying); a new one by default.
         entrants: each copy's entrant, as errors name it (default: the learner's).
         sides: each copy's side (``"driver"``, ``"nature"``), for errors.
+        check: check the strategies after every :meth:`learn`; ``False`` for a caller that
+            checks them itself, all batches' at once (:func:`analysis.selfplay.play_matches`
+            checks its one array of every batch's strategies each round: one pass, not one
+            per batch). The first round's are checked here either way.
     """
 
     def __init__(
@@ -519,8 +528,10 @@ class Batch:
         out: np.ndarray | None = None,
         entrants: Sequence[str] | None = None,
         sides: Sequence[str | None] | None = None,
+        check: bool = True,
     ) -> None:
         self.learner = learner
+        self._check = check
         self.entrants = tuple(entrants) if entrants is not None else (learner.entrant,) * len(sizes)
         self.sides = tuple(sides) if sides is not None else None
         # an exception of the rule is the batch's: its copies' entrants, each named once
@@ -580,7 +591,7 @@ class Batch:
             self.learner._policy(self.state, self.valid, self.current)  # in place: one buffer
         except Exception as err:
             raise_foreign(err, self._who, "strategy", round=self.rounds + 1, side=self._side)
-        if first_off_simplex(self.current, self.valid, STRATEGY_TOLERANCE) >= 0:
+        if self._check and first_off_simplex(self.current, self.valid, STRATEGY_TOLERANCE) >= 0:
             check_strategies(self.current, self.valid, self.entrants, self.rounds + 1, self.sides)
 
     def average(self) -> np.ndarray:

@@ -38,8 +38,8 @@ import pandas as pd
 
 from agents import Learner
 from agents import learner as make_learner
-from agents.base import Batch, check_payoff_range, choose
-from agents.kernels import row_max
+from agents.base import STRATEGY_TOLERANCE, Batch, check_payoff_range, check_strategies, choose
+from agents.kernels import first_off_simplex, row_max
 from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 from nature_game.seeding import as_seed_sequence, children
@@ -384,6 +384,8 @@ def play_matches(
     valid = np.arange(width)[None, :] < sizes_int[:, None]
     payoffs_of = _Payoffs(matches, where, partner, lows, spans, width, iterations)
     current = np.zeros((count, width))
+    entrants = [players[slot].entrant for slot in slot_of]  # by internal position, as current
+    sides = [PLAYERS[slot % 2] for slot in slot_of]
     batches, at = [], 0
     for group in groups:
         rows = slice(at, at + len(group))
@@ -392,8 +394,9 @@ def play_matches(
             players[group[0]],
             sizes_int[rows],
             out=current[rows, :w],
-            entrants=[players[slot].entrant for slot in group],
-            sides=[PLAYERS[slot % 2] for slot in group],
+            entrants=entrants[rows],
+            sides=sides[rows],
+            check=False,  # every batch's strategies are checked at once, each round, below
         )
         batches.append((batch, rows, w, players[group[0]].feedback == "bandit"))
         at += len(group)
@@ -467,6 +470,8 @@ def play_matches(
             own = payoffs_of.own(actions)
             for learn, rows in bandit_batches:
                 learn(own[rows], actions=actions[rows])
+        if first_off_simplex(current, valid, STRATEGY_TOLERANCE) >= 0:  # next round's strategies
+            check_strategies(current, valid, entrants, t + 1, sides)
         row += 1
         if t == next_log or row == block_size:
             played_sum += block[filled:row].sum(axis=0)
