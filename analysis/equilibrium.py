@@ -40,7 +40,7 @@ import math
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
-from itertools import combinations, islice
+from itertools import combinations, cycle, islice
 
 import numpy as np
 from scipy.optimize import linprog
@@ -49,6 +49,7 @@ from nature_game.errors import NatureGameError, ParameterError
 from nature_game.metagame import MatrixGame
 
 __all__ = [
+    "LEMKE_HOWSON_PIVOTS",
     "METHODS",
     "SUPPORT_PAIRS_LIMIT",
     "TOLERANCE",
@@ -85,6 +86,9 @@ SUPPORT_PAIRS_LIMIT = 1_000_000
 #: dimension squared here): at most this much work (:func:`vertex_work`; 13 x 13, 1.8e7,
 #: 0.7 s; 4 x 40, 3.1e7, 1.5 s; 14 x 14, 6.1e7, and 3 x 80, 1.5e8 and 9 s, are refused).
 VERTEX_WORK_LIMIT = 50_000_000
+#: The most pivots of one Lemke-Howson path (from one initial label), per strategy of the
+#: game, before the path is given up: nashpy's pivoting cycles on some games.
+LEMKE_HOWSON_PIVOTS = 20
 _SUPPORT_TOLERANCE = 1e-9  # a probability above this is in a support (scale-free)
 _BLOCK = 16_384  # support enumeration's column supports solved at once (memory: 16 MB at k = 10)
 
@@ -510,7 +514,11 @@ def _vertex_enumeration(a: np.ndarray, b: np.ndarray) -> Iterator[tuple[np.ndarr
         (m + n)``: the row player's polytope lists the column player's strategies first.
         """
         halfspaces = build_halfspaces(matrix)
-        points = HalfspaceIntersection(halfspaces, find_feasible_point(halfspaces)).intersections
+        if matrix.shape[1] == 1:  # a segment [0, 1 / max]: Qhull needs two dimensions
+            points = np.array([[1.0 / matrix.max()]])
+        else:
+            hull = HalfspaceIntersection(halfspaces, find_feasible_point(halfspaces))
+            points = hull.intersections
         points = points[np.isfinite(points).all(axis=1) & ~np.isclose(points, 0).all(axis=1)]
         on = np.isclose(points @ halfspaces[:, :-1].T, -halfspaces[:, -1])
         return points, np.roll(on, shift, axis=1)
@@ -534,22 +542,50 @@ def _vertex_enumeration(a: np.ndarray, b: np.ndarray) -> Iterator[tuple[np.ndarr
 
 
 def _lemke_howson(a: np.ndarray, b: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """Lemke-Howson (nashpy's) from each initial dropped label in turn, 0 first.
+    """Lemke-Howson on nashpy's tableaux from each initial dropped label in turn, 0 first.
+
+    nashpy's algorithm (``nashpy.algorithms.lemke_howson``: Nisan et al. 2007, algorithm
+    3.6, lexicographic pivoting), driven here with at most :data:`LEMKE_HOWSON_PIVOTS` times
+    ``m + n`` pivots a path: nashpy's own loop never ends on some games (every ``m x 1``
+    game tried, and label 0 of a random 50 x 50 one). A side with one strategy needs no
+    pivoting: the other plays a best response.
 
     nashpy 0.0.43 returns the column strategy's entries in the order in which a Python set
     of the column labels ``m .. m + n - 1`` iterates (``Tableau.to_strategy``), which is not
     their order when the labels wrap around the set's hash table (``m = 5, n = 4``: 8, 5,
     6, 7): the row strategy is right, and :func:`verify_equilibrium` completes the column
-    strategy from it. A run that fails (nashpy raises, or returns NaN on a degenerate game)
-    yields nothing.
+    strategy from it. A path that fails (too long, nashpy raises, or NaN on a degenerate
+    game) yields nothing.
     """
-    import nashpy
+    from nashpy.linalg import create_col_tableau, create_row_tableau
 
-    game = nashpy.Game(a, b)
-    for label in range(sum(a.shape)):
+    m, n = a.shape
+    if m == 1 or n == 1:
+        yield (
+            (np.ones(1), np.eye(n)[int(np.argmax(b[0]))])
+            if m == 1
+            else (
+                np.eye(m)[int(np.argmax(a[:, 0]))],
+                np.ones(1),
+            )
+        )
+        return
+    for label in range(m + n):
         try:
-            yield game.lemke_howson(initial_dropped_label=label)
-        except (ValueError, np.linalg.LinAlgError):
+            col_tableau, row_tableau = create_col_tableau(a, True), create_row_tableau(b, True)
+            order = (row_tableau, col_tableau)
+            tableaux = cycle(order if label in row_tableau.non_basic_variables else order[::-1])
+            entering = label
+            for _ in range(LEMKE_HOWSON_PIVOTS * (m + n)):
+                entering = next(tableaux).pivot_and_drop_label(entering)
+                labels = col_tableau.non_basic_variables | row_tableau.non_basic_variables
+                if labels == col_tableau.labels:  # fully labelled: an equilibrium
+                    yield (
+                        row_tableau.to_strategy(col_tableau.non_basic_variables),
+                        col_tableau.to_strategy(row_tableau.non_basic_variables),
+                    )
+                    break
+        except (ValueError, KeyError, ZeroDivisionError, np.linalg.LinAlgError):
             continue
 
 

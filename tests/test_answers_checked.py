@@ -1,0 +1,579 @@
+"""No unchecked answer: every equilibrium verified, the enumerations guarded by size, every
+strategy a learner returns checked, and a learner that raises named in one line.
+
+The oracles are independent of the code under test: a brute-force support enumeration and a
+linear program written here, and numpy's own tests of a probability vector.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import signal
+import textwrap
+import warnings
+from contextlib import contextmanager
+from itertools import combinations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
+from analysis import equilibrium
+from analysis.equilibrium import nash_conv, nash_equilibria, solve_zero_sum
+from nature_game.cli import main
+from nature_game.errors import NatureGameError
+from nature_game.metagame import MatrixGame
+
+METHODS = ("support_enumeration", "vertex_enumeration", "lemke_howson")
+seeds = st.integers(0, 2**32 - 1)
+
+
+@contextmanager
+def deadline(seconds: float):
+    """Fail, rather than hang, when the block takes longer than ``seconds``."""
+
+    def expire(signum, frame):
+        raise TimeoutError(f"took more than {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def general_sum(seed: int, m: int, n: int) -> MatrixGame:
+    """A random general-sum game: normal payoffs, nondegenerate with probability 1."""
+    return MatrixGame(np.random.default_rng(seed).normal(size=(2, m, n)), None, None)
+
+
+def scaled_nash_conv(game: MatrixGame, row: np.ndarray, col: np.ndarray) -> float:
+    """NashConv in the game with each player's payoffs over its largest absolute payoff."""
+    scales = np.abs(game.payoffs).max(axis=(1, 2))
+    scaled = MatrixGame(game.payoffs / scales[:, None, None], None, None)
+    return nash_conv(scaled, row, col).nash_conv
+
+
+def brute_force_equilibria(game: MatrixGame) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Every equilibrium with supports of equal size, pair of supports by pair (the oracle).
+
+    For supports I, J: the column strategy that makes the row player indifferent on I, the row
+    strategy that makes the column player indifferent on J (least squares on the stacked
+    equations), kept when both are positive on their supports and best responses.
+    """
+    a, b = game.payoffs
+    m, n = game.shape
+    found = []
+    for k in range(1, min(m, n) + 1):
+        for rows in combinations(range(m), k):
+            for cols in combinations(range(n), k):
+                # y: A[I, J] y - v = 0 and sum y = 1; x: B[I, J]^T x - u = 0 and sum x = 1
+                y_system = np.block([[a[np.ix_(rows, cols)], -np.ones((k, 1))], [np.ones(k), 0]])
+                x_system = np.block([[b[np.ix_(rows, cols)].T, -np.ones((k, 1))], [np.ones(k), 0]])
+                target = np.append(np.zeros(k), 1.0)
+                if min(abs(np.linalg.det(y_system)), abs(np.linalg.det(x_system))) < 1e-12:
+                    continue
+                yv = np.linalg.lstsq(y_system, target, rcond=None)[0]
+                xu = np.linalg.lstsq(x_system, target, rcond=None)[0]
+                if yv[:k].min() <= 1e-12 or xu[:k].min() <= 1e-12:
+                    continue
+                y, x = np.zeros(n), np.zeros(m)
+                y[list(cols)], x[list(rows)] = yv[:k], xu[:k]
+                if (a @ y).max() <= yv[k] + 1e-9 and (x @ b).max() <= xu[k] + 1e-9:
+                    found.append((x, y))
+    return found
+
+
+def as_set(profiles) -> set[tuple[float, ...]]:
+    return {tuple(np.round(np.concatenate([x, y]), 6)) for x, y in profiles}
+
+
+def lp_value(matrix: np.ndarray) -> float:
+    """The value of the zero-sum game ``matrix`` by an LP of the column player's (the oracle).
+
+    Minimise ``v`` over ``y`` on the simplex with ``A y <= v``.
+    """
+    m, n = matrix.shape
+    result = linprog(
+        np.append(np.zeros(n), 1.0),
+        A_ub=np.hstack([matrix, -np.ones((m, 1))]),
+        b_ub=np.zeros(m),
+        A_eq=[np.append(np.ones(n), 0.0)],
+        b_eq=[1.0],
+        bounds=[(0, None)] * n + [(None, None)],
+    )
+    assert result.status == 0
+    return float(result.x[-1])
+
+
+def plant(monkeypatch, strategy):
+    """Make nashpy's Lemke-Howson answer ``strategy(size)`` for both players, whatever the game.
+
+    Its tableaux turn their vertex into a strategy in ``Tableau.to_strategy``, which the
+    lexicographic tableau inherits.
+    """
+    from nashpy.linalg.tableau import Tableau
+
+    monkeypatch.setattr(
+        Tableau,
+        "to_strategy",
+        lambda self, basic_labels: strategy(len(self._original_basic_labels)),
+    )
+
+
+# -- every equilibrium verified --------------------------------------------------------------
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds)
+def test_lemke_howson_returns_an_equilibrium_of_random_5x4_games(seed):
+    """nashpy 0.0.43 ordered the column strategy by a set's hash order: NashConv 0.09 to 0.26."""
+    game = general_sum(seed, 5, 4)
+    (found,) = nash_equilibria(game, "lemke_howson")
+    assert scaled_nash_conv(game, found.row, found.col) <= 1e-6
+    assert found.value == pytest.approx(found.row @ game.row_payoffs @ found.col, abs=1e-9)
+    assert as_set([(found.row, found.col)]) <= as_set(brute_force_equilibria(game))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seeds, st.integers(1, 4), st.integers(1, 4))
+def test_the_enumerations_find_exactly_the_brute_force_equilibria_of_small_games(seed, m, n):
+    """nashpy's support enumeration missed an equilibrium in one random game of ten.
+
+    Every equilibrium of a random (nondegenerate) game has supports of equal size, so the
+    brute force finds them all; both enumerations must find the same ones, Lemke-Howson one.
+    """
+    game = general_sum(seed, m, n)
+    oracle = as_set(brute_force_equilibria(game))
+    assert len(oracle) % 2 == 1  # a nondegenerate game has an odd number
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no degeneracy warning on a nondegenerate game
+        for method in ("support_enumeration", "vertex_enumeration"):
+            assert as_set((e.row, e.col) for e in nash_equilibria(game, method)) == oracle, method
+        (one,) = nash_equilibria(game, "lemke_howson")
+    assert as_set([(one.row, one.col)]) <= oracle
+
+
+@settings(max_examples=40, deadline=None)
+@given(seeds, st.integers(1, 6), st.integers(1, 6))
+def test_every_method_gives_the_value_of_a_zero_sum_game(seed, m, n):
+    matrix = np.random.default_rng(seed).uniform(-1, 1, size=(m, n))
+    game = MatrixGame.zero_sum(matrix)
+    value = lp_value(matrix)
+    assert solve_zero_sum(game).value == pytest.approx(value, abs=1e-7)
+    for method in METHODS:
+        for found in nash_equilibria(game, method):
+            assert found.value == pytest.approx(value, abs=1e-7), method
+            assert scaled_nash_conv(game, found.row, found.col) <= 1e-6, method
+
+
+def test_the_equilibrium_command_prints_a_verified_lemke_howson_equilibrium(tmp_path, capsys):
+    game = general_sum(5, 5, 4)
+    path = tmp_path / "game.npz"
+    np.savez(path, A=game.row_payoffs, B=game.col_payoffs)
+    assert main(["equilibrium", "--payoffs", str(path), "--method", "lemke_howson"]) == 0
+    (answer,) = json.loads(capsys.readouterr().out)
+    assert scaled_nash_conv(game, np.array(answer["row"]), np.array(answer["col"])) <= 1e-6
+
+
+def test_a_wrong_answer_from_a_solver_is_caught(monkeypatch, tmp_path, capsys):
+    """A solver's answer that no repair makes an equilibrium is refused in one line."""
+    game = general_sum(1, 4, 4)
+    plant(monkeypatch, lambda size: np.eye(size)[0])
+    assert not any(  # the planted answer really is no equilibrium, nor is either half of one
+        np.allclose(x, np.eye(4)[0]) or np.allclose(y, np.eye(4)[0])
+        for x, y in brute_force_equilibria(game)
+    )
+    with pytest.raises(NatureGameError, match=r"lemke_howson's answer is not an equilibrium"):
+        nash_equilibria(game, "lemke_howson")
+    path = tmp_path / "game.npz"
+    np.savez(path, A=game.row_payoffs, B=game.col_payoffs)
+    assert main(["equilibrium", "--payoffs", str(path), "--method", "lemke_howson"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and len(err.splitlines()) == 1
+    assert "NashConv" in err and "tolerance 1e-06" in err and "use support_enumeration" in err
+
+
+def test_a_column_strategy_in_the_wrong_order_is_repaired():
+    """The repair nashpy's Lemke-Howson needs: the row strategy is right, the column's not."""
+    game = general_sum(7, 5, 4)
+    (truth,) = [e for e in nash_equilibria(game, "vertex_enumeration")][:1]
+    rotated = np.roll(truth.col, 1)
+    assert scaled_nash_conv(game, truth.row, rotated) > 1e-3
+    repaired = equilibrium.verify_equilibrium(game, truth.row, rotated, method="test")
+    np.testing.assert_allclose(repaired.col, truth.col, atol=1e-9)
+    np.testing.assert_allclose(repaired.row, truth.row, atol=1e-12)
+
+
+def test_a_wrong_linear_program_answer_is_caught(monkeypatch):
+    game = MatrixGame.zero_sum([[0, -1, 1], [1, 0, -1], [-1, 1, 0]])  # rock-paper-scissors
+    monkeypatch.setattr(equilibrium, "_maximin", lambda a: (0.0, np.eye(a.shape[0])[0]))
+    with pytest.raises(NatureGameError, match=r"not an equilibrium"):
+        solve_zero_sum(game)
+
+
+def test_the_report_shows_a_verified_equilibrium_of_a_large_general_sum_game():
+    """A 30 x 7 game went to nashpy's Lemke-Howson, whose column strategy was misordered."""
+    from analysis.tournament_report import solve_game
+
+    game = general_sum(30, 30, 7)
+    solved = solve_game(game)
+    assert solved.equilibrium is not None
+    assert scaled_nash_conv(game, solved.equilibrium.row, solved.equilibrium.col) <= 1e-6
+
+
+def test_the_report_shows_no_equilibrium_it_cannot_verify(monkeypatch):
+    from analysis.tournament_report import solve_game
+
+    game = general_sum(3, 16, 16)  # past vertex enumeration's guard: Lemke-Howson
+    plant(monkeypatch, lambda size: np.ones(size) / size)
+    solved = solve_game(game)
+    assert solved.equilibrium is None
+    assert "no equilibrium is shown: lemke_howson's answer is not an equilibrium" in (
+        solved.describe()
+    )
+
+
+# -- size guards ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("method", "shape", "words"),
+    [
+        ("support_enumeration", (12, 12), "up to 2,704,155 pairs of supports, past the limit"),
+        ("vertex_enumeration", (16, 16), "vertices of a polytope, times its dimension squared"),
+    ],
+)
+def test_an_enumeration_too_large_is_refused_at_once(method, shape, words, tmp_path, capsys):
+    """They ran past a minute (and 1.8 GB) on 12 x 12 and 40 x 40 with no word."""
+    game = general_sum(0, *shape)
+    path = tmp_path / "game.npz"
+    np.savez(path, A=game.row_payoffs, B=game.col_payoffs)
+    with deadline(5):
+        status = main(["equilibrium", "--payoffs", str(path), "--method", method])
+    out, err = capsys.readouterr()
+    assert status == 2 and out == "" and len(err.splitlines()) == 1
+    assert f"{method} of this {shape[0]} x {shape[1]} game would take" in err
+    assert words in err and "use lemke_howson" in err
+
+
+@given(st.integers(1, 9), st.integers(1, 9))
+def test_the_support_estimate_counts_the_pairs_of_equal_size(m, n):
+    pairs = sum(
+        1
+        for k in range(1, min(m, n) + 1)
+        for _ in combinations(range(m), k)
+        for _ in combinations(range(n), k)
+    )
+    assert equilibrium.support_pairs(m, n) == pairs
+
+
+@settings(max_examples=20, deadline=None)
+@given(seeds, st.integers(2, 7), st.integers(2, 7))
+def test_the_vertex_bound_bounds_the_vertices_found(seed, m, n):
+    """The upper bound theorem's count is at least the number of vertices Qhull finds."""
+    from nashpy.polytope import build_halfspaces, non_trivial_vertices
+
+    a, b = general_sum(seed, m, n).payoffs
+    rows = len(list(non_trivial_vertices(build_halfspaces((b - b.min() + 1).T))))
+    cols = len(list(non_trivial_vertices(build_halfspaces(a - a.min() + 1))))
+    bound_rows, bound_cols = equilibrium.vertex_bound(m, n)
+    # the origin is a vertex the bound counts and nashpy leaves out
+    assert rows + 1 <= bound_rows and cols + 1 <= bound_cols
+
+
+# -- huge payoffs -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scale", [1e308, 1e200, 1e16])
+def test_payoffs_near_the_largest_float_are_solved(scale, tmp_path, capsys):
+    """HiGHS refuses coefficients of 1e15 and more: a traceback, 'HiGHS Status 2: Model error'."""
+    matrix = np.array([[1.0, -0.5], [-0.25, 0.75]])
+    path = tmp_path / "huge.csv"
+    path.write_text("\n".join(",".join(repr(v * scale) for v in row) for row in matrix) + "\n")
+    assert main(["equilibrium", "--payoffs", str(path)]) == 0
+    answer = json.loads(capsys.readouterr().out)
+    small = solve_zero_sum(matrix)
+    assert answer["value"] == pytest.approx(small.value * scale, rel=1e-9)
+    np.testing.assert_allclose(answer["row"], small.row, atol=1e-9)
+    np.testing.assert_allclose(answer["col"], small.col, atol=1e-9)
+
+
+def test_a_failing_linear_program_gives_one_clear_line(monkeypatch, tmp_path, capsys):
+    class Failed:
+        status, message, x = 4, "Numerical difficulties encountered", None
+
+    monkeypatch.setattr(equilibrium, "linprog", lambda *args, **kwargs: Failed())
+    path = tmp_path / "game.csv"
+    path.write_text("1,2\n3,4\n")
+    assert main(["equilibrium", "--payoffs", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        "nature-game: error: the linear program (scipy's HiGHS) failed on this 2 x 2 game: "
+        "Numerical difficulties encountered"
+    ]
+
+
+# -- every strategy a learner returns checked -------------------------------------------------
+
+
+USER_LEARNERS = """
+import numpy as np
+from agents import Learner
+
+
+class _Uniform(Learner):
+    def __init__(self, *, seed=None):
+        super().__init__(seed=seed)
+
+    def _initial(self, valid):
+        return {"t": 0}
+
+    def _policy(self, state, valid, out):
+        out[...] = valid / valid.sum(axis=1, keepdims=True)
+        return out
+
+    def _learn(self, state, gains, played, valid):
+        state["t"] += 1
+
+
+class Raises(_Uniform):
+    name = "raises"
+
+    def __init__(self, *, at=10, seed=None):
+        super().__init__(seed=seed)
+        self.at = at
+
+    def _learn(self, state, gains, played, valid):
+        state["t"] += 1
+        if state["t"] == self.at:
+            raise ValueError(f"my update gave up at round {state['t']}")
+
+
+class RaisesInInit(_Uniform):
+    name = "raises_in_init"
+
+    def __init__(self, *, seed=None):
+        super().__init__(seed=seed)
+        raise ZeroDivisionError("my __init__ divided by zero")
+
+
+class Doubles(_Uniform):
+    name = "doubles"
+
+    def _policy(self, state, valid, out):
+        out[...] = valid / valid.sum(axis=1, keepdims=True) * (2 if state["t"] >= 3 else 1)
+        return out
+
+
+class Negative(_Uniform):
+    name = "negative"
+
+    def _policy(self, state, valid, out):
+        out[...] = valid / valid.sum(axis=1, keepdims=True)
+        if state["t"] >= 2:
+            out[:, 0] += 0.5
+            out[:, 1] -= 0.5
+        return out
+"""
+
+
+@pytest.fixture
+def user_module(tmp_path, monkeypatch):
+    """``mylearners``, a module of the user's learners, importable as ``mylearners:Class``."""
+    (tmp_path / "mylearners.py").write_text(textwrap.dedent(USER_LEARNERS))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    return "mylearners"
+
+
+@pytest.fixture
+def game_file(tmp_path):
+    path = tmp_path / "g3.csv"
+    path.write_text("1,0,0.5\n0,1,0.2\n0.3,0.1,1\n")
+    return path
+
+
+def tournament(out, payoffs, drivers, natures="hedge", *extra):
+    return main(
+        ["tournament", "--out", str(out), "--payoffs", str(payoffs), "--iterations", "40",
+         "--seeds", "1", "--drivers", drivers, "--natures", natures, "--no-progress",
+         "--no-report", *extra]
+    )  # fmt: skip
+
+
+def manifest(out):
+    path = out / "tournament.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def test_a_learner_returning_nan_is_refused_with_its_name_and_round(tmp_path, game_file, capsys):
+    """hedge(eta=1e308) made NaN tables marked complete, then a traceback in the report."""
+    out = tmp_path / "run"
+    assert tournament(out, game_file, "hedge(eta=1e308),regret_matching") == 2
+    err = capsys.readouterr().err
+    assert err.splitlines() == [
+        "nature-game: error: learner hedge(eta=1e308) (driver): its strategy for round 5 is not "
+        "a probability distribution: [nan, nan, nan] (sum nan); every entry must be finite and "
+        "non-negative and they must sum to 1, within 1e-09"
+    ]
+    assert manifest(out).get("complete") is not True
+
+
+@pytest.mark.parametrize(
+    ("entrant", "words"),
+    [
+        ("mylearners:Doubles", "its strategy for round 4 is not a probability distribution: "
+         "[0.667, 0.667, 0.667] (sum 2)"),
+        ("mylearners:Negative", "its strategy for round 3 is not a probability distribution: "
+         "[0.833, -0.167, 0.333] (sum 1)"),
+    ],
+)  # fmt: skip
+def test_a_user_learner_returning_no_distribution_is_refused(
+    entrant, words, user_module, tmp_path, game_file, capsys
+):
+    out = tmp_path / "run"
+    assert tournament(out, game_file, "hedge", entrant) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1
+    assert err.startswith(f"nature-game: error: learner {entrant} (nature): {words}")
+    assert manifest(out).get("complete") is not True
+
+
+def test_a_payoff_file_near_the_largest_float_is_refused_before_play(tmp_path, capsys):
+    """Payoffs from -1e308 to 1e308: the learners' scale overflowed, NaN tables marked complete."""
+    path = tmp_path / "huge.csv"
+    path.write_text("1e308,-1e308\n-1e308,1e308\n")
+    out = tmp_path / "run"
+    assert tournament(out, path, "hedge") == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "nature-game: error: scenario huge: the driver's payoffs: from -1e+308 to 1e+308, a "
+        "range wider than the largest float (1.8e+308): divide the payoffs by a constant (the "
+        "equilibria and the learners' play do not change)"
+    ]
+    assert manifest(out).get("complete") is not True
+
+
+@pytest.mark.parametrize(
+    ("command", "entrant", "line"),
+    [
+        ("tournament", "mylearners:RaisesInInit",
+         "learner mylearners:RaisesInInit: constructing it raised ZeroDivisionError: my __init__ "
+         "divided by zero"),
+        ("tournament", "mylearners:Raises",
+         "learner mylearners:Raises (driver): its update at round 10 raised ValueError: my update "
+         "gave up at round 10"),
+        ("tournament", "mylearners:Raises(at=1)",
+         "learner mylearners:Raises(at=1) (driver): its update at round 1 raised ValueError: my "
+         "update gave up at round 1"),
+        ("selfplay", "mylearners:Raises",
+         "learner mylearners:Raises (driver): its update at round 10 raised ValueError: my update "
+         "gave up at round 10"),
+    ],
+)  # fmt: skip
+def test_a_user_learner_that_raises_is_named_in_one_line(
+    command, entrant, line, user_module, tmp_path, game_file, capsys
+):
+    """A raw traceback from deep inside the user's class, before."""
+    common = ["--out", str(tmp_path / "run"), "--payoffs", str(game_file), "--iterations", "40"]
+    if command == "tournament":
+        argv = ["tournament", *common, "--seeds", "1", "--drivers", entrant, "--natures", "hedge"]
+    else:
+        argv = ["selfplay", *common, "--driver", entrant, "--nature", "hedge"]
+    assert main(argv) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"nature-game: error: {line} (--traceback prints its traceback)"
+    ]
+    assert main([*argv, "--force", "--traceback"]) == 2
+    first, *rest = capsys.readouterr().err.splitlines()
+    assert first == f"nature-game: error: {line}"
+    assert rest[0] == "Traceback (most recent call last):"
+    assert any("mylearners.py" in text for text in rest) and "my " in rest[-1]
+
+
+def test_a_learner_error_survives_a_worker_process(user_module, tmp_path, game_file, capsys):
+    from agents import LearnerError
+
+    error = LearnerError("mylearners:Raises", " raised ValueError: x", where="update", round=3,
+                         side="nature", details="Traceback ...")  # fmt: skip
+    copy = pickle.loads(pickle.dumps(error))
+    assert (copy.entrant, copy.round, copy.side, copy.details, str(copy)) == (
+        "mylearners:Raises",
+        3,
+        "nature",
+        "Traceback ...",
+        str(error),
+    )
+    out = tmp_path / "run"
+    assert tournament(out, game_file, "mylearners:Raises,hedge", "hedge", "--jobs", "2",
+                      "--batch", "1") == 2  # fmt: skip
+    assert capsys.readouterr().err.startswith(
+        "nature-game: error: learner mylearners:Raises (driver): its update at round 10 raised "
+        "ValueError"
+    )
+
+
+def test_the_composition_refuses_a_learner_that_returns_nan():
+    """The composition's weights were NaN, silently."""
+    from agents import learner
+    from nature_game.composition import compose
+
+    rewards = np.random.default_rng(0).random((50, 4))
+    with pytest.raises(NatureGameError, match=r"learner hedge\(eta=1e\+308\): its strategy for "
+                       r"round \d+ is not a probability distribution"):  # fmt: skip
+        compose(rewards, driver=learner("hedge", eta=1e308), seed=np.random.SeedSequence(0))
+
+
+def test_a_single_learner_is_checked_as_mwal_plays_it(user_module):
+    """MWAL and the composition play one learner through reset, strategy and update."""
+    from agents import learn_from, learner
+
+    player = learner("mylearners:Doubles").reset(3, payoff_range=(-2.0, 2.0))
+    learn_from(player, [0.0, 1.0, -1.0])
+    learn_from(player, [0.0, 1.0, -1.0])
+    with pytest.raises(NatureGameError, match=r"learner mylearners:Doubles: its strategy for "
+                       r"round 4 is not a probability distribution"):  # fmt: skip
+        learn_from(player, [0.0, 1.0, -1.0])
+    raises = learner("mylearners:Raises", at=2).reset(3)
+    learn_from(raises, [0.0, 1.0, 0.5])
+    with pytest.raises(NatureGameError, match=r"its update at round 2 raised ValueError"):
+        learn_from(raises, [0.0, 1.0, 0.5])
+
+
+strategies = st.lists(
+    st.one_of(st.floats(-1, 1), st.sampled_from([np.nan, np.inf, -np.inf, 0.0, 1e-10, -1e-10])),
+    min_size=3,
+    max_size=3,
+)
+
+
+@given(st.lists(strategies, min_size=1, max_size=4), st.integers(1, 3), st.booleans())
+def test_the_strategy_check_refuses_exactly_what_is_no_distribution(rows, width, normalise):
+    from agents.base import STRATEGY_TOLERANCE
+    from agents.kernels import first_off_simplex
+
+    strategies = np.array(rows, dtype=np.float64)
+    valid = np.zeros_like(strategies, dtype=bool)
+    valid[:, :width] = True
+    if normalise:  # some rows on the simplex, the rest as drawn
+        with np.errstate(all="ignore"):
+            good = np.abs(strategies) * valid
+            strategies = np.where(
+                (good.sum(axis=1) > 0)[:, None], good / good.sum(axis=1, keepdims=True), strategies
+            )
+    with np.errstate(invalid="ignore"):
+        ok = [
+            bool(
+                np.isfinite(row[mask]).all()
+                and (row[mask] >= -STRATEGY_TOLERANCE).all()
+                and (row[~mask] == 0).all()
+                and abs(row[mask].sum() - 1) <= STRATEGY_TOLERANCE
+            )
+            for row, mask in zip(strategies, valid, strict=True)
+        ]
+    expected = ok.index(False) if False in ok else -1
+    assert first_off_simplex(strategies, valid, STRATEGY_TOLERANCE) == expected
