@@ -545,10 +545,13 @@ def _lemke_howson(a: np.ndarray, b: np.ndarray) -> Iterator[tuple[np.ndarray, np
     """Lemke-Howson on nashpy's tableaux from each initial dropped label in turn, 0 first.
 
     nashpy's algorithm (``nashpy.algorithms.lemke_howson``: Nisan et al. 2007, algorithm
-    3.6, lexicographic pivoting), driven here with at most :data:`LEMKE_HOWSON_PIVOTS` times
-    ``m + n`` pivots a path: nashpy's own loop never ends on some games (every ``m x 1``
-    game tried, and label 0 of a random 50 x 50 one). A side with one strategy needs no
-    pivoting: the other plays a best response.
+    3.6, lexicographic pivoting), driven here: nashpy's integer pivoting multiplies the rows
+    of its tableaux and never divides them (Bareiss's division is missing), so their entries
+    grow with every pivot until they overflow, and its loop then never ends (a random 30 x 7
+    game); here each row is rescaled after every pivot. A path is also given up after
+    :data:`LEMKE_HOWSON_PIVOTS` times ``m + n`` pivots, and a side with one strategy needs
+    no pivoting (nashpy's loop never ends on every ``m x 1`` game tried): the other side
+    plays a best response.
 
     nashpy 0.0.43 returns the column strategy's entries in the order in which a Python set
     of the column labels ``m .. m + n - 1`` iterates (``Tableau.to_strategy``), which is not
@@ -577,7 +580,12 @@ def _lemke_howson(a: np.ndarray, b: np.ndarray) -> Iterator[tuple[np.ndarray, np
             tableaux = cycle(order if label in row_tableau.non_basic_variables else order[::-1])
             entering = label
             for _ in range(LEMKE_HOWSON_PIVOTS * (m + n)):
-                entering = next(tableaux).pivot_and_drop_label(entering)
+                tableau = next(tableaux)
+                entering = tableau.pivot_and_drop_label(entering)
+                # each row to a largest entry of 1: nashpy's integer pivoting multiplies rows
+                # and never divides, so its entries grow until they overflow to inf and NaN;
+                # a row's scale changes no ratio the pivoting compares, nor the strategies
+                tableau._tableau /= np.abs(tableau._tableau).max(axis=1, keepdims=True)
                 labels = col_tableau.non_basic_variables | row_tableau.non_basic_variables
                 if labels == col_tableau.labels:  # fully labelled: an equilibrium
                     yield (

@@ -222,7 +222,8 @@ def test_the_report_shows_a_verified_equilibrium_of_a_large_general_sum_game():
     from analysis.tournament_report import solve_game
 
     game = general_sum(30, 30, 7)
-    solved = solve_game(game)
+    with deadline(60):  # nashpy's own Lemke-Howson loop never ends on some games
+        solved = solve_game(game)
     assert solved.equilibrium is not None
     assert scaled_nash_conv(game, solved.equilibrium.row, solved.equilibrium.col) <= 1e-6
 
@@ -295,7 +296,9 @@ def test_payoffs_near_the_largest_float_are_solved(scale, tmp_path, capsys):
     """HiGHS refuses coefficients of 1e15 and more: a traceback, 'HiGHS Status 2: Model error'."""
     matrix = np.array([[1.0, -0.5], [-0.25, 0.75]])
     path = tmp_path / "huge.csv"
-    path.write_text("\n".join(",".join(repr(v * scale) for v in row) for row in matrix) + "\n")
+    path.write_text(
+        "\n".join(",".join(repr(float(v * scale)) for v in row) for row in matrix) + "\n"
+    )
     assert main(["equilibrium", "--payoffs", str(path)]) == 0
     answer = json.loads(capsys.readouterr().out)
     small = solve_zero_sum(matrix)
@@ -481,7 +484,8 @@ def test_a_user_learner_that_raises_is_named_in_one_line(
     """A raw traceback from deep inside the user's class, before."""
     common = ["--out", str(tmp_path / "run"), "--payoffs", str(game_file), "--iterations", "40"]
     if command == "tournament":
-        argv = ["tournament", *common, "--seeds", "1", "--drivers", entrant, "--natures", "hedge"]
+        argv = ["tournament", *common, "--seeds", "1", "--drivers", entrant, "--natures", "hedge",
+                "--no-progress"]  # fmt: skip
     else:
         argv = ["selfplay", *common, "--driver", entrant, "--nature", "hedge"]
     assert main(argv) == 2
