@@ -143,7 +143,7 @@ class SolvedGame:
             f"nashpy's {self.method} found (`nash_equilibria`)"
         )
         if self.degenerate:
-            text += "; nashpy warns that the game is degenerate, so some may be missing"
+            text += "; the game looks degenerate, so some may be missing"
         return text + "."
 
 
