@@ -23,6 +23,11 @@ and a mask of the pure strategies that exist, so that copies with different
 ``n`` can share a batch). A single learner is a batch of one; self-play and
 tournaments run many copies at once with :class:`Batch`.
 
+**Every answer checked.** Every strategy a learner returns, a single learner's or a
+batch's, must be a probability distribution (:func:`check_strategies`, one compiled pass,
+:data:`STRATEGY_TOLERANCE`), and an exception the learner's own code raises becomes a
+:class:`LearnerError` naming the entrant, where and the round (:func:`raise_foreign`).
+
 Example:
     >>> from agents import learner
     >>> hedge = learner("hedge", eta=0.5, seed=0).reset(3)
@@ -54,8 +59,10 @@ __all__ = [
     "Learner",
     "LearnerError",
     "check_payoff_range",
+    "check_strategies",
     "choose",
     "learn_from",
+    "raise_foreign",
     "sample",
 ]
 
