@@ -38,13 +38,13 @@ import pandas as pd
 
 from agents import Learner
 from agents import learner as make_learner
-from agents.base import Batch, choose
-from agents.kernels import row_max
+from agents.base import STRATEGY_TOLERANCE, Batch, check_payoff_range, check_strategies, choose
+from agents.kernels import first_off_simplex, row_max
 from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 from nature_game.seeding import as_seed_sequence, children
 
-__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "logged_rounds", "play_matches", "self_play"]
+__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "check_payoffs", "logged_rounds", "play_matches", "self_play"]
 
 #: The two kinds of full-information feedback (see the module docstring).
 PAYOFFS = ("expected", "sampled")
@@ -275,15 +275,36 @@ class _Uniforms:
         return self.block[self.at - 1]
 
 
+def _spread(values: np.ndarray, what: str) -> tuple[float, float]:
+    """The payoff range of ``values`` (a constant one widened to length 1), checked.
+
+    Raises:
+        ParameterError: when the range is wider than the largest float
+            (:func:`agents.base.check_payoff_range`).
+    """
+    low, high = float(values.min()), float(values.max())
+    low, high = (low, high) if high > low else (low, low + 1.0)
+    check_payoff_range(low, high, what)
+    return low, high
+
+
+def check_payoffs(game: MatrixGame) -> None:
+    """Refuse a game whose learners could not scale their payoffs (a range past the largest float).
+
+    Raises:
+        ParameterError: naming the player and the range.
+    """
+    _spread(game.row_payoffs, "the driver's payoffs")
+    _spread(game.col_payoffs, "nature's payoffs")
+
+
 def _payoff_range(match: Match, iterations: int) -> tuple[tuple[float, float], ...]:
     """Each player's payoff range (a constant game's range is widened to length 1)."""
-
-    def spread(values: np.ndarray) -> tuple[float, float]:
-        low, high = float(values.min()), float(values.max())
-        return (low, high) if high > low else (low, low + 1.0)
-
     if match.rounds is None:
-        return spread(match.game.row_payoffs), spread(match.game.col_payoffs)
+        return (
+            _spread(match.game.row_payoffs, "the driver's payoffs"),
+            _spread(match.game.col_payoffs, "nature's payoffs"),
+        )
     rounds = match.rounds
     if not match.game.is_zero_sum:
         raise ParameterError("a match with per-round payoffs needs a zero-sum game")
@@ -294,7 +315,7 @@ def _payoff_range(match: Match, iterations: int) -> tuple[tuple[float, float], .
         )
     if not np.isfinite(rounds[:iterations]).all():
         raise ParameterError("the per-round payoffs hold NaN or infinity")
-    low, high = spread(rounds[:iterations])
+    low, high = _spread(rounds[:iterations], "the per-round payoffs")
     return (low, high), (-high, -low)
 
 
@@ -368,11 +389,20 @@ def play_matches(
     valid = np.arange(width)[None, :] < sizes_int[:, None]
     payoffs_of = _Payoffs(matches, where, partner, lows, spans, width, iterations)
     current = np.zeros((count, width))
+    entrants = [players[slot].entrant for slot in slot_of]  # by internal position, as current
+    sides = [PLAYERS[slot % 2] for slot in slot_of]
     batches, at = [], 0
     for group in groups:
         rows = slice(at, at + len(group))
         w = int(sizes_int[rows].max())
-        batch = Batch(players[group[0]], sizes_int[rows], out=current[rows, :w])
+        batch = Batch(
+            players[group[0]],
+            sizes_int[rows],
+            out=current[rows, :w],
+            entrants=entrants[rows],
+            sides=sides[rows],
+            check=False,  # every batch's strategies are checked at once, each round, below
+        )
         batches.append((batch, rows, w, players[group[0]].feedback == "bandit"))
         at += len(group)
     bandit = np.zeros(count, dtype=bool)
@@ -445,6 +475,8 @@ def play_matches(
             own = payoffs_of.own(actions)
             for learn, rows in bandit_batches:
                 learn(own[rows], actions=actions[rows])
+        if first_off_simplex(current, valid, STRATEGY_TOLERANCE) >= 0:  # next round's strategies
+            check_strategies(current, valid, entrants, t + 1, sides)
         row += 1
         if t == next_log or row == block_size:
             played_sum += block[filled:row].sum(axis=0)
