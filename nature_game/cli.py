@@ -32,6 +32,12 @@ import numpy as np
 import scenarios
 from nature_game import render
 from nature_game.cli_learning import add_commands as add_learning_commands
+from nature_game.cli_types import OneLineParser
+from nature_game.cli_types import integer as _integer
+from nature_game.cli_types import png_file as _png
+from nature_game.cli_types import positive as _positive
+from nature_game.cli_types import probability as _probability
+from nature_game.cli_types import seed as _seed
 from nature_game.errors import NatureGameError
 from nature_game.multilane import env as make_env
 from nature_game.nature import CAR_STRATEGIES, TERRAIN_STRATEGIES, nature_policy
@@ -414,23 +420,9 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, not {value}")
-    return value
-
-
-def _probability(text: str) -> float:
-    value = float(text)
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], not {value}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nature-game``."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="nature-game",
         description="Learning hierarchically structured strategies in a game against nature "
         "(Rosman & Ramamoorthy, ICRA 2010).",
@@ -468,18 +460,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--steps", type=_positive, default=20, metavar="N", help="steps to play (default: 20)"
     )
     play.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="the master seed (default: 0)"
+        "--seed", type=_seed, default=0, metavar="S", help="the master seed (default: 0)"
     )
     play.add_argument(
         "--p", type=_probability, default=0.5, help="nature's spawn probability (default: 0.5)"
     )
-    play.add_argument("--png", type=Path, metavar="FILE", help="write the frames to this PNG image")
+    play.add_argument("--png", type=_png, metavar="FILE", help="write the frames to this PNG image")
     play.add_argument("--columns", type=_positive, default=10, help="frames per line in the image")
     play.set_defaults(run=_cmd_play)
 
     def common(sub: argparse.ArgumentParser, *, jobs: bool = True) -> None:
         sub.add_argument(
-            "--seed", type=int, default=0, metavar="N", help="the master seed (default: 0)"
+            "--seed", type=_seed, default=0, metavar="N", help="the master seed (default: 0)"
         )
         sub.add_argument("--quick", action="store_true", help="a small run of the same pipeline")
         sub.add_argument(
@@ -613,7 +605,7 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: the built-in ones)",
     )
     metagame.add_argument("--primitives", type=Path, metavar="DIR", help="a primitive library")
-    metagame.add_argument("--region", type=int, metavar="K", help="only region K of the road")
+    metagame.add_argument("--region", type=_integer, metavar="K", help="only region K of the road")
     metagame.add_argument(
         "--games", type=_positive, default=256, metavar="N", help="games per pair (default: 256)"
     )
@@ -626,7 +618,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="write the payoffs (CSV) and their standard errors (FILE.se.csv)",
     )
-    metagame.add_argument("--seed", type=int, default=0, metavar="N", help="the master seed")
+    metagame.add_argument("--seed", type=_seed, default=0, metavar="N", help="the master seed")
     metagame.add_argument("--quick", action="store_true", help="a quick composition (composite)")
     metagame.add_argument("--features", default="lanes", help=argparse.SUPPRESS)
     metagame.add_argument(

@@ -24,6 +24,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
+from nature_game.cli_types import seed
 from nature_game.errors import NatureGameError
 
 __all__ = ["add_commands"]
@@ -157,7 +158,7 @@ def _scenario_options(sub: argparse.ArgumentParser, positive: Callable[[str], in
         default="expected",
         help="full-information feedback against the opponent's mix or its drawn action",
     )
-    sub.add_argument("--seed", type=int, default=0, metavar="S", help="the master seed (0)")
+    sub.add_argument("--seed", type=seed, default=0, metavar="S", help="the master seed (0)")
 
 
 def _scenarios(args: argparse.Namespace) -> tuple:

@@ -1,0 +1,126 @@
+"""The argument types of the ``nature-game`` command line: one reading of each kind of value.
+
+Every option of one kind is read by the same function here, so ``--seed -1`` or
+``--games 1e9`` means the same to every command and a bad value is refused the
+same way: argparse prints one line naming the option (``nature-game play: error:
+argument --seed: ...``) and the command exits with status 2 before anything runs.
+
+* an **integer** is written in digits (``1000``, ``1_000``) or, when that is
+  unambiguous, in scientific or decimal notation of a whole number (``1e9``,
+  ``2.0``); ``1.5``, ``1e-3``, ``nan`` or ``inf`` are refused, not rounded;
+* a **seed** is such an integer in ``0 .. 2**63 - 1`` (numpy's ``SeedSequence``
+  refuses negative seeds, and every table stores a seed as an int64);
+* a **probability** is a number in ``[0, 1]`` (not NaN);
+* a **PNG file** is a path ending in ``.png`` whose folder exists, and not a folder itself.
+
+Example:
+    >>> integer("1e9"), integer("1_000"), seed("7")
+    (1000000000, 1000, 7)
+    >>> integer("1.5")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: must be an integer, not '1.5'
+"""
+
+from __future__ import annotations
+
+import argparse
+import decimal
+import math
+import os
+from pathlib import Path
+from typing import NoReturn
+
+__all__ = ["SEED_MAX", "OneLineParser", "integer", "png_file", "positive", "probability", "seed"]
+
+#: The largest seed: every table stores seeds as int64.
+SEED_MAX = 2**63 - 1
+#: The largest power of ten an integer may be written with (``1e30`` has 31 digits); more
+#: digits than this are no size any run could have, and reading them would take long.
+_MAX_EXPONENT = 30
+
+
+def integer(text: str) -> int:
+    """An integer written in digits, or a whole number in decimal or scientific notation.
+
+    Raises:
+        argparse.ArgumentTypeError: for anything else (a fraction, NaN, infinity, a word).
+    """
+    cleaned = text.strip()
+    try:
+        return int(cleaned)
+    except ValueError:
+        pass
+    try:
+        value = decimal.Decimal(cleaned)
+    except decimal.InvalidOperation:
+        raise argparse.ArgumentTypeError(f"must be an integer, not {text!r}") from None
+    if not value.is_finite() or value.adjusted() > _MAX_EXPONENT:
+        raise argparse.ArgumentTypeError(f"must be an integer, not {text!r}")
+    if value != value.to_integral_value():
+        raise argparse.ArgumentTypeError(f"must be an integer, not {text!r}")
+    return int(value)
+
+
+def positive(text: str) -> int:
+    """A positive integer (:func:`integer`)."""
+    value = _integer(text, "a positive integer")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, not {value}")
+    return value
+
+
+def seed(text: str) -> int:
+    """A master seed: an integer (:func:`integer`) in ``0 .. SEED_MAX``."""
+    value = _integer(text, "a seed, an integer in 0..2**63-1")
+    if not 0 <= value <= SEED_MAX:
+        raise argparse.ArgumentTypeError(
+            f"must be a seed, an integer in 0..2**63-1, not {value}"
+        )
+    return value
+
+
+def _integer(text: str, what: str) -> int:
+    try:
+        return integer(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be {what}, not {text!r}") from None
+
+
+def probability(text: str) -> float:
+    """A number in ``[0, 1]``."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in [0, 1], not {text!r}") from None
+    if math.isnan(value) or not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], not {text}")
+    return value
+
+
+def png_file(text: str) -> Path:
+    """The path of a PNG image to write: ends in ``.png``, its folder exists and is writable."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a directory; give a file name ending in .png")
+    if path.suffix.lower() != ".png":
+        raise argparse.ArgumentTypeError(f"{text}: the image is written as PNG, name it *.png")
+    folder = path.parent
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{text}: the folder {folder} is not writable")
+    return path
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one line: what is wrong, and where to read more.
+
+    argparse prints the whole usage before its error; here the error names the
+    command and the option, and points to ``--help``. The exit status stays 2.
+    Subcommands made with ``add_subparsers`` are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see PROG --help)`` on standard error and exit with 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
