@@ -21,16 +21,16 @@ on disk and ``resume=True`` plays the rest.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from contextlib import closing
 from typing import Any
 
 from analysis.tournament import Tournament, TournamentError, play_unit
 from analysis.tournament_store import TournamentResult, TournamentStore
 from nature_game.errors import NatureGameError
+from nature_game.workers import process_pool
 
 __all__ = ["SchedulerError", "connect", "run_tasks", "run_tournament"]
 
@@ -110,16 +110,12 @@ def run_tasks(
 def _on_processes(
     function: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], jobs: int
 ) -> Iterator[tuple[int, Any]]:
-    context = multiprocessing.get_context("spawn")  # fresh interpreters, no fork of threads
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context)
-    try:
+    with process_pool(min(jobs, len(tasks))) as pool:
         pending = {pool.submit(function, *args): index for index, args in enumerate(tasks)}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 yield pending.pop(future), future.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _on_dask(

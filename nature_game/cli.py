@@ -629,8 +629,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupted(err: BaseException) -> bool:
+    """Whether ``err`` is Ctrl-C: ``KeyboardInterrupt``, or numba's ``SystemError`` around one."""
+    return isinstance(err, KeyboardInterrupt) or (
+        isinstance(err, SystemError) and isinstance(err.__cause__, KeyboardInterrupt)
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``nature-game`` with ``argv`` (default: the command line); return the exit status."""
+    """Run ``nature-game`` with ``argv`` (default: the command line); return the exit status.
+
+    Bad input is one line on standard error and status 2; Ctrl-C (SIGINT) is one
+    line and status 130 (128 + SIGINT, as a shell reports it), whatever the command:
+    a command's results are written only once it has finished, and its worker
+    processes ignore the signal and are ended here (:mod:`nature_game.workers`).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -641,6 +654,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as err:  # a file that cannot be read or written
         print(f"nature-game: error: {err}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, SystemError) as err:
+        if not _interrupted(err):
+            raise
+        print(f"\nnature-game: interrupted: {args.command} stopped", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

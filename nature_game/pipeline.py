@@ -22,12 +22,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import multiprocessing
 import os
 import shutil
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -51,6 +49,7 @@ from nature_game.nature import PAPER_STRATEGIES, nature_policy
 from nature_game.primitives import Library, lane_use_table, load_library, rules_signature
 from nature_game.rollout import rollout
 from nature_game.rules import Rules
+from nature_game.workers import process_pool
 
 __all__ = [
     "COMPOSED_ROADS",
@@ -206,11 +205,7 @@ def _run(
             if progress:
                 progress(stage, done, total)
         return results
-    # "spawn": fresh interpreters, the same on every platform, and no fork of a threaded process
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(
-        max_workers=min(jobs, total), mp_context=context, initializer=_share, initargs=(shared,)
-    ) as pool:
+    with process_pool(min(jobs, total), initializer=_share, initargs=(shared,)) as pool:
         futures = [pool.submit(_call, (function, args)) for args in arguments]
         results = []
         for done, future in enumerate(futures, start=1):

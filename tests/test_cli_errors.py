@@ -7,13 +7,17 @@ signal tests start a subprocess.
 from __future__ import annotations
 
 import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nature_game import cli_types
 from nature_game.cli import build_parser, main
 
 #: The least each command needs besides the option under test (files are made in tmp_path).
@@ -95,6 +99,8 @@ def test_a_seed_out_of_range_is_one_line_in_every_command(command, value, tmp_pa
 
 @pytest.mark.parametrize("command", _taking("--seed"))
 def test_every_command_reads_its_seed_with_the_one_seed_type(command):
+    from nature_game import cli_types
+
     (seed,) = [a for a in _commands()[command]._actions if "--seed" in a.option_strings]
     assert seed.type is cli_types.seed
 
@@ -108,6 +114,8 @@ def test_the_largest_seed_plays(capsys):
 
 @given(st.integers(0, 10**12), st.integers(0, 6))
 def test_an_integer_reads_back_in_every_unambiguous_notation(value, exponent):
+    from nature_game import cli_types
+
     for text in (str(value), f"{value:_}", f"{value}.0", f" {value} ", f"+{value}"):
         assert cli_types.integer(text) == value
     assert cli_types.integer(f"{value}e{exponent}") == value * 10**exponent
@@ -116,6 +124,8 @@ def test_an_integer_reads_back_in_every_unambiguous_notation(value, exponent):
 
 @pytest.mark.parametrize("text", ["1e9", "1E9", "2.5e3", "1_000", "+7"])
 def test_scientific_notation_of_a_whole_number_is_an_integer(text):
+    from nature_game import cli_types
+
     assert cli_types.integer(text) == int(float(text.replace("_", "")))
 
 
@@ -123,6 +133,8 @@ def test_scientific_notation_of_a_whole_number_is_an_integer(text):
     "text", ["1.5", "1e-3", "nan", "inf", "-inf", "1e31", "1e999999999", "0x10"]
 )
 def test_an_integer_option_refuses_what_is_not_a_whole_number(text):
+    from nature_game import cli_types
+
     with pytest.raises(argparse.ArgumentTypeError, match="must be an integer"):
         cli_types.integer(text)
 
@@ -181,3 +193,142 @@ def test_play_checks_its_png_before_playing(png, words, tmp_path, capsys):
     )
     assert "argument --png" in line and words in line
     assert not any(tmp_path.iterdir())
+
+
+# -- 2. Ctrl-C -----------------------------------------------------------------------------
+
+
+def _interrupting(monkeypatch, error: BaseException):
+    """Make every command's ``run`` raise ``error`` (as Ctrl-C would, wherever it lands)."""
+    import nature_game.cli as cli
+
+    real = cli.build_parser
+
+    def build():
+        parser = real()
+        for sub in _subcommands(parser).values():
+            sub.set_defaults(run=lambda args: (_ for _ in ()).throw(error))
+        return parser
+
+    monkeypatch.setattr(cli, "build_parser", build)
+
+
+def _subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return dict(action.choices)
+
+
+def _status(argv: list[str]) -> int:
+    try:
+        return main(argv)
+    except KeyboardInterrupt:
+        pytest.fail("Ctrl-C escaped main as a KeyboardInterrupt traceback")
+    except SystemError:
+        pytest.fail("Ctrl-C in a compiled kernel escaped main as a SystemError traceback")
+
+
+def _numba_interrupt() -> SystemError:
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as err:
+            raise SystemError(
+                "<built-in function step> returned a result with an exception set"
+            ) from err
+    except SystemError as err:
+        return err
+
+
+@pytest.mark.parametrize("command", sorted(MINIMAL))
+@pytest.mark.parametrize("how", ["python", "numba"])
+def test_ctrl_c_in_any_command_is_one_line_and_status_130(
+    command, how, tmp_path, monkeypatch, capsys
+):
+    _interrupting(monkeypatch, KeyboardInterrupt() if how == "python" else _numba_interrupt())
+    assert _status(_argv(command, tmp_path)) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"nature-game: interrupted: {command} stopped"]
+
+
+def test_a_system_error_that_is_not_ctrl_c_is_not_called_an_interrupt(tmp_path, monkeypatch):
+    _interrupting(monkeypatch, SystemError("a real one"))
+    with pytest.raises(SystemError, match="a real one"):
+        main(_argv("play", tmp_path))
+
+
+def _group(pgid: int) -> list[str]:
+    """The live processes of process group ``pgid`` (their command lines)."""
+    alive = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            alive.append(cmdline.replace(b"\0", b" ").decode(errors="replace"))
+    return alive
+
+
+def _workers(pid: int) -> int:
+    """How many pool workers (``spawn_main``) process ``pid`` has started."""
+    return sum("spawn_main" in line for line in _group(pid))
+
+
+def _interrupt_when_working(argv: list[str], cwd: Path, ready) -> subprocess.CompletedProcess:
+    """Start ``nature-game argv`` in its own group, Ctrl-C the group once ``ready(pid)``."""
+    process = subprocess.Popen(
+        [sys.executable, "-m", "nature_game.cli", *argv],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # a group of its own, as a terminal's job
+    )
+    deadline = time.monotonic() + 120
+    while not ready(process.pid):
+        if process.poll() is not None or time.monotonic() > deadline:
+            process.kill()
+            pytest.fail(
+                f"the command ended before it could be interrupted: {process.stderr.read()}"
+            )
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C in a terminal does
+    stdout, stderr = process.communicate(timeout=120)
+    deadline = time.monotonic() + 10
+    while _group(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = _group(process.pid)
+    if left:
+        os.killpg(process.pid, signal.SIGKILL)
+    assert not left, f"processes left running after Ctrl-C: {left}"
+    return subprocess.CompletedProcess(argv, process.returncode, stdout, stderr)
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the processes from /proc")
+def test_ctrl_c_during_reproduce_with_two_workers_stops_them_all_in_one_line(tmp_path):
+    done = _interrupt_when_working(
+        ["reproduce", "--quick", "--out", "run", "--jobs", "2", "--no-progress"],
+        tmp_path,
+        lambda pid: _workers(pid) >= 2,
+    )
+    assert done.returncode == 130, done.stderr
+    assert done.stderr.strip().splitlines() == ["nature-game: interrupted: reproduce stopped"]
+    assert not any(tmp_path.iterdir())  # neither the run nor its temporary folder
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the processes from /proc")
+def test_ctrl_c_during_a_tournament_on_two_workers_prints_no_worker_traceback(tmp_path):
+    (tmp_path / "game.csv").write_text("1,-1,0\n-1,1,0\n0,0,1\n")
+    out = tmp_path / "out"
+    done = _interrupt_when_working(
+        [
+            *("tournament", "--out", "out", "--payoffs", "game.csv", "--iterations", "2000"),
+            *("--seeds", "8", "--batch", "8", "--jobs", "2", "--no-progress", "--no-report"),
+        ],
+        tmp_path,
+        lambda pid: _workers(pid) >= 2 and any((out / "parts").glob("*.summary.parquet")),
+    )
+    assert done.returncode == 130, done.stderr
+    assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr
+    assert "--resume" in done.stderr
