@@ -21,7 +21,10 @@ on disk and ``resume=True`` plays the rest.
 
 from __future__ import annotations
 
+import math
 import os
+import re
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, wait
 from contextlib import closing
@@ -32,7 +35,15 @@ from analysis.tournament_store import TournamentResult, TournamentStore
 from nature_game.errors import NatureGameError
 from nature_game.workers import process_pool
 
-__all__ = ["SchedulerError", "connect", "run_tasks", "run_tournament"]
+__all__ = [
+    "CONNECT_TIMEOUT",
+    "SCHEMES",
+    "SchedulerError",
+    "check_address",
+    "connect",
+    "run_tasks",
+    "run_tournament",
+]
 
 #: How long to wait for a Dask scheduler to answer, in seconds.
 CONNECT_TIMEOUT = 10.0
@@ -44,19 +55,106 @@ class SchedulerError(NatureGameError, RuntimeError):
     """A Dask scheduler that cannot be reached or used; the message says which and why."""
 
 
+#: The schemes of a Dask scheduler's address (``tcp`` when none is written).
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")
+_ADDRESS = re.compile(
+    r"(?:(?P<scheme>[A-Za-z][A-Za-z0-9+.-]*)://)?"
+    r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})"
+)
+
+
+def check_address(address: str) -> None:
+    """Refuse a scheduler address that is not ``[SCHEME://]HOST:PORT`` (:data:`SCHEMES`).
+
+    Raises:
+        SchedulerError: naming the address and the form it should have; nothing is tried.
+    """
+    found = _ADDRESS.fullmatch(address) if isinstance(address, str) else None
+    scheme = (found["scheme"] or "tcp").lower() if found else None
+    if found is None or scheme not in SCHEMES or not 1 <= int(found["port"]) <= 65535:
+        raise SchedulerError(
+            f"{address!r} is not the address of a Dask scheduler: write [SCHEME://]HOST:PORT, "
+            f"e.g. tcp://127.0.0.1:8786 (SCHEME is one of {', '.join(SCHEMES)}; tcp when left "
+            "out; PORT in 1..65535)"
+        )
+
+
+def _unanswered(address: str, timeout: float) -> str | None:
+    """Why the scheduler at ``address`` cannot be used, or None once it has answered.
+
+    Its identity is asked for on a connection of its own, on an event loop of its own
+    in a thread of its own, and ``timeout`` seconds are given for all of it: a server
+    that accepts the connection and then says nothing, or something that is no Dask
+    scheduler, is an answer here, not a hang (``distributed.Client`` alone waits for
+    ever for a silent one).
+    """
+    import asyncio
+
+    from distributed.comm import connect as open_comm
+    from distributed.core import send_recv
+
+    async def identity() -> Any:
+        comm = await open_comm(address, timeout=timeout)
+        try:
+            return await send_recv(comm, op="identity")
+        finally:
+            comm.abort()
+
+    answer: list[Any] = []
+
+    def run() -> None:
+        try:
+            answer.append(asyncio.run(asyncio.wait_for(identity(), timeout)))
+        except BaseException as err:  # reported to the caller, in words
+            answer.append(err)
+
+    thread = threading.Thread(target=run, name="nature-game: Dask scheduler", daemon=True)
+    thread.start()
+    thread.join(timeout + 5)
+    if thread.is_alive() or not answer or isinstance(answer[0], TimeoutError | OSError):
+        return f"could not reach the Dask scheduler at {address}: no answer within {timeout:g} s"
+    if isinstance(answer[0], BaseException):
+        err = answer[0]
+        return (
+            f"could not reach the Dask scheduler at {address}: what answers there is no Dask "
+            f"scheduler ({type(err).__name__}: {err})"
+        )
+    if not isinstance(answer[0], dict) or answer[0].get("type") != "Scheduler":
+        return (
+            f"could not reach the Dask scheduler at {address}: what answers there is no Dask "
+            "scheduler"
+        )
+    return None
+
+
 def connect(address: str, *, timeout: float = CONNECT_TIMEOUT) -> Any:
     """A ``distributed.Client`` of the scheduler at ``address``, with at least one worker.
 
+    The address's form is checked first (:func:`check_address`), then the scheduler
+    must answer within ``timeout`` seconds (:data:`CONNECT_TIMEOUT`, 10, by default;
+    ``--scheduler-timeout`` on the command line) and have a worker within as long.
+
     Raises:
-        SchedulerError: when dask.distributed is missing, the scheduler does not answer
-            within ``timeout`` seconds, or it has no worker within that time.
+        SchedulerError: when the address is malformed, dask.distributed is missing, the
+            scheduler does not answer within ``timeout`` seconds (or answers as no Dask
+            scheduler does), or it has no worker within that time.
     """
+    check_address(address)
+    if not (isinstance(timeout, int | float) and 0 < timeout < math.inf):
+        raise SchedulerError(
+            f"the scheduler's timeout must be a positive number of seconds, not {timeout!r}"
+        )
     try:
         from distributed import Client
     except ImportError as err:
         raise SchedulerError(
             "running on a Dask cluster needs dask.distributed: pip install 'nature-game[cluster]'"
         ) from err
+    problem = _unanswered(address, timeout)
+    if problem is not None:
+        raise SchedulerError(
+            f"{problem}; start one with `dask scheduler` and workers with `dask worker ADDRESS`"
+        )
     try:
         client = Client(address, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
@@ -165,11 +263,14 @@ def run_tournament(
         ResultsDirectoryError: ``out`` cannot take the tournament (nothing is written).
         SchedulerError: the scheduler cannot be used (nothing is written).
     """
+    if scheduler is not None:
+        check_address(scheduler)
     store = TournamentStore.start(out, tournament, resume=resume, force=force)
-    prepared = tournament.prepare()
-    # connect before writing anything
+    # connect before the scenarios are prepared (an estimate can take long) and before
+    # anything is written
     client = connect(scheduler, timeout=connect_timeout) if scheduler is not None else None
     try:
+        prepared = tournament.prepare()
         store.begin(prepared)
         return _play(store, tournament, prepared, jobs, client, progress)
     finally:

@@ -24,7 +24,7 @@ import threading
 from collections.abc import Callable
 from pathlib import Path
 
-from nature_game.cli_types import seed
+from nature_game import cli_types
 from nature_game.errors import NatureGameError
 
 __all__ = ["add_commands"]
@@ -71,6 +71,13 @@ def add_commands(commands, positive: Callable[[str], int]) -> None:
         "--scheduler",
         metavar="ADDR",
         help="play on the Dask cluster of this scheduler (e.g. tcp://host:8786)",
+    )
+    tournament.add_argument(
+        "--scheduler-timeout",
+        type=cli_types.seconds,
+        metavar="S",
+        help="seconds the scheduler has to answer, and to have a worker "
+        "(analysis.tournament_run.CONNECT_TIMEOUT, 10)",
     )
     tournament.add_argument(
         "--resume", action="store_true", help="finish the tournament begun in --out"
@@ -158,7 +165,9 @@ def _scenario_options(sub: argparse.ArgumentParser, positive: Callable[[str], in
         default="expected",
         help="full-information feedback against the opponent's mix or its drawn action",
     )
-    sub.add_argument("--seed", type=seed, default=0, metavar="S", help="the master seed (0)")
+    sub.add_argument(
+        "--seed", type=cli_types.seed, default=0, metavar="S", help="the master seed (0)"
+    )
 
 
 def _scenarios(args: argparse.Namespace) -> tuple:
@@ -308,6 +317,7 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
         bar,
         jobs=args.jobs,
         scheduler=args.scheduler,
+        **({"connect_timeout": args.scheduler_timeout} if args.scheduler_timeout else {}),
         resume=args.resume,
         force=args.force,
     )

@@ -11,6 +11,7 @@ argument --seed: ...``) and the command exits with status 2 before anything runs
 * a **seed** is such an integer in ``0 .. 2**63 - 1`` (numpy's ``SeedSequence``
   refuses negative seeds, and every table stores a seed as an int64);
 * a **probability** is a number in ``[0, 1]`` (not NaN);
+* a **duration** is a positive, finite number of seconds;
 * a **PNG file** is a path ending in ``.png`` whose folder exists, and not a folder itself.
 
 Example:
@@ -31,7 +32,16 @@ import os
 from pathlib import Path
 from typing import NoReturn
 
-__all__ = ["SEED_MAX", "OneLineParser", "integer", "png_file", "positive", "probability", "seed"]
+__all__ = [
+    "SEED_MAX",
+    "OneLineParser",
+    "integer",
+    "png_file",
+    "positive",
+    "probability",
+    "seconds",
+    "seed",
+]
 
 #: The largest seed: every table stores seeds as int64.
 SEED_MAX = 2**63 - 1
@@ -74,9 +84,7 @@ def seed(text: str) -> int:
     """A master seed: an integer (:func:`integer`) in ``0 .. SEED_MAX``."""
     value = _integer(text, "a seed, an integer in 0..2**63-1")
     if not 0 <= value <= SEED_MAX:
-        raise argparse.ArgumentTypeError(
-            f"must be a seed, an integer in 0..2**63-1, not {value}"
-        )
+        raise argparse.ArgumentTypeError(f"must be a seed, an integer in 0..2**63-1, not {value}")
     return value
 
 
@@ -95,6 +103,17 @@ def probability(text: str) -> float:
         raise argparse.ArgumentTypeError(f"must be a number in [0, 1], not {text!r}") from None
     if math.isnan(value) or not 0 <= value <= 1:
         raise argparse.ArgumentTypeError(f"must be in [0, 1], not {text}")
+    return value
+
+
+def seconds(text: str) -> float:
+    """A duration: a positive, finite number of seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
     return value
 
 

@@ -9,8 +9,10 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -332,3 +334,89 @@ def test_ctrl_c_during_a_tournament_on_two_workers_prints_no_worker_traceback(tm
     assert done.returncode == 130, done.stderr
     assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr
     assert "--resume" in done.stderr
+
+
+# -- 3. --scheduler ------------------------------------------------------------------------
+
+
+def _tournament_on(address: str, tmp_path: Path, *extra: str) -> list[str]:
+    small = ("--iterations", "5", "--seeds", "1", "--no-progress")
+    return [*_argv("tournament", tmp_path, *small), "--scheduler", address, *extra]
+
+
+@pytest.mark.parametrize(
+    "address",
+    [
+        "not a url",
+        "",
+        "tcp://host",
+        "http://host:8786",
+        "tcp://host:99999",
+        " tcp://host:1",
+        "tcp://:1",
+    ],
+)
+def test_a_malformed_scheduler_address_is_one_line_before_anything(address, tmp_path, capsys):
+    started = time.monotonic()
+    line = _refused(_tournament_on(address, tmp_path), capsys)
+    assert f"{address!r} is not the address of a Dask scheduler" in line
+    assert "tcp://127.0.0.1:8786" in line  # the form it should have
+    assert time.monotonic() - started < 5  # no connection was tried
+    assert _written(tmp_path) == []
+
+
+@pytest.fixture
+def silent_server():
+    """A port that accepts connections and never says a word."""
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(8)  # the kernel completes the connections; nobody reads them
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+@pytest.fixture
+def chatty_server():
+    """A port that answers every connection with something that is no Dask message."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    server.settimeout(0.2)
+    stop = threading.Event()
+
+    def answer() -> None:
+        while not stop.is_set():
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                continue
+            with connection:
+                connection.sendall(b"HTTP/1.0 400 Bad Request\r\n\r\n" * 4)
+
+    thread = threading.Thread(target=answer, daemon=True)
+    thread.start()
+    yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    stop.set()
+    thread.join()
+    server.close()
+
+
+def test_a_scheduler_that_never_answers_is_one_line_after_the_stated_timeout(
+    silent_server, tmp_path, capsys
+):
+    started = time.monotonic()
+    line = _refused(_tournament_on(silent_server, tmp_path, "--scheduler-timeout", "1"), capsys)
+    assert f"could not reach the Dask scheduler at {silent_server}: no answer within 1 s" in line
+    assert time.monotonic() - started < 1 + 10
+    assert _written(tmp_path) == []
+
+
+def test_a_server_that_is_no_scheduler_is_one_line(chatty_server, tmp_path, capsys):
+    line = _refused(_tournament_on(chatty_server, tmp_path, "--scheduler-timeout", "2"), capsys)
+    assert f"could not reach the Dask scheduler at {chatty_server}" in line
+    assert _written(tmp_path) == []
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon"])
+def test_the_scheduler_timeout_is_a_positive_number_of_seconds(value, tmp_path, capsys):
+    line = _refused(_argv("tournament", tmp_path, "--scheduler-timeout", value), capsys)
+    assert "argument --scheduler-timeout: must be a positive number of seconds" in line
