@@ -35,7 +35,7 @@ the driver's.
 
 ``` python
 nature_game.env(
-    road="R1", horizon=5, max_spawn=2, paved_reward=0.0, unpaved_reward=-1.0,
+    road="R1", horizon=5, max_spawn=None, paved_reward=0.0, unpaved_reward=-1.0,
     collision_reward=-1.0, terrain_control=False, start_row=0, max_steps=500,
     render_mode=None,
 )
@@ -47,7 +47,8 @@ a road file.
 
 `horizon`: `H`, how many rows ahead the cars are seen and spawned.
 
-`max_spawn`: the most cars nature may spawn in one step.
+`max_spawn`: the most cars nature may spawn in one step (default: 2, or 1 on a road
+of one lane).
 
 `paved_reward`, `unpaved_reward`: the driver's reward for moving into a paved
 or an unpaved cell.
@@ -177,7 +178,7 @@ class raw_env(AECEnv[str, Any, Any]):
         road: Road | str | PathLike[str] = "R1",
         *,
         horizon: int = 5,
-        max_spawn: int = 2,
+        max_spawn: int | None = None,
         paved_reward: float = 0.0,
         unpaved_reward: float = -1.0,
         collision_reward: float = -1.0,

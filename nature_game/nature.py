@@ -495,7 +495,8 @@ class Nature(Policy):
         self.terrain = _terrain_strategy(terrain)
 
     def _bind(self, rules: Rules) -> None:
-        if self.cars.needs_spawn > rules.max_spawn:
+        # no more cars can be spawned than there are lanes: two_cars on one lane spawns one
+        if min(self.cars.needs_spawn, rules.lanes) > rules.max_spawn:
             raise ParameterError(
                 f"nature's {self.cars.name} strategy spawns up to {self.cars.needs_spawn} "
                 f"cars a step, but the game allows max_spawn={rules.max_spawn}"

@@ -18,10 +18,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from os import PathLike
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any
 
 import numpy as np
@@ -102,7 +103,7 @@ class Library:
         directory.mkdir(parents=True, exist_ok=True)
         entries = {}
         for name, policy in self.primitives.items():
-            path = policy.save(directory / f"{name}.npz")
+            path = policy.save(directory / _file_name(name))
             entries[name] = {"file": path.name, "sha256": _sha256(path)}
         for file_name, table in self.tables.items():
             tmp = directory / (file_name + ".tmp")
@@ -120,6 +121,19 @@ class Library:
         tmp.write_text(json.dumps(manifest, indent=2, sort_keys=True), encoding="utf-8")
         tmp.replace(directory / MANIFEST)
         return directory
+
+
+def _file_name(name: str) -> str:
+    """The file, inside the library, of the primitive ``name``: ``NAME.npz`` for a plain name.
+
+    A primitive learned on a road file is named by the file's path (``../roads/x.road``);
+    its file is then ``x.road-HASH.npz``, inside the library all the same.
+    """
+    if re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", name):
+        return f"{name}.npz"
+    digest = hashlib.sha256(name.encode()).hexdigest()[:12]
+    stem = re.sub(r"[^A-Za-z0-9_.-]", "_", PurePath(name).name) or "primitive"
+    return f"{stem}-{digest}.npz"
 
 
 def _sha256(path: Path) -> str:

@@ -26,10 +26,12 @@ from nature_game.errors import ParameterError
 from nature_game.road import Road
 from nature_game.terrain import TerrainCatalogue
 
-__all__ = ["LANE_BITS", "MAX_LANES", "Rules"]
+__all__ = ["DEFAULT_MAX_SPAWN", "LANE_BITS", "MAX_LANES", "Rules"]
 
 #: Lanes a game may have: nature's action table has an entry per lane set.
 MAX_LANES = 16
+#: The most cars nature may spawn in one step, by default: two, or every lane of a narrower road.
+DEFAULT_MAX_SPAWN = 2
 #: Lane ``l``'s bit in a lane set's bitmask (:meth:`Rules.set_index`, the engine, nature).
 LANE_BITS = 1 << np.arange(MAX_LANES, dtype=np.int64)
 LANE_BITS.flags.writeable = False
@@ -44,7 +46,9 @@ class Rules:
     Args:
         road: the road the driver drives, lap after lap.
         horizon: ``H``, how far ahead (in rows) cars are seen and spawned.
-        max_spawn: the most cars nature may spawn in one step.
+        max_spawn: the most cars nature may spawn in one step; by default
+            ``min(DEFAULT_MAX_SPAWN, W)``: two, or one on a road of one lane (a
+            lane holds one car, so no more can be spawned than there are lanes).
         paved_reward: the driver's reward for moving into a paved cell.
         unpaved_reward: its reward for moving into an unpaved cell.
         collision_reward: added to the reward on a collision.
@@ -57,7 +61,7 @@ class Rules:
 
     road: Road
     horizon: int = 5
-    max_spawn: int = 2
+    max_spawn: int | None = None
     paved_reward: float = 0.0
     unpaved_reward: float = -1.0
     collision_reward: float = -1.0
@@ -73,6 +77,8 @@ class Rules:
         if lanes > MAX_LANES:
             raise ParameterError(f"a game has at most {MAX_LANES} lanes; this road has {lanes}")
         _check_int("horizon", self.horizon, low=1, high=100)
+        if self.max_spawn is None:
+            object.__setattr__(self, "max_spawn", min(DEFAULT_MAX_SPAWN, lanes))
         _check_int("max_spawn", self.max_spawn, low=0, high=lanes)
         for name in ("paved_reward", "unpaved_reward", "collision_reward"):
             value = getattr(self, name)

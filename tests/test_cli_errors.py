@@ -16,11 +16,13 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from nature_game.cli import build_parser, main
+from nature_game.errors import ParameterError
 
 #: The least each command needs besides the option under test (files are made in tmp_path).
 MINIMAL = {
@@ -420,3 +422,97 @@ def test_a_server_that_is_no_scheduler_is_one_line(chatty_server, tmp_path, caps
 def test_the_scheduler_timeout_is_a_positive_number_of_seconds(value, tmp_path, capsys):
     line = _refused(_argv("tournament", tmp_path, "--scheduler-timeout", value), capsys)
     assert "argument --scheduler-timeout: must be a positive number of seconds" in line
+
+
+# -- 6. narrow roads -----------------------------------------------------------------------
+
+
+def _road(tmp_path: Path, lanes: int) -> str:
+    path = tmp_path / f"w{lanes}.road"
+    path.write_text(("#" * lanes + "\n") * 5)
+    return str(path)
+
+
+@given(st.integers(1, 16))
+def test_the_default_max_spawn_is_two_or_every_lane_of_a_narrower_road(lanes):
+    from nature_game import Road
+    from nature_game.rules import Rules
+
+    road = Road(np.ones((5, lanes)), 5)
+    assert Rules(road).max_spawn == min(2, lanes)
+    assert Rules(road, max_spawn=lanes).max_spawn == lanes  # what is given is kept
+    with pytest.raises(ParameterError, match=f"max_spawn must be in 0..{lanes}"):
+        Rules(road, max_spawn=lanes + 1)
+
+
+@pytest.mark.parametrize("lanes", [1, 2])
+@pytest.mark.parametrize(
+    "nature", ["random_lane", "random_paved_lane", "two_cars", "mixture", "none"]
+)
+def test_play_drives_a_road_of_one_or_two_lanes_against_every_nature(
+    lanes, nature, tmp_path, capsys
+):
+    road = _road(tmp_path, lanes)
+    assert main(["play", road, "--nature", nature, "--steps", "12", "--seed", "3"]) == 0
+    assert "12 steps:" in capsys.readouterr().out
+
+
+def test_two_cars_spawns_one_car_on_a_road_of_one_lane():
+    from nature_game.episodes import Episodes
+    from nature_game.nature import nature_policy
+    from nature_game.policy import RandomDriver
+    from nature_game.rules import Rules
+
+    rules = Rules(_one_lane())
+    episodes = Episodes(rules, nature_policy("two_cars"), RandomDriver(), games=256, seed=1)
+    spawned = np.concatenate([step.spawned.sum(axis=1) for _, _, step in episodes.play(20)])
+    assert set(np.unique(spawned)) == {0, 1}  # never two cars in one lane
+
+
+def _one_lane():
+    from nature_game import Road
+
+    return Road(np.ones((5, 1)), 5)
+
+
+@pytest.mark.parametrize("lanes", [1, 2])
+def test_the_meta_game_commands_play_a_road_of_one_or_two_lanes(lanes, tmp_path, capsys):
+    road = _road(tmp_path, lanes)
+    small = ["--iterations", "20", "--seeds", "1", "--no-progress", "--no-report"]
+    small += ["--drivers", "hedge,expert", "--natures", "regret_matching,two_cars"]
+    assert main(["metagame", road, "--games", "8", "--steps", "10"]) == 0
+    assert (
+        main(["tournament", "--out", str(tmp_path / "t"), "--road", road, *small, "--games", "8"])
+        == 0
+    )
+    assert (
+        main(["tournament", "--out", str(tmp_path / "x"), "--road", road, "--exact", *small]) == 0
+    )
+    env = [*small, "--in-env", "--steps", "10"]
+    assert main(["tournament", "--out", str(tmp_path / "e"), "--road", road, *env]) == 0
+    assert main(["roads", road]) == 0
+    assert f"5 rows x {lanes} lanes" in capsys.readouterr().out
+
+
+def test_a_library_learned_on_a_road_file_of_one_lane_composes_and_assesses_it(tmp_path, capsys):
+    road = _road(tmp_path, 1)
+    library = tmp_path / "lib"
+    quick = ["--quick", "--no-progress"]
+    assert main(["train", "--out", str(library), "--roads", road, *quick]) == 0
+    # the primitive is saved inside the library, not beside the road file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lib", "w1.road"]
+    assert main(["compose", road, "--primitives", str(library), *quick, "--iterations", "20"]) == 0
+    assert (
+        main(["assess", "--primitives", str(library), "--roads", road, *quick, "--steps", "50"])
+        == 0
+    )
+    assert "deviations per step" in capsys.readouterr().out
+
+
+def test_a_library_of_five_lanes_on_a_road_of_one_says_what_to_do(tmp_path, capsys):
+    road = _road(tmp_path, 1)
+    library = tmp_path / "lib"
+    assert main(["train", "--out", str(library), "--roads", "R1", "--quick", "--no-progress"]) == 0
+    capsys.readouterr()
+    line = _refused(["compose", road, "--primitives", str(library), "--quick"], capsys)
+    assert "5 lanes" in line and "this game has 1 lane" in line
