@@ -67,7 +67,13 @@ from agents import Learner, learner
 from agents.registry import learner_class
 from analysis.selfplay import PAYOFFS, Match, Played, play_matches
 from nature_game.errors import NatureGameError, ParameterError, UnknownNameError
-from nature_game.metagame import MatrixGame, estimate, read_payoffs, sample_rounds
+from nature_game.metagame import (
+    MatrixGame,
+    check_payoff_file,
+    estimate,
+    read_payoffs,
+    sample_rounds,
+)
 from nature_game.policy import Policy
 from nature_game.seeding import child
 
@@ -306,7 +312,7 @@ class Scenario:
         """A hash of what the scenario reads (file contents, road, primitives)."""
         sha = hashlib.sha256()
         if self.kind == "payoffs":
-            sha.update(_read_bytes(Path(self.source), "payoff file"))
+            sha.update(_read_bytes(check_payoff_file(self.source), "payoff file"))
         else:
             import scenarios
 

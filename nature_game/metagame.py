@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from os import PathLike
@@ -45,6 +46,7 @@ __all__ = [
     "ROUNDS_PER_BATCH",
     "MatrixGame",
     "PayoffFileError",
+    "check_payoff_file",
     "estimate",
     "read_payoffs",
     "sample_rounds",
@@ -180,15 +182,37 @@ def _number(cell: str) -> float | None:
         return None
 
 
+def check_payoff_file(path: str | PathLike[str]) -> Path:
+    """``path`` as a ``Path`` if it is a payoff file that can be read; the one wording if not.
+
+    Every command that reads a payoff file (``equilibrium``, ``tournament``,
+    ``selfplay``) refuses a missing one, a directory, a device and an unreadable
+    file in these words, naming the file.
+
+    Raises:
+        PayoffFileError: what is wrong with ``path``.
+    """
+    path = Path(path)
+    if path.is_dir():
+        problem = "a directory, not a payoff file"
+    elif not path.exists():
+        problem = "no such payoff file"
+    elif not path.is_file():
+        problem = "not a regular file (a device or a pipe), not a payoff file"
+    elif not os.access(path, os.R_OK):
+        problem = "cannot read the payoff file (permission denied)"
+    else:
+        return path
+    raise PayoffFileError(f"{path}: {problem}")
+
+
 def read_payoffs(path: str | PathLike[str]) -> MatrixGame:
     """Read a payoff file: CSV (the module docstring's format), ``.npy`` or ``.npz``.
 
     Raises:
         PayoffFileError: naming the file, and the line and column of the problem.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise PayoffFileError(f"{path}: no such payoff file")
+    path = check_payoff_file(path)
     if path.suffix in (".npy", ".npz"):
         return _read_numpy(path)
     try:

@@ -516,3 +516,51 @@ def test_a_library_of_five_lanes_on_a_road_of_one_says_what_to_do(tmp_path, caps
     capsys.readouterr()
     line = _refused(["compose", road, "--primitives", str(library), "--quick"], capsys)
     assert "5 lanes" in line and "this game has 1 lane" in line
+
+
+# -- 7. a payoff file that cannot be read --------------------------------------------------
+
+_READERS = ["equilibrium", "tournament", "selfplay"]
+
+
+def _with_payoffs(command: str, tmp_path: Path, payoffs: Path) -> list[str]:
+    argv = _argv(command, tmp_path)
+    argv[argv.index(str(tmp_path / "game.csv"))] = str(payoffs)
+    return argv
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (lambda path: None, "no such payoff file"),
+        (lambda path: path.mkdir(), "a directory, not a payoff file"),
+        (
+            lambda path: os.mkfifo(path),
+            "not a regular file (a device or a pipe), not a payoff file",
+        ),
+    ],
+    ids=["missing", "directory", "pipe"],
+)
+def test_a_payoff_file_that_cannot_be_read_has_one_wording_in_every_command(
+    make, words, tmp_path, capsys
+):
+    payoffs = tmp_path / "g.csv"
+    make(payoffs)
+    lines = {
+        command: _refused(_with_payoffs(command, tmp_path, payoffs), capsys) for command in _READERS
+    }
+    assert set(lines.values()) == {f"nature-game: error: {payoffs}: {words}"}, lines
+    assert _written(tmp_path) == (["g.csv"] if payoffs.exists() else [])
+
+
+def test_an_unreadable_payoff_file_has_one_wording_in_every_command(tmp_path, monkeypatch, capsys):
+    payoffs = tmp_path / "g.csv"
+    payoffs.write_text("1,-1\n-1,1\n")
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: real(p, mode) and Path(p) != payoffs)
+    lines = {
+        command: _refused(_with_payoffs(command, tmp_path, payoffs), capsys) for command in _READERS
+    }
+    assert set(lines.values()) == {
+        f"nature-game: error: {payoffs}: cannot read the payoff file (permission denied)"
+    }
