@@ -88,8 +88,15 @@ def _cmd_play(args: argparse.Namespace) -> int:
         rules
     )
     driver = driver_policy(args.driver, seed=driver_seed).bind(rules)
+    if args.png:
+        from nature_game import memory
+
+        memory.check(
+            memory.PROCESS_BYTES + memory.frames_bytes(rules, args.steps + 1),
+            f"play --png with {args.steps} steps ({args.steps + 1} frames)",
+        )
     env.reset(seed=start)
-    frames = [render.image(engine)]
+    frames = [render.image(engine)] if args.png else []
     print(f"{args.driver} driver against nature's {args.nature} on {args.road}")
     print(env.render())
     totals = {"deviation": 0, "collision": 0}
@@ -107,7 +114,8 @@ def _cmd_play(args: argparse.Namespace) -> int:
                 totals[key] += step_info[key]
             reward += env.rewards["driver_0"]
             print(env.render())
-            frames.append(render.image(engine))
+            if args.png:
+                frames.append(render.image(engine))
     print(
         f"{args.steps} steps: {totals['deviation']} off the road, {totals['collision']} "
         f"collisions, total reward {reward:g}"
@@ -145,6 +153,50 @@ def _settings(args: argparse.Namespace):
     return base.replace(**changes)
 
 
+def _check_memory(
+    what: str,
+    settings,
+    *,
+    primitives: int = len(scenarios.BASIS),
+    compose: Sequence[str] = (),
+    assess: Sequence[str] = (),
+    tasks: int = 1,
+    jobs: int = 1,
+) -> None:
+    """Refuse a pipeline run needing more memory than the machine has (:mod:`nature_game.memory`).
+
+    The command's process and its workers (``--jobs``, at most one per task), the
+    largest road's composition or assessment in each worker at once, and every road's
+    composition kept to the end.
+    """
+    from nature_game import memory
+    from nature_game.nature import PAPER_STRATEGIES
+
+    learns = settings.nature_learner is not None
+    natures = len(PAPER_STRATEGIES) if learns else 1
+    workers = min(jobs, tasks) if jobs > 1 else 0
+    compositions = [
+        memory.composition_bytes(
+            Rules(scenarios.resolve(road)),
+            iterations=settings.compose_iterations,
+            primitives=primitives,
+            natures=natures,
+            games=settings.compose_games,
+            learns=learns,
+        )
+        for road in compose
+    ]
+    assessments = [
+        memory.engine_bytes(
+            Rules(scenarios.resolve(road)), settings.assess_seeds * (primitives + 1)
+        )
+        for road in assess
+    ]
+    largest = max([*compositions, *assessments], default=0)
+    need = memory.PROCESS_BYTES * (1 + workers) + largest * max(1, workers) + sum(compositions)
+    memory.check(need, what)
+
+
 class _Bars:
     """Progress bars (tqdm, on standard error) for the pipeline's stages."""
 
@@ -179,9 +231,17 @@ def _with_bars(args: argparse.Namespace, run):
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from nature_game.pipeline import reproduce
+    from nature_game.pipeline import COMPOSED_ROADS, reproduce
 
     settings = _settings(args)
+    _check_memory(
+        f"reproduce with --jobs {args.jobs}",
+        settings,
+        compose=COMPOSED_ROADS,
+        assess=scenarios.ASSESSMENT,
+        tasks=len(COMPOSED_ROADS),
+        jobs=args.jobs,
+    )
     out = _with_bars(
         args,
         lambda bars: reproduce(
@@ -207,6 +267,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     roads = args.roads.split(",") if args.roads else list(scenarios.BASIS)
     for road in roads:
         scenarios.get(road)
+    _check_memory(f"train with --jobs {args.jobs}", settings, tasks=len(roads), jobs=args.jobs)
     given = demos.load(args.demonstrations) if args.demonstrations else None
     tmp = prepare_output(
         Path(args.out), force=args.force, marker=MANIFEST, what="primitive library"
@@ -280,6 +341,13 @@ def _cmd_compose(args: argparse.Namespace) -> int:
     road = scenarios.resolve(args.road)
     label = road.name or str(args.road)
     library.check_fits(Rules(road), label)
+    _check_memory(
+        f"compose on {label} with {settings.compose_iterations} iterations "
+        f"({len(library.primitives)} primitives x {settings.compose_games} games an iteration)",
+        settings,
+        primitives=len(library.primitives),
+        compose=[args.road],
+    )
     compositions = _with_bars(
         args, lambda bars: compose_roads(settings, library, [args.road], jobs=1, progress=bars)
     )
@@ -317,6 +385,16 @@ def _cmd_assess(args: argparse.Namespace) -> int:
     settings = _settings(args)
     library = _library(args)
     roads = args.roads.split(",") if args.roads else list(scenarios.ASSESSMENT)
+    _check_memory(
+        f"assess with {settings.assess_seeds} seeds x {len(library.primitives) + 1} policies a "
+        f"road, --jobs {args.jobs}",
+        settings,
+        primitives=len(library.primitives),
+        compose=roads,
+        assess=roads,
+        tasks=len(roads),
+        jobs=args.jobs,
+    )
 
     def run(bars):
         compositions = compose_roads(settings, library, roads, jobs=args.jobs, progress=bars)
@@ -386,6 +464,12 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
         rules = region_rules(rules, args.region)
     natures = args.natures.split(",") if args.natures else [*CAR_STRATEGIES]
     drivers = _metagame_drivers(args, road)
+    from nature_game import memory
+
+    memory.check(
+        memory.PROCESS_BYTES + memory.engine_bytes(rules, len(drivers) * len(natures) * args.games),
+        f"metagame with {len(drivers)} drivers x {len(natures)} natures x {args.games} games",
+    )
     game = estimate(
         drivers,
         {name: nature_policy(name) for name in natures},

@@ -254,8 +254,81 @@ class _Interrupts:
             raise KeyboardInterrupt
 
 
+#: A match's rows besides its log: the plan, the summary, its learners while it plays
+#: (measured: about 900 bytes a match).
+_MATCH_BYTES = 1000
+
+
+def _log_bytes(strategies: int, width: int) -> int:
+    """The bytes of one logged round of one match: its log and strategy rows, kept to the end.
+
+    A row of ``log`` (eight columns with the labels) and one of ``strategies`` per
+    strategy of either side (six columns), each twice (the unit's frame, and the
+    joined table at the end), and the arrays the round is logged from (measured on a
+    3x3 game: 580 bytes a logged round; this gives 732).
+    """
+    return 2 * (37 * strategies + 80) + 8 * (4 + 4 * width)
+
+
+def _check_memory(tournament, jobs: int) -> None:
+    """Refuse a tournament needing more memory than the machine has (:mod:`nature_game.memory`).
+
+    Its processes (the command's, and one per unit played at once with ``--jobs``),
+    each road's estimated meta-game (its games at once on the engine), the rounds of
+    play in the environment a unit draws (``T x m x n`` payoffs per repetition, and
+    the learners' scaled copies), and every match's rows, kept until the tables are
+    joined: a match's own, and those of every logged round (``T / log_every`` rounds).
+    """
+    import math
+
+    from nature_game import memory
+    from nature_game.metagame import read_payoffs
+    from nature_game.nature import CAR_STRATEGIES
+
+    iterations, every = tournament.iterations, tournament.log_every
+    logged = iterations // every + (iterations % every > 0)
+    pairings = len(tournament.drivers) * len(tournament.natures)
+    matches = tournament.seeds * pairings  # a scenario's
+    units = len(tournament.scenarios) * math.ceil(matches / tournament.batch)
+    workers = min(jobs, units) if jobs > 1 else 0
+    rows = prepare = unit = 0
+    games = []
+    for scenario in tournament.scenarios:
+        if scenario.kind == "payoffs":
+            m, n = read_payoffs(scenario.source).shape
+        else:
+            rules = scenario.rules()
+            m = 2 + (len(_library_names(scenario.primitives)) if scenario.primitives else 0)
+            n = len(CAR_STRATEGIES)
+            if scenario.metagame != "exact":
+                prepare = max(prepare, memory.engine_bytes(rules, m * n * scenario.games))
+                games.append(scenario.games)
+        rows += matches * (_MATCH_BYTES + logged * _log_bytes(m + n, max(m, n)))
+        if scenario.kind == "env":
+            repetitions = min(tournament.seeds, math.ceil(tournament.batch / pairings) + 1)
+            unit = max(unit, repetitions * iterations * 8 * (3 * m * n + 2 * max(m, n) ** 2))
+    need = memory.PROCESS_BYTES * (1 + workers) + prepare + rows + unit * max(1, workers)
+    sizes = [
+        f"{len(tournament.scenarios)} scenario(s) x {tournament.seeds} seeds x {pairings} "
+        f"pairings, {iterations} iterations logged {logged} times"
+    ]
+    if games:
+        sizes.append(f"meta-games of {max(games)} games a pair")
+    if workers:
+        sizes.append(f"{workers} worker processes (--jobs {jobs})")
+    memory.check(need, f"the {tournament.kind} ({'; '.join(sizes)})")
+
+
+def _library_names(directory: str) -> list[str]:
+    from nature_game.primitives import load_library
+
+    return load_library(directory).names
+
+
 def _play(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
     from analysis.tournament_run import run_tournament
+
+    _check_memory(tournament, options.get("jobs", 1))
 
     def progress(done: int, total: int) -> None:
         bar(done, total)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -564,3 +565,147 @@ def test_an_unreadable_payoff_file_has_one_wording_in_every_command(tmp_path, mo
     assert set(lines.values()) == {
         f"nature-game: error: {payoffs}: cannot read the payoff file (permission denied)"
     }
+
+
+# -- 5. memory -----------------------------------------------------------------------------
+
+GiB = 1 << 30
+
+
+@pytest.fixture
+def machine_of_4_gib(monkeypatch):
+    """This machine, with 4 GiB available (so the refusals do not depend on the machine)."""
+    from nature_game import memory
+
+    monkeypatch.setattr(memory, "available", lambda: 4 * GiB)
+
+
+@pytest.mark.parametrize(
+    ("command", "extra", "words"),
+    [
+        ("metagame", ["--games", "1e8"], "metagame with 2 drivers x 5 natures x 100000000 games"),
+        ("play", ["--steps", "1e6", "--png", "{tmp}/f.png"], "play --png with 1000000 steps"),
+        ("tournament", ["--seeds", "1e8"], "100000000 seeds x 64 pairings"),
+        ("tournament", ["--iterations", "1e9", "--log-every", "1"], "logged 1000000000 times"),
+        ("selfplay", ["--iterations", "1e9", "--log-every", "1"], "logged 1000000000 times"),
+        (
+            "tournament",
+            ["--jobs", "1000", "--batch", "1", "--iterations", "2", "--seeds", "100"],
+            "1000 worker processes (--jobs 1000)",
+        ),
+    ],
+)
+def test_a_run_too_big_for_the_memory_is_refused_with_its_estimate_before_it_starts(
+    command, extra, words, machine_of_4_gib, tmp_path, capsys
+):
+    started = time.monotonic()
+    argv = _argv(command, tmp_path, *(arg.format(tmp=tmp_path) for arg in extra))
+    line = _refused(argv, capsys)
+    assert words in line
+    assert "of memory, more than the 4 GiB this machine has available" in line
+    assert re.search(r"needs about [0-9.]+ [GT]iB of memory", line)
+    assert time.monotonic() - started < 10
+    assert _written(tmp_path) == []
+
+
+def test_a_road_meta_game_too_big_for_the_memory_is_refused(machine_of_4_gib, tmp_path, capsys):
+    argv = ["tournament", "--out", str(tmp_path / "out"), "--road", "R1", "--games", "1e8"]
+    line = _refused(argv, capsys)
+    assert "meta-games of 100000000 games a pair" in line and "needs about" in line
+    assert _written(tmp_path) == []
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory):
+    """A small primitive library (R1 and R3, the quick settings)."""
+    directory = tmp_path_factory.mktemp("library") / "lib"
+    assert (
+        main(["train", "--out", str(directory), "--roads", "R1,R3", "--quick", "--no-progress"])
+        == 0
+    )
+    return directory
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["compose", "fig4", "--iterations", "1e8"], "compose on fig4 with 100000000 iterations"),
+        (["assess", "--roads", "a", "--seeds", "1e9"], "assess with 1000000000 seeds x 3 policies"),
+    ],
+)
+def test_a_composition_or_assessment_too_big_for_the_memory_is_refused(
+    argv, words, library, machine_of_4_gib, tmp_path, capsys
+):
+    out = tmp_path / "out"
+    line = _refused(
+        [*argv, "--primitives", str(library), "--out", str(out), "--no-progress"], capsys
+    )
+    assert words in line and "needs about" in line
+    assert not out.exists()
+
+
+def test_the_memory_refusal_states_the_estimate_and_what_is_available():
+    from nature_game import memory
+
+    memory.check(3 * GiB, "a run", free=4 * GiB)  # fits
+    with pytest.raises(
+        memory.MemoryRefusal, match=r"^a run needs about 5 GiB of memory, more than the 4 GiB"
+    ):
+        memory.check(5 * GiB, "a run", free=4 * GiB)
+
+
+@pytest.mark.skipif(not hasattr(os, "sysconf"), reason="needs the machine's page counts")
+def test_the_available_memory_is_read_from_the_machine():
+    from nature_game import memory
+
+    free = memory.available()
+    total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    assert free is not None and 1 << 20 < free <= total
+
+
+def _traced_peak(run) -> int:
+    import tracemalloc
+
+    run()  # compiled and warm
+    tracemalloc.start()
+    try:
+        run()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.parametrize("lanes", [2, 5, 16])
+def test_the_engine_estimate_bounds_what_a_meta_game_estimate_allocates(lanes):
+    from nature_game import Road, memory
+    from nature_game.metagame import estimate
+    from nature_game.nature import CAR_STRATEGIES, nature_policy
+    from nature_game.rollout import driver_policy
+    from nature_game.rules import Rules
+
+    rules = Rules(Road(np.ones((5, lanes)), 5))
+    drivers = {name: driver_policy(name, seed=0) for name in ("random", "expert")}
+    natures = {name: nature_policy(name) for name in CAR_STRATEGIES}
+    games = 2000
+    peak = _traced_peak(lambda: estimate(drivers, natures, rules, games=games, steps=3))
+    predicted = memory.engine_bytes(rules, len(drivers) * len(natures) * games)
+    assert peak <= predicted <= 1.5 * peak
+
+
+def test_play_without_png_keeps_no_frames(monkeypatch, capsys):
+    from nature_game import render
+
+    drawn = []
+    real = render.image
+    monkeypatch.setattr(render, "image", lambda *a, **k: drawn.append(1) or real(*a, **k))
+    assert main(["play", "R1", "--nature", "mixture", "--steps", "30"]) == 0
+    assert drawn == []
+
+
+def test_the_argument_types_examples_run():
+    import doctest
+
+    from nature_game import cli_types
+
+    result = doctest.testmod(cli_types)
+    assert result.attempted > 0 and result.failed == 0

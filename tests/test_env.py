@@ -32,6 +32,8 @@ PROBLEMS = re.compile(
     r"|does not have .* defined|has not defined",
     re.IGNORECASE,
 )
+
+
 def run_quietly(check, capsys):
     """Run a PettingZoo check; fail on a warning that reports a real problem."""
     with warnings.catch_warnings(record=True) as caught:
@@ -62,9 +64,7 @@ def test_pettingzoo_suite_with_terrain_control(road, capsys):
         lambda: parallel_api_test(nature_game.parallel_env(road=road, terrain_control=True)),
         capsys,
     )
-    run_quietly(
-        lambda: seed_test(lambda: nature_game.env(road=road, terrain_control=True)), capsys
-    )
+    run_quietly(lambda: seed_test(lambda: nature_game.env(road=road, terrain_control=True)), capsys)
 
 
 class _Broken(BaseWrapper):
