@@ -33,7 +33,9 @@ import scenarios
 from nature_game import render
 from nature_game.cli_learning import add_commands as add_learning_commands
 from nature_game.cli_types import OneLineParser
+from nature_game.cli_types import csv_file as _csv
 from nature_game.cli_types import integer as _integer
+from nature_game.cli_types import names as _names
 from nature_game.cli_types import png_file as _png
 from nature_game.cli_types import positive as _positive
 from nature_game.cli_types import probability as _probability
@@ -264,7 +266,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from nature_game.primitives import MANIFEST
 
     settings = _settings(args)
-    roads = args.roads.split(",") if args.roads else list(scenarios.BASIS)
+    roads = args.roads or list(scenarios.BASIS)
     for road in roads:
         scenarios.get(road)
     _check_memory(f"train with --jobs {args.jobs}", settings, tasks=len(roads), jobs=args.jobs)
@@ -384,7 +386,7 @@ def _cmd_assess(args: argparse.Namespace) -> int:
 
     settings = _settings(args)
     library = _library(args)
-    roads = args.roads.split(",") if args.roads else list(scenarios.ASSESSMENT)
+    roads = args.roads or list(scenarios.ASSESSMENT)
     _check_memory(
         f"assess with {settings.assess_seeds} seeds x {len(library.primitives) + 1} policies a "
         f"road, --jobs {args.jobs}",
@@ -430,7 +432,7 @@ def _cmd_equilibrium(args: argparse.Namespace) -> int:
 
 
 def _metagame_drivers(args: argparse.Namespace, road: Road) -> dict:
-    names = args.drivers.split(",") if args.drivers else None
+    names = args.drivers
     library = _library(args) if args.primitives else None
     if names is None:
         names = ["random", "expert", *(library.names if library else [])]
@@ -462,7 +464,7 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
         if not 0 <= args.region < road.n_regions:
             raise NatureGameError(f"--region must be in 0..{road.n_regions - 1} for this road")
         rules = region_rules(rules, args.region)
-    natures = args.natures.split(",") if args.natures else [*CAR_STRATEGIES]
+    natures = args.natures or [*CAR_STRATEGIES]
     drivers = _metagame_drivers(args, road)
     from nature_game import memory
 
@@ -483,7 +485,10 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     )
     print(f"the driver's expected reward per step on {where} (standard errors below):")
     print(game.frame().round(4).to_string())
-    print(game.frame("standard_errors").round(4).to_string())
+    if game.standard_errors is not None:
+        print(game.frame("standard_errors").round(4).to_string())
+    else:
+        print("(one game a pair: no standard errors; --games 2 or more for them)")
     equilibrium = solve_zero_sum(game)
     print(f"equilibrium value {equilibrium.value:.4f}")
     print(
@@ -626,7 +631,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--out", type=Path, required=True, metavar="DIR", help="the library directory"
     )
-    train.add_argument("--roads", metavar="R1,...", help="the basis roads (default: R1..R8)")
+    train.add_argument(
+        "--roads", type=_names, metavar="R1,...", help="the basis roads (default: R1..R8)"
+    )
     train.add_argument(
         "--demonstrations",
         type=Path,
@@ -649,7 +656,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     assess = commands.add_parser("assess", help="assess the primitives and composites on roads")
     assess.add_argument("--primitives", type=Path, required=True, metavar="DIR", help="the library")
-    assess.add_argument("--roads", metavar="a,...", help="the roads (default: a..k)")
+    assess.add_argument("--roads", type=_names, metavar="a,...", help="the roads (default: a..k)")
     assess.add_argument("--out", type=Path, metavar="DIR", help="write the table here")
     assess.add_argument("--steps", type=_positive, metavar="N", help="time steps per road and seed")
     assess.add_argument("--seeds", type=_positive, metavar="N", help="games per road and policy")
@@ -677,6 +684,7 @@ def build_parser() -> argparse.ArgumentParser:
     metagame.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
     metagame.add_argument(
         "--drivers",
+        type=_names,
         metavar="D,...",
         help="driver policies: random, expert, R1..R8 and composite (with "
         "--primitives), a .npz policy or module:Name (default: random, expert "
@@ -684,6 +692,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     metagame.add_argument(
         "--natures",
+        type=_names,
         metavar="N,...",
         help=f"nature strategies: {', '.join(CAR_STRATEGIES)} or module:Name "
         "(default: the built-in ones)",
@@ -698,7 +707,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     metagame.add_argument(
         "--out",
-        type=Path,
+        type=_csv,
         metavar="FILE",
         help="write the payoffs (CSV) and their standard errors (FILE.se.csv)",
     )

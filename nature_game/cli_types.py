@@ -12,7 +12,10 @@ argument --seed: ...``) and the command exits with status 2 before anything runs
   refuses negative seeds, and every table stores a seed as an int64);
 * a **probability** is a number in ``[0, 1]`` (not NaN);
 * a **duration** is a positive, finite number of seconds;
-* a **PNG file** is a path ending in ``.png`` whose folder exists, and not a folder itself.
+* a **list of names** (``R1,R3``) names at least one, no empty one (``R1,,R3``) and none
+  twice;
+* a **file to write** (a PNG image, a CSV table) is a path with that extension whose folder
+  exists and is writable, and not a folder itself.
 
 Example:
     >>> integer("1e9"), integer("1_000"), seed("7")
@@ -35,7 +38,9 @@ from typing import NoReturn
 __all__ = [
     "SEED_MAX",
     "OneLineParser",
+    "csv_file",
     "integer",
+    "names",
     "png_file",
     "positive",
     "probability",
@@ -117,19 +122,43 @@ def seconds(text: str) -> float:
     return value
 
 
-def png_file(text: str) -> Path:
-    """The path of a PNG image to write: ends in ``.png``, its folder exists and is writable."""
+def names(text: str) -> list[str]:
+    """A comma-separated list of names (roads, policies, strategies): at least one, none empty."""
+    items = [item.strip() for item in text.split(",")]
+    if not any(items):
+        raise argparse.ArgumentTypeError(f"names nothing: {text!r}; give NAME,NAME,...")
+    if not all(items):
+        raise argparse.ArgumentTypeError(f"has an empty name: {text!r}; give NAME,NAME,...")
+    twice = sorted({item for item in items if items.count(item) > 1})
+    if twice:
+        raise argparse.ArgumentTypeError(f"names {', '.join(twice)} more than once: {text!r}")
+    return items
+
+
+def _file_to_write(text: str, suffix: str, kind: str) -> Path:
     path = Path(text)
     if path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a directory; give a file name ending in .png")
-    if path.suffix.lower() != ".png":
-        raise argparse.ArgumentTypeError(f"{text}: the image is written as PNG, name it *.png")
+        raise argparse.ArgumentTypeError(
+            f"{text} is a directory; give a file name ending in {suffix}"
+        )
+    if path.suffix.lower() != suffix:
+        raise argparse.ArgumentTypeError(f"{text}: it is written as {kind}, name it *{suffix}")
     folder = path.parent
     if not folder.is_dir():
         raise argparse.ArgumentTypeError(f"{text}: the folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise argparse.ArgumentTypeError(f"{text}: the folder {folder} is not writable")
     return path
+
+
+def png_file(text: str) -> Path:
+    """The path of a PNG image to write: ends in ``.png``, its folder exists and is writable."""
+    return _file_to_write(text, ".png", "PNG")
+
+
+def csv_file(text: str) -> Path:
+    """The path of a CSV table to write: ends in ``.csv``, its folder exists and is writable."""
+    return _file_to_write(text, ".csv", "CSV")
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -96,6 +96,8 @@ def get(name_or_path: str | PathLike[str], region_length: int = 5) -> Road:
             source=f"scenarios/roads/{name_or_path}{_SUFFIX}",
             name=name_or_path,
         )
+    if not str(name_or_path).strip():  # Path("") is the working directory
+        raise UnknownNameError("road (or road file)", str(name_or_path), names())
     path = Path(name_or_path)
     if path.is_file():
         return Road.from_file(path, region_length)

@@ -709,3 +709,69 @@ def test_the_argument_types_examples_run():
 
     result = doctest.testmod(cli_types)
     assert result.attempted > 0 and result.failed == 0
+
+
+# -- 8. what a careless user finds ---------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["play", "", "--nature", "none"],
+        ["roads", ""],
+        ["metagame", ""],
+        ["tournament", "--out", "{tmp}/o", "--road", " "],
+    ],
+)
+def test_an_empty_road_name_is_an_unknown_road_not_the_working_directory(argv, tmp_path, capsys):
+    line = _refused([arg.format(tmp=tmp_path) for arg in argv], capsys)
+    assert "unknown road (or road file) ''" in line or "names no road" in line
+    assert "is not a road file" not in line
+
+
+@pytest.mark.parametrize(
+    ("command", "option"),
+    [
+        ("train", "--roads"),
+        ("assess", "--roads"),
+        ("metagame", "--drivers"),
+        ("metagame", "--natures"),
+    ],
+)
+@pytest.mark.parametrize(
+    ("value", "words"),
+    [
+        ("", "names nothing"),
+        (" , ", "names nothing"),
+        ("R1,,R3", "has an empty name"),
+        ("R1,R1", "names R1 more than once"),
+    ],
+)
+def test_an_empty_or_repeated_list_of_names_is_refused_not_replaced_by_the_default(
+    command, option, value, words, tmp_path, capsys
+):
+    line = _refused(_argv(command, tmp_path, option, value), capsys)
+    assert f"argument {option}: {words}" in line
+    assert _written(tmp_path) == []
+
+
+def test_a_meta_game_of_one_game_a_pair_is_estimated_without_standard_errors(tmp_path, capsys):
+    out = tmp_path / "m.csv"
+    assert main(["metagame", "R1", "--games", "1", "--steps", "5", "--out", str(out)]) == 0
+    assert "no standard errors" in capsys.readouterr().out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.csv"]
+
+
+@pytest.mark.parametrize(
+    ("out", "words"),
+    [(".", "is a directory"), ("missing/m.csv", "does not exist"), ("m.npz", "name it *.csv")],
+)
+def test_the_meta_game_file_is_checked_before_the_estimate(
+    out, words, tmp_path, capsys, monkeypatch
+):
+    import nature_game.metagame
+
+    monkeypatch.setattr(nature_game.metagame, "estimate", lambda *a, **k: pytest.fail("estimated"))
+    line = _refused(["metagame", "R1", "--out", str(tmp_path / out)], capsys)
+    assert "argument --out" in line and words in line
+    assert not any(tmp_path.iterdir())
