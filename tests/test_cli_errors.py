@@ -28,8 +28,8 @@ from nature_game.errors import ParameterError
 #: The least each command needs besides the option under test (files are made in tmp_path).
 MINIMAL = {
     "play": ["play", "R1", "--nature", "none"],
-    "reproduce": ["reproduce", "--out", "{tmp}/out"],
-    "train": ["train", "--out", "{tmp}/out"],
+    "reproduce": ["reproduce", "--out", "{tmp}/out", "--quick", "--no-progress"],
+    "train": ["train", "--out", "{tmp}/out", "--quick", "--no-progress"],
     "compose": ["compose", "R1", "--primitives", "{tmp}/lib"],
     "assess": ["assess", "--primitives", "{tmp}/lib"],
     "metagame": ["metagame", "R1"],
