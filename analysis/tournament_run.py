@@ -264,13 +264,12 @@ def run_tournament(
         SchedulerError: the scheduler cannot be used (nothing is written).
     """
     if scheduler is not None:
-        check_address(scheduler)
+        check_address(scheduler)  # its form, before anything starts
     store = TournamentStore.start(out, tournament, resume=resume, force=force)
-    # connect before the scenarios are prepared (an estimate can take long) and before
-    # anything is written
+    prepared = tournament.prepare()
+    # connect before writing anything
     client = connect(scheduler, timeout=connect_timeout) if scheduler is not None else None
     try:
-        prepared = tournament.prepare()
         store.begin(prepared)
         return _play(store, tournament, prepared, jobs, client, progress)
     finally:
