@@ -574,10 +574,27 @@ GiB = 1 << 30
 
 @pytest.fixture
 def machine_of_4_gib(monkeypatch):
-    """This machine, with 4 GiB available (so the refusals do not depend on the machine)."""
+    """This machine, with 4 GiB available (so the refusals do not depend on the machine).
+
+    Should a run not be refused, it must not take the machine: no worker process may
+    start, and this process may not grow by more than 4 GiB (it gets a MemoryError).
+    """
+    import concurrent.futures
+    import resource
+
     from nature_game import memory
 
     monkeypatch.setattr(memory, "available", lambda: 4 * GiB)
+
+    def no_workers(*args, **kwargs):
+        raise AssertionError("a worker process was started")
+
+    monkeypatch.setattr(concurrent.futures.ProcessPoolExecutor, "submit", no_workers)
+    limit = resource.getrlimit(resource.RLIMIT_AS)
+    size = int(Path("/proc/self/statm").read_text().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    resource.setrlimit(resource.RLIMIT_AS, (size + 4 * GiB, limit[1]))
+    yield
+    resource.setrlimit(resource.RLIMIT_AS, limit)
 
 
 @pytest.mark.parametrize(
