@@ -44,7 +44,16 @@ from nature_game.errors import ParameterError
 from nature_game.metagame import MatrixGame
 from nature_game.seeding import as_seed_sequence, children
 
-__all__ = ["PAYOFFS", "Match", "Played", "SelfPlay", "check_payoffs", "logged_rounds", "play_matches", "self_play"]
+__all__ = [
+    "PAYOFFS",
+    "Match",
+    "Played",
+    "SelfPlay",
+    "check_payoffs",
+    "logged_rounds",
+    "play_matches",
+    "self_play",
+]
 
 #: The two kinds of full-information feedback (see the module docstring).
 PAYOFFS = ("expected", "sampled")

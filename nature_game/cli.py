@@ -33,6 +33,14 @@ import numpy as np
 import scenarios
 from nature_game import render
 from nature_game.cli_learning import add_commands as add_learning_commands
+from nature_game.cli_types import OneLineParser
+from nature_game.cli_types import csv_file as _csv
+from nature_game.cli_types import integer as _integer
+from nature_game.cli_types import names as _names
+from nature_game.cli_types import png_file as _png
+from nature_game.cli_types import positive as _positive
+from nature_game.cli_types import probability as _probability
+from nature_game.cli_types import seed as _seed
 from nature_game.errors import NatureGameError
 from nature_game.multilane import env as make_env
 from nature_game.nature import CAR_STRATEGIES, TERRAIN_STRATEGIES, nature_policy
@@ -83,8 +91,15 @@ def _cmd_play(args: argparse.Namespace) -> int:
         rules
     )
     driver = driver_policy(args.driver, seed=driver_seed).bind(rules)
+    if args.png:
+        from nature_game import memory
+
+        memory.check(
+            memory.PROCESS_BYTES + memory.frames_bytes(rules, args.steps + 1),
+            f"play --png with {args.steps} steps ({args.steps + 1} frames)",
+        )
     env.reset(seed=start)
-    frames = [render.image(engine)]
+    frames = [render.image(engine)] if args.png else []
     print(f"{args.driver} driver against nature's {args.nature} on {args.road}")
     print(env.render())
     totals = {"deviation": 0, "collision": 0}
@@ -102,7 +117,8 @@ def _cmd_play(args: argparse.Namespace) -> int:
                 totals[key] += step_info[key]
             reward += env.rewards["driver_0"]
             print(env.render())
-            frames.append(render.image(engine))
+            if args.png:
+                frames.append(render.image(engine))
     print(
         f"{args.steps} steps: {totals['deviation']} off the road, {totals['collision']} "
         f"collisions, total reward {reward:g}"
@@ -140,6 +156,50 @@ def _settings(args: argparse.Namespace):
     return base.replace(**changes)
 
 
+def _check_memory(
+    what: str,
+    settings,
+    *,
+    primitives: int = len(scenarios.BASIS),
+    compose: Sequence[str] = (),
+    assess: Sequence[str] = (),
+    tasks: int = 1,
+    jobs: int = 1,
+) -> None:
+    """Refuse a pipeline run needing more memory than the machine has (:mod:`nature_game.memory`).
+
+    The command's process and its workers (``--jobs``, at most one per task), the
+    largest road's composition or assessment in each worker at once, and every road's
+    composition kept to the end.
+    """
+    from nature_game import memory
+    from nature_game.nature import PAPER_STRATEGIES
+
+    learns = settings.nature_learner is not None
+    natures = len(PAPER_STRATEGIES) if learns else 1
+    workers = min(jobs, tasks) if jobs > 1 else 0
+    compositions = [
+        memory.composition_bytes(
+            Rules(scenarios.resolve(road)),
+            iterations=settings.compose_iterations,
+            primitives=primitives,
+            natures=natures,
+            games=settings.compose_games,
+            learns=learns,
+        )
+        for road in compose
+    ]
+    assessments = [
+        memory.engine_bytes(
+            Rules(scenarios.resolve(road)), settings.assess_seeds * (primitives + 1)
+        )
+        for road in assess
+    ]
+    largest = max([*compositions, *assessments], default=0)
+    need = memory.PROCESS_BYTES * (1 + workers) + largest * max(1, workers) + sum(compositions)
+    memory.check(need, what)
+
+
 class _Bars:
     """Progress bars (tqdm, on standard error) for the pipeline's stages."""
 
@@ -174,9 +234,17 @@ def _with_bars(args: argparse.Namespace, run):
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from nature_game.pipeline import reproduce
+    from nature_game.pipeline import COMPOSED_ROADS, reproduce
 
     settings = _settings(args)
+    _check_memory(
+        f"reproduce with --jobs {args.jobs}",
+        settings,
+        compose=COMPOSED_ROADS,
+        assess=scenarios.ASSESSMENT,
+        tasks=len(COMPOSED_ROADS),
+        jobs=args.jobs,
+    )
     out = _with_bars(
         args,
         lambda bars: reproduce(
@@ -199,9 +267,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from nature_game.rundir import writing
 
     settings = _settings(args)
-    roads = args.roads.split(",") if args.roads else list(scenarios.BASIS)
+    roads = args.roads or list(scenarios.BASIS)
     for road in roads:
         scenarios.get(road)
+    _check_memory(f"train with --jobs {args.jobs}", settings, tasks=len(roads), jobs=args.jobs)
     given = demos.load(args.demonstrations) if args.demonstrations else None
     with writing(args.out, library_layout(roads), force=args.force) as output:
 
@@ -266,6 +335,13 @@ def _cmd_compose(args: argparse.Namespace) -> int:
     road = scenarios.resolve(args.road)
     label = road.name or str(args.road)
     library.check_fits(Rules(road), label)
+    _check_memory(
+        f"compose on {label} with {settings.compose_iterations} iterations "
+        f"({len(library.primitives)} primitives x {settings.compose_games} games an iteration)",
+        settings,
+        primitives=len(library.primitives),
+        compose=[args.road],
+    )
     with _output(args.out, COMPOSITION, args.force) as output:
         compositions = _with_bars(
             args, lambda bars: compose_roads(settings, library, [args.road], jobs=1, progress=bars)
@@ -304,7 +380,17 @@ def _cmd_assess(args: argparse.Namespace) -> int:
 
     settings = _settings(args)
     library = _library(args)
-    roads = args.roads.split(",") if args.roads else list(scenarios.ASSESSMENT)
+    roads = args.roads or list(scenarios.ASSESSMENT)
+    _check_memory(
+        f"assess with {settings.assess_seeds} seeds x {len(library.primitives) + 1} policies a "
+        f"road, --jobs {args.jobs}",
+        settings,
+        primitives=len(library.primitives),
+        compose=roads,
+        assess=roads,
+        tasks=len(roads),
+        jobs=args.jobs,
+    )
 
     def run(bars):
         compositions = compose_roads(settings, library, roads, jobs=args.jobs, progress=bars)
@@ -343,7 +429,7 @@ def _cmd_equilibrium(args: argparse.Namespace) -> int:
 
 
 def _metagame_drivers(args: argparse.Namespace, road: Road) -> dict:
-    names = args.drivers.split(",") if args.drivers else None
+    names = args.drivers
     library = _library(args) if args.primitives else None
     if names is None:
         names = ["random", "expert", *(library.names if library else [])]
@@ -375,8 +461,14 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
         if not 0 <= args.region < road.n_regions:
             raise NatureGameError(f"--region must be in 0..{road.n_regions - 1} for this road")
         rules = region_rules(rules, args.region)
-    natures = args.natures.split(",") if args.natures else [*CAR_STRATEGIES]
+    natures = args.natures or [*CAR_STRATEGIES]
     drivers = _metagame_drivers(args, road)
+    from nature_game import memory
+
+    memory.check(
+        memory.PROCESS_BYTES + memory.engine_bytes(rules, len(drivers) * len(natures) * args.games),
+        f"metagame with {len(drivers)} drivers x {len(natures)} natures x {args.games} games",
+    )
     game = estimate(
         drivers,
         {name: nature_policy(name) for name in natures},
@@ -390,7 +482,10 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     )
     print(f"the driver's expected reward per step on {where} (standard errors below):")
     print(game.frame().round(4).to_string())
-    print(game.frame("standard_errors").round(4).to_string())
+    if game.standard_errors is not None:
+        print(game.frame("standard_errors").round(4).to_string())
+    else:
+        print("(one game a pair: no standard errors; --games 2 or more for them)")
     equilibrium = solve_zero_sum(game)
     print(f"equilibrium value {equilibrium.value:.4f}")
     print(
@@ -411,23 +506,9 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, not {value}")
-    return value
-
-
-def _probability(text: str) -> float:
-    value = float(text)
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], not {value}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nature-game``."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="nature-game",
         description="Learning hierarchically structured strategies in a game against nature "
         "(Rosman & Ramamoorthy, ICRA 2010).",
@@ -465,18 +546,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--steps", type=_positive, default=20, metavar="N", help="steps to play (default: 20)"
     )
     play.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="the master seed (default: 0)"
+        "--seed", type=_seed, default=0, metavar="S", help="the master seed (default: 0)"
     )
     play.add_argument(
         "--p", type=_probability, default=0.5, help="nature's spawn probability (default: 0.5)"
     )
-    play.add_argument("--png", type=Path, metavar="FILE", help="write the frames to this PNG image")
+    play.add_argument("--png", type=_png, metavar="FILE", help="write the frames to this PNG image")
     play.add_argument("--columns", type=_positive, default=10, help="frames per line in the image")
     play.set_defaults(run=_cmd_play)
 
     def common(sub: argparse.ArgumentParser, *, jobs: bool = True) -> None:
         sub.add_argument(
-            "--seed", type=int, default=0, metavar="N", help="the master seed (default: 0)"
+            "--seed", type=_seed, default=0, metavar="N", help="the master seed (default: 0)"
         )
         sub.add_argument("--quick", action="store_true", help="a small run of the same pipeline")
         sub.add_argument(
@@ -552,7 +633,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument(
         "--out", type=Path, required=True, metavar="DIR", help="the library directory"
     )
-    train.add_argument("--roads", metavar="R1,...", help="the basis roads (default: R1..R8)")
+    train.add_argument(
+        "--roads", type=_names, metavar="R1,...", help="the basis roads (default: R1..R8)"
+    )
     train.add_argument(
         "--demonstrations",
         type=Path,
@@ -575,7 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     assess = commands.add_parser("assess", help="assess the primitives and composites on roads")
     assess.add_argument("--primitives", type=Path, required=True, metavar="DIR", help="the library")
-    assess.add_argument("--roads", metavar="a,...", help="the roads (default: a..k)")
+    assess.add_argument("--roads", type=_names, metavar="a,...", help="the roads (default: a..k)")
     assess.add_argument("--out", type=Path, metavar="DIR", help="write the table here")
     assess.add_argument("--steps", type=_positive, metavar="N", help="time steps per road and seed")
     assess.add_argument("--seeds", type=_positive, metavar="N", help="games per road and policy")
@@ -603,6 +686,7 @@ def build_parser() -> argparse.ArgumentParser:
     metagame.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
     metagame.add_argument(
         "--drivers",
+        type=_names,
         metavar="D,...",
         help="driver policies: random, expert, R1..R8 and composite (with "
         "--primitives), a .npz policy or module:Name (default: random, expert "
@@ -610,12 +694,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     metagame.add_argument(
         "--natures",
+        type=_names,
         metavar="N,...",
         help=f"nature strategies: {', '.join(CAR_STRATEGIES)} or module:Name "
         "(default: the built-in ones)",
     )
     metagame.add_argument("--primitives", type=Path, metavar="DIR", help="a primitive library")
-    metagame.add_argument("--region", type=int, metavar="K", help="only region K of the road")
+    metagame.add_argument("--region", type=_integer, metavar="K", help="only region K of the road")
     metagame.add_argument(
         "--games", type=_positive, default=256, metavar="N", help="games per pair (default: 256)"
     )
@@ -624,11 +709,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     metagame.add_argument(
         "--out",
-        type=Path,
+        type=_csv,
         metavar="FILE",
         help="write the payoffs (CSV) and their standard errors (FILE.se.csv)",
     )
-    metagame.add_argument("--seed", type=int, default=0, metavar="N", help="the master seed")
+    metagame.add_argument("--seed", type=_seed, default=0, metavar="N", help="the master seed")
     metagame.add_argument("--quick", action="store_true", help="a quick composition (composite)")
     metagame.add_argument("--features", default="lanes", help=argparse.SUPPRESS)
     metagame.add_argument(
@@ -639,8 +724,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupted(err: BaseException) -> bool:
+    """Whether ``err`` is Ctrl-C: ``KeyboardInterrupt``, or numba's ``SystemError`` around one."""
+    return isinstance(err, KeyboardInterrupt) or (
+        isinstance(err, SystemError) and isinstance(err.__cause__, KeyboardInterrupt)
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``nature-game`` with ``argv`` (default: the command line); return the exit status."""
+    """Run ``nature-game`` with ``argv`` (default: the command line); return the exit status.
+
+    Bad input is one line on standard error and status 2; Ctrl-C (SIGINT) is one
+    line and status 130 (128 + SIGINT, as a shell reports it), whatever the command:
+    a command's results are written only once it has finished, and its worker
+    processes ignore the signal and are ended here (:mod:`nature_game.workers`).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -657,6 +755,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as err:  # a file that cannot be read or written
         print(f"nature-game: error: {err}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, SystemError) as err:
+        if not _interrupted(err):
+            raise
+        print(f"\nnature-game: interrupted: {args.command} stopped", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

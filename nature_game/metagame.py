@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -55,6 +56,7 @@ __all__ = [
     "ROUNDS_PER_BATCH",
     "MatrixGame",
     "PayoffFileError",
+    "check_payoff_file",
     "estimate",
     "parse_payoffs",
     "read_payoffs",
@@ -271,6 +273,30 @@ def _payoff_problem(value: float, cell: str | None = None) -> str | None:
     return None
 
 
+def check_payoff_file(path: str | PathLike[str]) -> Path:
+    """``path`` as a ``Path`` if it is a payoff file that can be read; the one wording if not.
+
+    Every command that reads a payoff file (``equilibrium``, ``tournament``,
+    ``selfplay``) refuses a missing one, a directory, a device and an unreadable
+    file in these words, naming the file.
+
+    Raises:
+        PayoffFileError: what is wrong with ``path``.
+    """
+    path = Path(path)
+    if path.is_dir():
+        problem = "a directory, not a payoff file"
+    elif not path.exists():
+        problem = "no such payoff file"
+    elif not path.is_file():
+        problem = "not a regular file (a device or a pipe), not a payoff file"
+    elif not os.access(path, os.R_OK):
+        problem = "cannot read the payoff file (permission denied)"
+    else:
+        return path
+    raise PayoffFileError(f"{path}: {problem}")
+
+
 def read_payoffs(path: str | PathLike[str]) -> MatrixGame:
     """Read a payoff file: CSV, ``.npy`` or ``.npz`` (``docs/tournaments.md``, "Payoff files").
 
@@ -281,9 +307,7 @@ def read_payoffs(path: str | PathLike[str]) -> MatrixGame:
     Raises:
         PayoffFileError: naming the file, and the line and column of the problem.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise PayoffFileError(f"{path}: no such payoff file")
+    path = check_payoff_file(path)
     if path.suffix.lower() in (".npy", ".npz"):
         return _read_numpy(path)
     data = path.read_bytes()

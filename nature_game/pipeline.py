@@ -22,11 +22,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import multiprocessing
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -57,6 +55,7 @@ from nature_game.primitives import (
 from nature_game.rollout import rollout
 from nature_game.rules import Rules
 from nature_game.rundir import Layout, ResultsDirectoryError, writing
+from nature_game.workers import process_pool
 
 __all__ = [
     "ASSESSMENT",
@@ -217,11 +216,7 @@ def _run(
             if progress:
                 progress(stage, done, total)
         return results
-    # "spawn": fresh interpreters, the same on every platform, and no fork of a threaded process
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(
-        max_workers=min(jobs, total), mp_context=context, initializer=_share, initargs=(shared,)
-    ) as pool:
+    with process_pool(min(jobs, total), initializer=_share, initargs=(shared,)) as pool:
         futures = [pool.submit(_call, (function, args)) for args in arguments]
         results = []
         for done, future in enumerate(futures, start=1):
