@@ -49,7 +49,6 @@ __all__ = [
     "Match",
     "Played",
     "SelfPlay",
-    "check_payoffs",
     "logged_rounds",
     "play_matches",
     "self_play",
@@ -295,16 +294,6 @@ def _spread(values: np.ndarray, what: str) -> tuple[float, float]:
     low, high = (low, high) if high > low else (low, low + 1.0)
     check_payoff_range(low, high, what)
     return low, high
-
-
-def check_payoffs(game: MatrixGame) -> None:
-    """Refuse a game whose learners could not scale their payoffs (a range past the largest float).
-
-    Raises:
-        ParameterError: naming the player and the range.
-    """
-    _spread(game.row_payoffs, "the driver's payoffs")
-    _spread(game.col_payoffs, "nature's payoffs")
 
 
 def _payoff_range(match: Match, iterations: int) -> tuple[tuple[float, float], ...]:

@@ -65,7 +65,7 @@ import pandas as pd
 
 from agents import Learner
 from agents.registry import learner_class, make
-from analysis.selfplay import PAYOFFS, Match, Played, check_payoffs, play_matches
+from analysis.selfplay import PAYOFFS, Match, Played, play_matches
 from nature_game.errors import NatureGameError, ParameterError, UnknownNameError
 from nature_game.metagame import (
     MatrixGame,
@@ -587,10 +587,6 @@ class Tournament:
             scenario.check()  # a game too big to enumerate is refused before any is computed
         prepared = [s.prepare(self.scenario_seed(i)) for i, s in enumerate(self.scenarios)]
         for ready in prepared:
-            try:
-                check_payoffs(ready.game)
-            except ParameterError as err:
-                raise TournamentError(f"scenario {ready.name}: {err}") from err
             for side, entrants, names in (
                 ("driver", self.drivers, ready.game.row_names),
                 ("nature", self.natures, ready.game.col_names),

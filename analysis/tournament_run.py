@@ -35,7 +35,7 @@ from concurrent.futures import FIRST_COMPLETED, wait
 from contextlib import closing
 from typing import Any
 
-from agents import learner
+from agents import LearnerError, learner
 from analysis.selfplay import Match, play_matches
 from analysis.tournament import Prepared, Tournament, TournamentError, parse_entrant, play_unit
 from analysis.tournament_store import TournamentResult, TournamentStore
@@ -297,7 +297,8 @@ def rehearse(tournament: Tournament, prepared: Sequence[Prepared]) -> None:
     (``hedge(eta=-1)``) is refused here, before the results directory is written.
 
     Raises:
-        TournamentError: naming the entrant, the scenario and the learner's complaint.
+        TournamentError: naming the entrant, the scenario and the complaint.
+        LearnerError: the entrant raised or returned no distribution (it names the entrant).
     """
     seed = tournament.match_seed(0)  # a rehearsal's draws are thrown away
     for ready in prepared:
@@ -318,6 +319,8 @@ def rehearse(tournament: Tournament, prepared: Sequence[Prepared]) -> None:
                     play_matches(
                         [Match(game, *players, seed)], iterations=1, payoffs=tournament.payoffs
                     )
+                except LearnerError:
+                    raise  # it names the entrant, and carries the learner's own traceback
                 except NatureGameError as err:
                     raise TournamentError(
                         f"{side} entrant {text!r} on scenario {ready.name!r}: {err}"

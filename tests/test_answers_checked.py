@@ -21,8 +21,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
+from agents import learner
 from analysis import equilibrium
 from analysis.equilibrium import nash_conv, nash_equilibria, solve_zero_sum
+from analysis.selfplay import Match, play_matches
 from nature_game.cli import main
 from nature_game.errors import NatureGameError
 from nature_game.metagame import MatrixGame
@@ -291,9 +293,12 @@ def test_the_vertex_bound_bounds_the_vertices_found(seed, m, n):
 # -- huge payoffs -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("scale", [1e308, 1e200, 1e16])
-def test_payoffs_near_the_largest_float_are_solved(scale, tmp_path, capsys):
-    """HiGHS refuses coefficients of 1e15 and more: a traceback, 'HiGHS Status 2: Model error'."""
+@pytest.mark.parametrize("scale", [1e100, 1e50, 1e16])
+def test_payoffs_up_to_the_largest_a_file_holds_are_solved(scale, tmp_path, capsys):
+    """HiGHS refuses coefficients of 1e15 and more: a traceback, 'HiGHS Status 2: Model error'.
+
+    1e100 is the largest payoff a payoff file may hold (``MAX_PAYOFF``).
+    """
     matrix = np.array([[1.0, -0.5], [-0.25, 0.75]])
     path = tmp_path / "huge.csv"
     path.write_text(
@@ -447,18 +452,25 @@ def test_a_user_learner_returning_no_distribution_is_refused(
     assert manifest(out).get("complete") is not True
 
 
-def test_a_payoff_file_near_the_largest_float_is_refused_before_play(tmp_path, capsys):
-    """Payoffs from -1e308 to 1e308: the learners' scale overflowed, NaN tables marked complete."""
-    path = tmp_path / "huge.csv"
-    path.write_text("1e308,-1e308\n-1e308,1e308\n")
-    out = tmp_path / "run"
-    assert tournament(out, path, "hedge") == 2
-    assert capsys.readouterr().err.splitlines() == [
-        "nature-game: error: scenario huge: the driver's payoffs: from -1e+308 to 1e+308, a "
-        "range wider than the largest float (1.8e+308): divide the payoffs by a constant (the "
-        "equilibria and the learners' play do not change)"
-    ]
-    assert manifest(out).get("complete") is not True
+def test_payoffs_past_the_largest_a_game_holds_are_refused():
+    """Payoffs from -1e308 to 1e308: the learners' scale overflowed, NaN tables marked complete.
+
+    A game holds payoffs up to 1e100 in size, so no game reaches a learner with a range
+    past the largest float; per-round payoffs of a match are checked at play.
+    """
+    with pytest.raises(NatureGameError, match=r"payoffs must be at most 1e\+100 in size"):
+        MatrixGame.zero_sum([[1e308, -1e308], [-1e308, 1e308]])
+    game = MatrixGame.zero_sum([[1.0, -1.0], [-1.0, 1.0]])
+    rounds = np.full((3, 2, 2), 1e308) * np.array([[1, -1], [-1, 1]])
+    players = (learner("hedge"), learner("hedge"))
+    with pytest.raises(NatureGameError) as caught:
+        match = Match(game, *players, np.random.SeedSequence(0), rounds=rounds)
+        play_matches([match], iterations=3)
+    assert str(caught.value) == (
+        "the per-round payoffs: from -1e+308 to 1e+308, a range wider than the largest float "
+        "(1.8e+308): divide the payoffs by a constant (the equilibria and the learners' play "
+        "do not change)"
+    )
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,6 @@ from __future__ import annotations
 import doctest
 import importlib
 import re
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -46,14 +45,38 @@ def test_ci_runs_the_readme_test_command():
     assert "<!-- test command -->" in ci  # .ci/run reads the command from the README
 
 
-def _tracked_text_files():
-    listed = subprocess.run(
-        ["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True
-    ).stdout.split(b"\0")
-    for name in filter(None, listed):
-        path = ROOT / name.decode()
-        if path.suffix in {".py", ".md", ".toml", ".road", ".txt", ""} and path.is_file():
-            yield path
+#: What the project is made of: CI's checkout is a copy of these, with no ``.git``.
+PROJECT = (
+    "README.md",
+    "pyproject.toml",
+    "constraints.txt",
+    ".ci",
+    "docs",
+    "nature_game",
+    "agents",
+    "scenarios",
+    "analysis",
+    "benchmarks",
+    "tests",
+)
+
+
+def _project_text_files():
+    """The project's text files, read from the tree (not from git: CI's copy has none)."""
+    for top in PROJECT:
+        start = ROOT / top
+        paths = [start] if start.is_file() else sorted(start.rglob("*"))
+        for path in paths:
+            if "__pycache__" in path.parts or not path.is_file():
+                continue
+            if path.suffix in {".py", ".md", ".toml", ".road", ".txt", ""}:
+                yield path
+
+
+def test_the_project_files_are_found():
+    """The walk sees the files this test is about (a walk that found none would pass)."""
+    found = {path.relative_to(ROOT).as_posix() for path in _project_text_files()}
+    assert {"README.md", "docs/game.md", ".ci/run", "nature_game/cli.py"} <= found
 
 
 def test_the_project_stands_on_its_own():
@@ -61,7 +84,7 @@ def test_the_project_stands_on_its_own():
     outside = re.compile(r"\.\./shared|SPEC\.md|SPEC section|SPEC's")
     offenders = [
         f"{path.relative_to(ROOT)}:{number}"
-        for path in _tracked_text_files()
+        for path in _project_text_files()
         for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1)
         if outside.search(line) and path.name != "test_docs.py"
     ]
@@ -72,7 +95,7 @@ def test_every_doc_a_file_names_exists():
     """``docs/NAME.md``, wherever it is named, is a file of the repository."""
     named = {
         match
-        for path in _tracked_text_files()
+        for path in _project_text_files()
         if path.name != "test_docs.py"
         for match in re.findall(r"docs/[\w.-]+\.md", path.read_text(errors="replace"))
     }
