@@ -5,7 +5,9 @@ turned into a test on the tidy tables of ``nature-game reproduce``, with the
 threshold written in its statement; :func:`check_claims` returns one row per
 claim (and road or region where a claim is about each of them): whether it
 held, and what was measured. Nothing here is tuned: a claim that does not hold
-is reported as it is.
+is reported as it is. A claim the tables cannot speak to (a road with fewer regions, a
+library without the primitives a claim is about, an assessment without the composite) is
+left out, not guessed.
 
 The swings of figure 5: ``R4`` and ``R7`` swing left (their paved lanes move
 to the left as the driver goes up the road), like ``MEANDER_L``; ``R5`` and
@@ -49,7 +51,7 @@ def _final_weights(composition: pd.DataFrame, road: str) -> pd.DataFrame:
 def _figure3(primitives: pd.DataFrame) -> list[tuple]:
     rows = []
     r3 = primitives[primitives["primitive"] == "R3"]
-    if r3.empty:
+    if r3.empty or set(r3["driver"]) != {"apprentice", "expert"}:
         return rows
     use = r3.pivot(index="driver", columns="lane", values="lane_use")
     apprentice, expert = use.loc["apprentice"].to_numpy(), use.loc["expert"].to_numpy()
@@ -114,8 +116,12 @@ def _similar(
     figure: str,
 ) -> list[tuple]:
     rows = []
+    if not set(other) <= set(weights.index):
+        return rows
     contrast = _tv(weights.loc[other[0]], weights.loc[other[1]])
     for a, b in pairs:
+        if not {a, b} <= set(weights.index):
+            continue
         distance = _tv(weights.loc[a], weights.loc[b])
         rows.append(
             (
@@ -132,6 +138,8 @@ def _similar(
 
 def _swings(weights: pd.DataFrame) -> list[tuple]:
     rows = []
+    if not set(_LEFT + _RIGHT) <= set(weights.columns):
+        return rows
     for region in weights.index:
         left = float(weights.loc[region, list(_LEFT)].sum())
         right = float(weights.loc[region, list(_RIGHT)].sum())
@@ -155,6 +163,8 @@ def _figure7(assessment: pd.DataFrame) -> list[tuple]:
     means = assessment.groupby(["road", "policy"])["deviations_per_step"].mean().unstack()
     primitives = [c for c in means.columns if c != "composite"]
     rows = []
+    if "composite" not in means.columns or not primitives:
+        return rows
     for road in means.index:
         average = means.loc[road, primitives].mean()
         composite = means.loc[road, "composite"]
@@ -186,6 +196,8 @@ def _figure7(assessment: pd.DataFrame) -> list[tuple]:
 def _figure8(assessment: pd.DataFrame) -> list[tuple]:
     means = assessment.groupby(["road", "policy"])["collisions_per_step"].mean().unstack()
     rows = []
+    if not {"composite", *_BROAD, *_NARROW} <= set(means.columns):
+        return rows
     for road in means.index:
         broad = means.loc[road, list(_BROAD)].mean()
         narrow = means.loc[road, list(_NARROW)].mean()

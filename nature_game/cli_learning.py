@@ -334,6 +334,7 @@ def _play(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
     from analysis.tournament_store import TournamentStore
     from nature_game import rundir
 
+    _check_memory(tournament, options.get("jobs", 1))  # before any plan of the run is made
     check = {name: options.get(name, False) for name in ("resume", "force")}
     TournamentStore.check(args.out, tournament, **check)  # refused before the lock writes
     with rundir.locked(args.out):  # the report too is written under the run's lock
@@ -342,8 +343,6 @@ def _play(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
 
 def _play_and_report(args: argparse.Namespace, tournament, bar: _Bar, **options) -> int:
     from analysis.tournament_run import run_tournament
-
-    _check_memory(tournament, options.get("jobs", 1))
 
     def progress(done: int, total: int) -> None:
         bar(done, total)

@@ -101,3 +101,17 @@ def test_every_doc_a_file_names_exists():
     }
     assert named, "no doc is named anywhere"
     assert sorted(n for n in named if not (ROOT / n).is_file()) == []
+
+
+def test_every_test_the_reliability_table_names_exists():
+    """A promise of ``docs/reliability.md`` is held by tests that are there, in the file named."""
+    text = (ROOT / "docs" / "reliability.md").read_text()
+    defined = {}
+    for path in (ROOT / "tests").glob("test_*.py"):
+        for name in re.findall(r"^def (test_\w+)", path.read_text(), re.M):
+            defined.setdefault(name, set()).add(path.name)
+    named = re.findall(r"`(?:(test_\w+\.py)::)?(test_\w+)`", text)
+    assert len(named) > 40
+    missing = [f"{file}::{name}" for file, name in named if name not in defined]
+    misplaced = [f"{file}::{name}" for file, name in named if file and file not in defined[name]]
+    assert missing == [] and misplaced == []

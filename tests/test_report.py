@@ -740,3 +740,41 @@ def test_claims_on_tables_built_to_hold_or_fail(tmp_path):
     holding = check_claims({"assessment": assessment})
     below = holding[holding["claim"].str.startswith("the composite deviates less")]
     assert below["held"].all()
+
+
+def test_claims_leave_out_what_partial_tables_cannot_speak_to():
+    """A composition of fig4 with two regions, a library without R4, an assessment without
+    R8: each claim that needs the missing part is left out (it was a KeyError in the report),
+    and the others are checked as before."""
+    from analysis.claims import check_claims
+
+    names = ["R1", "R2", "R3", "R5", "R6", "R7", "R8"]  # no R4
+    rows = [
+        (road, region, iteration, name, weight, 0.1 * iteration)
+        for road, regions in (("fig4", 2), ("fig5", 4))
+        for region in range(regions)
+        for iteration in (1, 2)
+        for name, weight in zip(names, np.full(len(names), 1 / len(names)), strict=True)
+    ]
+    composition = pd.DataFrame(
+        rows, columns=["road", "region", "iteration", "primitive", "weight", "game_value"]
+    )
+    assessment = pd.DataFrame(
+        [
+            (road, policy, seed, 0.1 + 0.01 * seed, 0.01)
+            for road in ("a", "j")
+            for policy in ["composite", *names[:-1]]
+            for seed in range(2)
+        ],
+        columns=["road", "policy", "seed", "deviations_per_step", "collisions_per_step"],
+    )
+    claims = check_claims({"composition": composition, "assessment": assessment})
+    where = set(claims["where"])
+    # fig4: only regions 0 and 1, so its similarity claim (regions 0 and 2) is left out
+    assert "fig4 region 1" in where and not any(w.startswith("fig4 regions") for w in where)
+    # fig5: all four regions; its similarity is checked, its swings (which need R4) are not
+    assert {"fig5 regions 0 and 2", "fig5 regions 1 and 3"} <= where
+    assert not claims["claim"].str.contains("leans on").any()
+    # figure 7 needs the composite and some primitives: checked; figure 8 needs R8: left out
+    assert set(claims["figure"]) == {"4", "5", "7"}
+    assert len(claims[claims["figure"] == "7"]) == 3  # a, j, and j among the long roads
