@@ -9,7 +9,7 @@
 
 The paper's MWAL (Algorithm 1) and strategy composition (Algorithm 2) run on
 these same classes; the per-step policies that play the driving game itself
-live in :mod:`nature_game.policy` and :mod:`nature_game.nature`.
+live in :mod:`nature_game.policies.policy` and :mod:`nature_game.policies.nature`.
 """
 
 from agents.base import FEEDBACK, Learner, LearnerError, learn_from

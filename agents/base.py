@@ -50,7 +50,7 @@ from typing import Any, ClassVar, NoReturn, Self
 import numpy as np
 
 from agents.kernels import choose, first_off_simplex, scale_gains
-from nature_game.errors import NatureGameError, ParameterError
+from nature_game.base.errors import NatureGameError, ParameterError
 
 __all__ = [
     "FEEDBACK",
@@ -137,7 +137,7 @@ def raise_foreign(
 ) -> NoReturn:
     """Raise ``err`` as a :class:`LearnerError` of ``entrant``, unless it is one of ours.
 
-    A :class:`~nature_game.errors.NatureGameError` (a learner refusing a parameter, say)
+    A :class:`~nature_game.base.errors.NatureGameError` (a learner refusing a parameter, say)
     already says what is wrong, and a ``SystemError`` is how a Ctrl-C in a compiled
     kernel arrives (:mod:`agents.kernels`): both are raised as they are.
     """

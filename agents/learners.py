@@ -40,7 +40,7 @@ from agents.kernels import (
     share_maxima,
     softmax,
 )
-from nature_game.errors import ParameterError
+from nature_game.base.errors import ParameterError
 
 __all__ = [
     "BestResponse",

@@ -26,8 +26,8 @@ from agents.learners import (
     RegretMatchingPlus,
     Uniform,
 )
-from nature_game import plugins
-from nature_game.errors import ParameterError, UnknownNameError
+from nature_game.base import plugins
+from nature_game.base.errors import ParameterError, UnknownNameError
 
 __all__ = [
     "BUILT_IN",

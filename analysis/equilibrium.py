@@ -45,8 +45,8 @@ from itertools import combinations, cycle, islice
 import numpy as np
 from scipy.optimize import linprog
 
-from nature_game.errors import NatureGameError, ParameterError
-from nature_game.metagame import MatrixGame
+from nature_game.base.errors import NatureGameError, ParameterError
+from nature_game.base.matrix_game import MatrixGame
 
 __all__ = [
     "LEMKE_HOWSON_PIVOTS",
@@ -350,7 +350,7 @@ def solve_zero_sum(game: MatrixGame | np.ndarray) -> Equilibrium:
     most ``v`` to every row, both within :data:`TOLERANCE` of the payoffs' scale.
 
     Args:
-        game: a zero-sum :class:`~nature_game.metagame.MatrixGame`, or ``A`` itself.
+        game: a zero-sum :class:`~nature_game.base.matrix_game.MatrixGame`, or ``A`` itself.
 
     Returns:
         The value ``max_x min_y x^T A y`` and maximin strategies of both players.
@@ -502,8 +502,8 @@ def _vertex_enumeration(a: np.ndarray, b: np.ndarray) -> Iterator[tuple[np.ndarr
     every vertex of the other polytope. The payoffs are shifted to ``[1, 3]`` first
     (equilibria do not change), so both polytopes are bounded.
     """
-    from nashpy.polytope import build_halfspaces, find_feasible_point
-    from scipy.spatial import HalfspaceIntersection
+    from nashpy.polytope import build_halfspaces, find_feasible_point  # lazy: 0.8 s to import
+    from scipy.spatial import HalfspaceIntersection  # lazy: Qhull, for vertex enumeration only
 
     m, n = a.shape
 
@@ -560,7 +560,7 @@ def _lemke_howson(a: np.ndarray, b: np.ndarray) -> Iterator[tuple[np.ndarray, np
     strategy from it. A path that fails (too long, nashpy raises, or NaN on a degenerate
     game) yields nothing.
     """
-    from nashpy.linalg import create_col_tableau, create_row_tableau
+    from nashpy.linalg import create_col_tableau, create_row_tableau  # lazy: 0.8 s to import
 
     m, n = a.shape
     if m == 1 or n == 1:

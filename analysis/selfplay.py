@@ -40,9 +40,9 @@ from agents import Learner
 from agents import learner as make_learner
 from agents.base import STRATEGY_TOLERANCE, Batch, check_payoff_range, check_strategies, choose
 from agents.kernels import first_off_simplex, row_max
-from nature_game.errors import ParameterError
-from nature_game.metagame import MatrixGame
-from nature_game.seeding import as_seed_sequence, children
+from nature_game.base.errors import ParameterError
+from nature_game.base.matrix_game import MatrixGame
+from nature_game.base.seeding import as_seed_sequence, children
 
 __all__ = [
     "PAYOFFS",
@@ -74,7 +74,7 @@ class Match:
         driver: the row player's learner (reset here; its rule is played by copies).
         nature: the column player's learner.
         seed: seeds both players (its first two children: driver, nature;
-            :func:`nature_game.seeding.children`, so the same seed plays the same match).
+            :func:`nature_game.base.seeding.children`, so the same seed plays the same match).
         rounds: optional, float ``(T', m, n)`` with ``T' >= T``: the driver's payoff
             in each round of a zero-sum game (nature's is its negative), in place of
             ``game``'s every round; ``game`` is then their expectation.

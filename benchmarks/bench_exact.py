@@ -9,7 +9,7 @@ against the paper's nature (``mixture``), its expected reward per step over epis
 * **exact**: building the model of the road and nature (:func:`nature_game.exact.build_model`,
   once per road and nature, shared by every primitive) and the exact evaluation
   (:func:`nature_game.exact.evaluate`), whose error is rounding;
-* **Monte Carlo**: :func:`nature_game.rollout.rollout` of ``G`` games. Its standard error
+* **Monte Carlo**: :func:`nature_game.policies.rollout.rollout` of ``G`` games. Its standard error
   falls as ``1 / sqrt(G)``; the time to a target standard error is measured at 4,096 games and
   scaled by ``(se / target) ** 2`` (the rollouts' time is linear in ``G``), and measured
   directly where that is under half a minute.
@@ -28,9 +28,9 @@ import numpy as np
 
 import scenarios
 from nature_game import exact
-from nature_game.rollout import rollout
-from nature_game.rules import Rules
-from nature_game.tabular import StateSpace, TabularPolicy
+from nature_game.game.rules import Rules
+from nature_game.policies.rollout import rollout
+from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 TARGETS = (1e-3, 1e-4, 1e-5)
 

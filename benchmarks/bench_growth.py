@@ -12,9 +12,10 @@ length 25 rows, 8 primitives, horizon 5):
 * horizon ``H``: 3, 4, 5, 6 (the driver's observations number ``W * 5 * (H + 1) ** W``).
 
 Each point runs in a fresh process (``multiprocessing``, spawn): Algorithm 2 on every region
-of the road (:func:`nature_game.composition.compose_road`, the full run's ``games = 8`` and
+of the road (:func:`nature_game.learning.composition.compose_road`, the full run's ``games = 8`` and
 ``steps = 25`` and ``--iterations`` rounds, 1,000 by default as in the full run) and then the
-assessment of the ``N`` primitives and the composite (:func:`nature_game.assessment.assess`,
+assessment of the ``N`` primitives and the composite
+(:func:`nature_game.learning.assessment.assess`,
 the full run's 4,500 steps and 10 seeds). It reports each stage's wall-clock time and the
 peak memory the stage allocates (``tracemalloc``, which numpy's arrays report to), beyond the
 primitives' tables, which exist before it. The table is printed as Markdown and the plot
@@ -65,12 +66,12 @@ def point(length: int, primitives: int, horizon: int, iterations: int) -> dict[s
     assessment steps: what the stages hold does not grow with either.
     """
     import scenarios
-    from nature_game.assessment import assess
-    from nature_game.composition import compose_road
-    from nature_game.nature import nature_policy
-    from nature_game.road import Road
-    from nature_game.rules import Rules
-    from nature_game.tabular import StateSpace, TabularPolicy
+    from nature_game.game.road import Road
+    from nature_game.game.rules import Rules
+    from nature_game.learning.assessment import assess
+    from nature_game.learning.composition import compose_road
+    from nature_game.policies.nature import nature_policy
+    from nature_game.policies.tabular import StateSpace, TabularPolicy
 
     basis = [scenarios.get(name) for name in scenarios.BASIS]
     road = Road.concatenate(basis[k % len(basis)] for k in range(length // 5))

@@ -25,7 +25,7 @@ import numpy as np
 
 from analysis.equilibrium import solve_zero_sum
 from analysis.selfplay import self_play
-from nature_game.metagame import MatrixGame
+from nature_game.base.matrix_game import MatrixGame
 
 SHAPES = ((8, 6), (32, 32), (200, 200))
 

@@ -6,7 +6,7 @@ With ``--jobs 1`` (the default) the run is instrumented: the time spent playing
 games, that is stepping the engine, building observations and letting the
 policies act (``Engine.step``, ``Engine.driver_observation``,
 ``Engine.nature_view``, ``Engine.driver_info``, ``Policy.act``,
-``nature_game.tabular.sample_actions``, ``StateSpace.index``), is summed per
+``nature_game.policies.tabular.sample_actions``, ``StateSpace.index``), is summed per
 stage, counting nested calls once. The rest is learning and bookkeeping (MC
 control's returns and averages, MWAL's updates, composition's weights,
 writing tables, the report). With ``--jobs N > 1`` only the stages' wall time
@@ -23,11 +23,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import nature_game.composition
-import nature_game.tabular
+import nature_game.learning.composition
+import nature_game.policies.tabular
 from nature_game import Engine, Policy
-from nature_game.pipeline import QUICK, Settings, reproduce
-from nature_game.tabular import StateSpace
+from nature_game.learning.pipeline import QUICK, Settings, reproduce
+from nature_game.policies.tabular import StateSpace
 
 _state = {"depth": 0, "stage": "other"}
 _spent: dict[str, float] = {}
@@ -59,8 +59,8 @@ def instrument() -> None:
         (StateSpace, "index"),
     ]:
         setattr(cls, name, timed(getattr(cls, name)))
-    sample = timed(nature_game.tabular.sample_actions)
-    for module in (nature_game.tabular, nature_game.composition):
+    sample = timed(nature_game.policies.tabular.sample_actions)
+    for module in (nature_game.policies.tabular, nature_game.learning.composition):
         module.sample_actions = sample
 
 

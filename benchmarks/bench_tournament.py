@@ -3,7 +3,7 @@
 Run: ``pip install '.[bench]' && python benchmarks/bench_tournament.py``
 
 The game is a random zero-sum 8x6 matrix (payoffs uniform in [0, 1], seed 0),
-as a payoff file; the tournament is :data:`analysis.tournament.DEFAULT_LEARNERS`
+as a payoff file; the tournament is :data:`analysis.tournaments.spec.DEFAULT_LEARNERS`
 on both sides (64 pairings), ``--seeds`` repetitions, ``--iterations`` rounds a
 match, logged every ``T / 100`` rounds. Side by side in one run, each a whole
 ``run_tournament`` into a fresh directory (every match's files written, the
@@ -12,7 +12,7 @@ tables joined at the end):
 * serial, match by match (``--batch 1``);
 * ``--jobs 2``, match by match;
 * vectorised, ``--batch 64``, ``256``, the default
-  (:data:`analysis.tournament.DEFAULT_BATCH`, units of equal size) and all the matches;
+  (:data:`analysis.tournaments.spec.DEFAULT_BATCH`, units of equal size) and all the matches;
 * vectorised on ``--jobs 2``;
 
 and, as the reference, OpenSpiel's ``regret_matching`` (both players, one call
@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.tournament import DEFAULT_BATCH, Scenario, Tournament, play_unit
-from analysis.tournament_run import run_tournament
+from analysis.tournaments.run import run_tournament
+from analysis.tournaments.spec import DEFAULT_BATCH, Scenario, Tournament, play_unit
 
 
 def best_time(run, repeat: int) -> float:

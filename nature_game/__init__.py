@@ -6,8 +6,9 @@ Game-Theoretic Procedure for Learning Hierarchically Structured Strategies"
 them, region by region, in a game against nature, which generates cars and
 changes the terrain.
 
-The public names:
+The public names (the layers they come from are drawn in ``docs/architecture.md``):
 
+* games: :class:`MatrixGame`, a two-player matrix game (a meta-game, or a payoff file);
 * roads: :class:`Road` (the text format of docs/game.md, "Roads"); built-in roads
   are in the :mod:`scenarios` package;
 * the game: :class:`Rules`, the batched rules engine :class:`Engine`, and the
@@ -15,13 +16,13 @@ The public names:
   (registered as ``"nature_game/multilane-v0"``), plus the Gymnasium view
   :class:`DriverEnv`;
 * policies: :class:`Policy`, nature's built-in strategies
-  (:func:`nature_policy`, :mod:`nature_game.nature`), :class:`RandomDriver`,
+  (:func:`nature_policy`, :mod:`nature_game.policies.nature`), :class:`RandomDriver`,
   the :class:`Expert`, learned :class:`TabularPolicy` drivers, and :func:`rollout`;
-* the paper's procedure: :mod:`nature_game.pipeline` (``nature-game reproduce``),
-  from :mod:`~nature_game.demonstrations`, :mod:`~nature_game.features`,
-  :mod:`~nature_game.mc_control`, :mod:`~nature_game.mwal`,
-  :mod:`~nature_game.primitives`, :mod:`~nature_game.composition` and
-  :mod:`~nature_game.assessment`.
+* the paper's procedure: :mod:`nature_game.learning.pipeline` (``nature-game reproduce``),
+  from :mod:`~nature_game.learning.demonstrations`, :mod:`~nature_game.game.features`,
+  :mod:`~nature_game.learning.mc_control`, :mod:`~nature_game.learning.mwal`,
+  :mod:`~nature_game.learning.primitives`, :mod:`~nature_game.learning.composition` and
+  :mod:`~nature_game.learning.assessment`.
 """
 
 from __future__ import annotations
@@ -30,23 +31,24 @@ import gymnasium
 from pettingzoo import aec_registry, register
 
 from nature_game import multilane_v0
-from nature_game.engine import Engine, Step
-from nature_game.errors import (
+from nature_game.base.errors import (
     IllegalActionError,
     NatureGameError,
     ParameterError,
     RoadFormatError,
     UnknownNameError,
 )
-from nature_game.expert import Expert
-from nature_game.gym_env import DriverEnv
-from nature_game.multilane import env, parallel_env, raw_env
-from nature_game.nature import Nature, nature_policy
-from nature_game.policy import DRIVER, NATURE, Policy, RandomDriver
-from nature_game.road import Road
-from nature_game.rollout import driver_policy, rollout
-from nature_game.rules import Rules
-from nature_game.tabular import StateSpace, TabularPolicy
+from nature_game.base.matrix_game import MatrixGame
+from nature_game.envs.gym_env import DriverEnv
+from nature_game.envs.multilane import env, parallel_env, raw_env
+from nature_game.game.engine import Engine, Step
+from nature_game.game.road import Road
+from nature_game.game.rules import Rules
+from nature_game.policies.expert import Expert
+from nature_game.policies.nature import Nature, nature_policy
+from nature_game.policies.policy import DRIVER, NATURE, Policy, RandomDriver
+from nature_game.policies.rollout import driver_policy, rollout
+from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 __version__ = "0.1.0"
 
@@ -59,6 +61,7 @@ __all__ = [
     "Engine",
     "Expert",
     "IllegalActionError",
+    "MatrixGame",
     "Nature",
     "NatureGameError",
     "ParameterError",
@@ -88,7 +91,7 @@ GYM_ENV_ID = "nature_game/Driver-v0"
 
 # Registering our own environments is the package's only import-time effect.
 if ENV_ID not in aec_registry:
-    register("aec", ENV_ID, entry_point="nature_game.multilane:env")
-    register("parallel", ENV_ID, entry_point="nature_game.multilane:parallel_env")
+    register("aec", ENV_ID, entry_point="nature_game.envs.multilane:env")
+    register("parallel", ENV_ID, entry_point="nature_game.envs.multilane:parallel_env")
 if GYM_ENV_ID not in gymnasium.registry:
-    gymnasium.register(GYM_ENV_ID, entry_point="nature_game.gym_env:DriverEnv")
+    gymnasium.register(GYM_ENV_ID, entry_point="nature_game.envs.gym_env:DriverEnv")

@@ -1,7 +1,7 @@
 """The roads of the paper, built in by name (docs/game.md), and user road files.
 
 Every built-in road is a text file in this package's ``roads/`` folder, in the
-format of docs/game.md, "Roads" (see :mod:`nature_game.road`):
+format of docs/game.md, "Roads" (see :mod:`nature_game.game.road`):
 
 * the **basis** ``R1`` .. ``R8`` (figure 2 of Rosman & Ramamoorthy, ICRA 2010);
   ``R1``, ``R2``, ``R4``, ``R5`` are the "broad" roads and ``R3``, ``R6``,
@@ -25,8 +25,8 @@ from importlib import resources
 from os import PathLike
 from pathlib import Path
 
-from nature_game.errors import ParameterError, UnknownNameError
-from nature_game.road import Road
+from nature_game.base.errors import ParameterError, UnknownNameError
+from nature_game.game.road import Road
 
 __all__ = [
     "ASSESSMENT",

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from nature_game.pipeline import QUICK
+from nature_game.learning.pipeline import QUICK
 
 #: The pipeline, as small as it goes: every stage, every road, a few games each.
 TINY = QUICK.replace(
@@ -63,7 +63,7 @@ def payoff_file(path: Path) -> Path:
 
 def tournament(payoffs: Path, **changes: Any):
     """:data:`SMALL` on ``payoffs``, with ``changes``."""
-    from analysis.tournament import Scenario, Tournament
+    from analysis.tournaments.spec import Scenario, Tournament
 
     settings = {**SMALL, **changes}
     settings = {k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()}
@@ -114,7 +114,7 @@ def _arm(step: int | str) -> None:
     ``step``: the n-th change (any of :data:`_STEPS` or the swap), or the first call of the
     one named (``"link"``, ``"exchange"``, ``"rmtree"`` ...).
     """
-    from nature_game import rundir
+    from nature_game.base import rundir
 
     state = {"in_commit": False, "count": 0}
 
@@ -144,13 +144,13 @@ def _arm(step: int | str) -> None:
 
 
 def _run_job(job: dict[str, Any]) -> int:
-    from nature_game.errors import NatureGameError
+    from nature_game.base.errors import NatureGameError
 
     if job.get("cwd"):
         os.chdir(job["cwd"])
     try:
         if job["kind"] == "reproduce":
-            from nature_game.pipeline import reproduce
+            from nature_game.learning.pipeline import reproduce
 
             reproduce(
                 job["out"],
@@ -158,10 +158,9 @@ def _run_job(job: dict[str, Any]) -> int:
                 primitives=job.get("primitives"),
                 demonstrations=job.get("demonstrations"),
                 force=job.get("force", False),
-                report=False,
             )
         elif job["kind"] == "tournament":
-            from analysis.tournament_run import run_tournament
+            from analysis.tournaments.run import run_tournament
 
             run_tournament(
                 tournament(Path(job["payoffs"]), **job.get("changes", {})),
@@ -242,12 +241,12 @@ def zygote() -> None:
     A task: ``{"jobs": [job, ...], "kill": {"after": seconds} | {"at_step": n} | {}}``;
     each job runs in a child forked at once (the first is the one killed).
     """
-    from analysis.tournament_run import run_tournament  # noqa: F401 - imported once, here
-    from nature_game import pipeline
+    from analysis.tournaments.run import run_tournament  # noqa: F401 - imported once, here
+    from nature_game.learning import pipeline
 
     reference = Path(sys.argv[1]) / "reference"
     started = time.monotonic()
-    pipeline.reproduce(reference, TINY, report=False)  # it also loads every compiled kernel
+    pipeline.reproduce(reference, TINY)  # it also loads every compiled kernel
     reply = {"reference": str(reference), "seconds": time.monotonic() - started}
     print(json.dumps(reply), flush=True)
     for line in sys.stdin:
@@ -299,14 +298,14 @@ class Zygote:
 def run_state(directory: Path) -> dict[str, Any]:
     """A finished ``reproduce`` run, read and checked as its users read it.
 
-    Its report tables (:func:`analysis.report.load_results` checks their schemas), its
-    library (:func:`nature_game.primitives.load_library`, checksums included), its
+    Its report tables (:func:`analysis.reports.reproduce.load_results` checks their schemas), its
+    library (:func:`nature_game.learning.primitives.load_library`, checksums included), its
     demonstrations and ``run.json``; returned as the seed, every table and the policy files.
     """
     import scenarios
-    from analysis.report import load_results
-    from nature_game import demonstrations as demos
-    from nature_game.primitives import load_library
+    from analysis.reports.reproduce import load_results
+    from nature_game.learning import demonstrations as demos
+    from nature_game.learning.primitives import load_library
 
     load_results(directory)
     load_library(directory / "primitives", expect=scenarios.BASIS)
@@ -330,7 +329,7 @@ def same_run(a: dict[str, Any], b: dict[str, Any]) -> bool:
 
 def tournament_state(directory: Path) -> dict[str, pd.DataFrame]:
     """A finished tournament's tables, read and checked (:func:`load_tournament`)."""
-    from analysis.tournament_store import load_tournament
+    from analysis.tournaments.store import load_tournament
 
     result = load_tournament(directory)
     return {

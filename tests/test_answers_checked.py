@@ -25,9 +25,9 @@ from agents import learner
 from analysis import equilibrium
 from analysis.equilibrium import nash_conv, nash_equilibria, solve_zero_sum
 from analysis.selfplay import Match, play_matches
+from nature_game.base.errors import NatureGameError
+from nature_game.base.matrix_game import MatrixGame
 from nature_game.cli import main
-from nature_game.errors import NatureGameError
-from nature_game.metagame import MatrixGame
 
 METHODS = ("support_enumeration", "vertex_enumeration", "lemke_howson")
 seeds = st.integers(0, 2**32 - 1)
@@ -221,7 +221,7 @@ def test_a_wrong_linear_program_answer_is_caught(monkeypatch):
 
 def test_the_report_shows_a_verified_equilibrium_of_a_large_general_sum_game():
     """A 30 x 7 game went to nashpy's Lemke-Howson, whose column strategy was misordered."""
-    from analysis.tournament_report import solve_game
+    from analysis.reports.tournament import solve_game
 
     game = general_sum(30, 30, 7)
     with deadline(60):  # nashpy's own Lemke-Howson loop never ends on some games
@@ -231,7 +231,7 @@ def test_the_report_shows_a_verified_equilibrium_of_a_large_general_sum_game():
 
 
 def test_the_report_shows_no_equilibrium_it_cannot_verify(monkeypatch):
-    from analysis.tournament_report import solve_game
+    from analysis.reports.tournament import solve_game
 
     game = general_sum(3, 16, 16)  # past vertex enumeration's guard: Lemke-Howson
     plant(monkeypatch, lambda size: np.ones(size) / size)
@@ -536,7 +536,7 @@ def test_a_learner_error_survives_a_worker_process(user_module, tmp_path, game_f
 def test_the_composition_refuses_a_learner_that_returns_nan():
     """The composition's weights were NaN, silently."""
     from agents import learner
-    from nature_game.composition import compose
+    from nature_game.learning.composition import compose
 
     rewards = np.random.default_rng(0).random((50, 4))
     with pytest.raises(NatureGameError, match=r"learner hedge\(eta=1e\+308\): its strategy for "

@@ -1,4 +1,4 @@
-"""A report checked in a real headless browser (analysis.browser).
+"""A report checked in a real headless browser (analysis.reports.browser).
 
 The tests that need Chromium skip when there is none, unless ``NATURE_GAME_REQUIRE_BROWSER=1``
 (as CI sets it once it has installed Chromium), when they fail instead. The tests of the
@@ -22,7 +22,7 @@ from test_report import write_tables
 from test_tournament_report import FIGURE_KINDS as TOURNAMENT_FIGURES
 from test_tournament_report import road_tournament
 
-from analysis.browser import (
+from analysis.reports.browser import (
     BROWSER_VARIABLE,
     BrowserCheck,
     BrowserError,
@@ -32,8 +32,8 @@ from analysis.browser import (
     find_browser,
     main,
 )
-from analysis.document import PNG_SIGNATURE
-from analysis.report import write_report
+from analysis.reports.document import PNG_SIGNATURE
+from analysis.reports.reproduce import write_report
 
 WIDTH = 900
 #: The figures of a full report from write_tables (see test_report.FIGURES).

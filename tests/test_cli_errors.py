@@ -1,6 +1,6 @@
 """Bad input on the command line: one clear line, exit status 2 (130 for Ctrl-C), nothing written.
 
-The commands run in-process through ``nature_game.cli.main`` (fast); only the
+The commands run in-process through ``nature_game.cli.commands`` (fast); only the
 signal tests start a subprocess.
 """
 
@@ -22,8 +22,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from nature_game.base.errors import ParameterError
 from nature_game.cli import build_parser, main
-from nature_game.errors import ParameterError
 
 #: The least each command needs besides the option under test (files are made in tmp_path).
 MINIMAL = {
@@ -104,7 +104,7 @@ def test_a_seed_out_of_range_is_one_line_in_every_command(command, value, tmp_pa
 
 @pytest.mark.parametrize("command", _taking("--seed"))
 def test_every_command_reads_its_seed_with_the_one_seed_type(command):
-    from nature_game import cli_types
+    from nature_game.cli import types as cli_types
 
     (seed,) = [a for a in _commands()[command]._actions if "--seed" in a.option_strings]
     assert seed.type is cli_types.seed
@@ -119,7 +119,7 @@ def test_the_largest_seed_plays(capsys):
 
 @given(st.integers(0, 10**12), st.integers(0, 6))
 def test_an_integer_reads_back_in_every_unambiguous_notation(value, exponent):
-    from nature_game import cli_types
+    from nature_game.cli import types as cli_types
 
     for text in (str(value), f"{value:_}", f"{value}.0", f" {value} ", f"+{value}"):
         assert cli_types.integer(text) == value
@@ -129,7 +129,7 @@ def test_an_integer_reads_back_in_every_unambiguous_notation(value, exponent):
 
 @pytest.mark.parametrize("text", ["1e9", "1E9", "2.5e3", "1_000", "+7"])
 def test_scientific_notation_of_a_whole_number_is_an_integer(text):
-    from nature_game import cli_types
+    from nature_game.cli import types as cli_types
 
     assert cli_types.integer(text) == int(float(text.replace("_", "")))
 
@@ -138,7 +138,7 @@ def test_scientific_notation_of_a_whole_number_is_an_integer(text):
     "text", ["1.5", "1e-3", "nan", "inf", "-inf", "1e31", "1e999999999", "0x10"]
 )
 def test_an_integer_option_refuses_what_is_not_a_whole_number(text):
-    from nature_game import cli_types
+    from nature_game.cli import types as cli_types
 
     with pytest.raises(argparse.ArgumentTypeError, match="must be an integer"):
         cli_types.integer(text)
@@ -205,7 +205,7 @@ def test_play_checks_its_png_before_playing(png, words, tmp_path, capsys):
 
 def _interrupting(monkeypatch, error: BaseException):
     """Make every command's ``run`` raise ``error`` (as Ctrl-C would, wherever it lands)."""
-    import nature_game.cli as cli
+    import nature_game.cli.commands as cli
 
     real = cli.build_parser
 
@@ -437,7 +437,7 @@ def _road(tmp_path: Path, lanes: int) -> str:
 @given(st.integers(1, 16))
 def test_the_default_max_spawn_is_two_or_every_lane_of_a_narrower_road(lanes):
     from nature_game import Road
-    from nature_game.rules import Rules
+    from nature_game.game.rules import Rules
 
     road = Road(np.ones((5, lanes)), 5)
     assert Rules(road).max_spawn == min(2, lanes)
@@ -459,10 +459,10 @@ def test_play_drives_a_road_of_one_or_two_lanes_against_every_nature(
 
 
 def test_two_cars_spawns_one_car_on_a_road_of_one_lane():
-    from nature_game.episodes import Episodes
-    from nature_game.nature import nature_policy
-    from nature_game.policy import RandomDriver
-    from nature_game.rules import Rules
+    from nature_game.game.rules import Rules
+    from nature_game.policies.episodes import Episodes
+    from nature_game.policies.nature import nature_policy
+    from nature_game.policies.policy import RandomDriver
 
     rules = Rules(_one_lane())
     episodes = Episodes(rules, nature_policy("two_cars"), RandomDriver(), games=256, seed=1)
@@ -582,7 +582,7 @@ def machine_of_4_gib(monkeypatch):
     import concurrent.futures
     import resource
 
-    from nature_game import memory
+    from nature_game.cli import memory
 
     monkeypatch.setattr(memory, "available", lambda: 4 * GiB)
 
@@ -662,7 +662,7 @@ def test_a_composition_or_assessment_too_big_for_the_memory_is_refused(
 
 
 def test_the_memory_refusal_states_the_estimate_and_what_is_available():
-    from nature_game import memory
+    from nature_game.cli import memory
 
     memory.check(3 * GiB, "a run", free=4 * GiB)  # fits
     with pytest.raises(
@@ -673,7 +673,7 @@ def test_the_memory_refusal_states_the_estimate_and_what_is_available():
 
 @pytest.mark.skipif(not hasattr(os, "sysconf"), reason="needs the machine's page counts")
 def test_the_available_memory_is_read_from_the_machine():
-    from nature_game import memory
+    from nature_game.cli import memory
 
     free = memory.available()
     total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
@@ -694,11 +694,12 @@ def _traced_peak(run) -> int:
 
 @pytest.mark.parametrize("lanes", [2, 5, 16])
 def test_the_engine_estimate_bounds_what_a_meta_game_estimate_allocates(lanes):
-    from nature_game import Road, memory
-    from nature_game.metagame import estimate
-    from nature_game.nature import CAR_STRATEGIES, nature_policy
-    from nature_game.rollout import driver_policy
-    from nature_game.rules import Rules
+    from nature_game import Road
+    from nature_game.cli import memory
+    from nature_game.game.rules import Rules
+    from nature_game.policies.metagame import estimate
+    from nature_game.policies.nature import CAR_STRATEGIES, nature_policy
+    from nature_game.policies.rollout import driver_policy
 
     rules = Rules(Road(np.ones((5, lanes)), 5))
     drivers = {name: driver_policy(name, seed=0) for name in ("random", "expert")}
@@ -710,7 +711,7 @@ def test_the_engine_estimate_bounds_what_a_meta_game_estimate_allocates(lanes):
 
 
 def test_play_without_png_keeps_no_frames(monkeypatch, capsys):
-    from nature_game import render
+    from nature_game.envs import render
 
     drawn = []
     real = render.image
@@ -722,7 +723,7 @@ def test_play_without_png_keeps_no_frames(monkeypatch, capsys):
 def test_the_argument_types_examples_run():
     import doctest
 
-    from nature_game import cli_types
+    from nature_game.cli import types as cli_types
 
     result = doctest.testmod(cli_types)
     assert result.attempted > 0 and result.failed == 0
@@ -786,9 +787,11 @@ def test_a_meta_game_of_one_game_a_pair_is_estimated_without_standard_errors(tmp
 def test_the_meta_game_file_is_checked_before_the_estimate(
     out, words, tmp_path, capsys, monkeypatch
 ):
-    import nature_game.metagame
+    import nature_game.policies.metagame
 
-    monkeypatch.setattr(nature_game.metagame, "estimate", lambda *a, **k: pytest.fail("estimated"))
+    monkeypatch.setattr(
+        nature_game.policies.metagame, "estimate", lambda *a, **k: pytest.fail("estimated")
+    )
     line = _refused(["metagame", "R1", "--out", str(tmp_path / out)], capsys)
     assert "argument --out" in line and words in line
     assert not any(tmp_path.iterdir())

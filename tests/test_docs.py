@@ -11,13 +11,13 @@ import pytest
 
 MODULES = [
     "agents.base",
-    "nature_game.road",
-    "nature_game.engine",
-    "nature_game.nature",
-    "nature_game.policy",
-    "nature_game.rollout",
-    "nature_game.gym_env",
-    "nature_game.seeding",
+    "nature_game.game.road",
+    "nature_game.game.engine",
+    "nature_game.policies.nature",
+    "nature_game.policies.policy",
+    "nature_game.policies.rollout",
+    "nature_game.envs.gym_env",
+    "nature_game.base.seeding",
     "analysis.stats",
     "scenarios",
 ]
@@ -76,7 +76,7 @@ def _project_text_files():
 def test_the_project_files_are_found():
     """The walk sees the files this test is about (a walk that found none would pass)."""
     found = {path.relative_to(ROOT).as_posix() for path in _project_text_files()}
-    assert {"README.md", "docs/game.md", ".ci/run", "nature_game/cli.py"} <= found
+    assert {"README.md", "docs/game.md", ".ci/run", "nature_game/cli/commands.py"} <= found
 
 
 def test_the_project_stands_on_its_own():

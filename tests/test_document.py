@@ -1,4 +1,4 @@
-"""The generic report document (analysis.document): blocks, rendering, writing, checked tables."""
+"""The generic report document (analysis.reports.document): blocks, rendering, writing."""
 
 from __future__ import annotations
 
@@ -16,8 +16,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import document, report
-from analysis.document import PNG_SIGNATURE, Figure, Heading, Paragraph, ReportError, Table
+from analysis.reports import document
+from analysis.reports import reproduce as report
+from analysis.reports.document import PNG_SIGNATURE, Figure, Heading, Paragraph, ReportError, Table
 
 
 def line_plot():

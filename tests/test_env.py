@@ -16,7 +16,7 @@ from pettingzoo.utils.wrappers import BaseWrapper
 import nature_game
 import scenarios
 from nature_game import Engine, IllegalActionError, ParameterError, nature_policy
-from nature_game.multilane import raw_env
+from nature_game.envs.multilane import raw_env
 
 # PettingZoo's suite asserts what is an API problem (an observation outside its space, a
 # dtype other than its space's, a wrong key) and *warns* about the rest. Some of its
@@ -135,7 +135,7 @@ def test_spaces_are_what_the_docstring_says():
 
 
 def test_the_decoding_table_of_the_docstring_is_the_rules():
-    doc = nature_game.multilane.__doc__
+    doc = nature_game.envs.multilane.__doc__
     rules = nature_game.env(road="R1").unwrapped.rules
     table = {
         "0": [()],

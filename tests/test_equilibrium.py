@@ -21,8 +21,9 @@ from analysis.equilibrium import (
     solve_zero_sum,
 )
 from nature_game import Expert, RandomDriver, Rules, nature_policy
+from nature_game.base.matrix_game import MatrixGame, PayoffFileError, parse_payoffs, read_payoffs
 from nature_game.cli import main
-from nature_game.metagame import MatrixGame, PayoffFileError, estimate, parse_payoffs, read_payoffs
+from nature_game.policies.metagame import estimate
 
 games = st.tuples(st.integers(1, 6), st.integers(1, 6)).flatmap(
     lambda shape: arrays(np.float64, shape, elements=st.floats(-1, 1, allow_subnormal=False))

@@ -14,12 +14,13 @@ from support import roads
 
 import scenarios
 from nature_game import Engine, Road, Rules, exact
-from nature_game.errors import ParameterError
-from nature_game.expert import Expert
-from nature_game.features import feature_expectations as mc_feature_expectations
-from nature_game.features import truncation_steps
-from nature_game.metagame import estimate
-from nature_game.nature import (
+from nature_game.base.errors import ParameterError
+from nature_game.exact import model as exact_model
+from nature_game.game.features import truncation_steps
+from nature_game.policies.expert import Expert
+from nature_game.policies.feature_rollouts import feature_expectations as mc_feature_expectations
+from nature_game.policies.metagame import estimate
+from nature_game.policies.nature import (
     Mixture,
     NoCars,
     RandomLane,
@@ -28,9 +29,9 @@ from nature_game.nature import (
     nature_policy,
     spawn_sets,
 )
-from nature_game.policy import NATURE, Policy, RandomDriver
-from nature_game.rollout import rollout
-from nature_game.tabular import StateSpace, TabularPolicy
+from nature_game.policies.policy import NATURE, Policy, RandomDriver
+from nature_game.policies.rollout import rollout
+from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 NATURES = ("random_lane", "random_paved_lane", "two_cars", "mixture", "none")
 
@@ -140,7 +141,7 @@ def test_config_count_matches_brute_force():
             for config in itertools.product(range(1, horizon + 2), repeat=lanes)
         )
         assert exact.config_count(lanes, horizon, cap) == brute
-        assert len(exact._configs(lanes, horizon, cap)) == brute
+        assert len(exact_model._configs(lanes, horizon, cap)) == brute
 
 
 @given(

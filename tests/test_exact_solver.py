@@ -1,4 +1,4 @@
-"""The exact inner solver of MWAL (nature_game.exact_solver) and ``--solver``.
+"""The exact inner solver of MWAL (nature_game.learning.exact_solver) and ``--solver``.
 
 MWAL's guarantee (Syed & Schapire, "A Game-Theoretic Approach to Apprenticeship
 Learning", NIPS 2007, Theorem 2 and its proof): with each ``pi(t)`` an
@@ -29,18 +29,24 @@ import pytest
 
 import scenarios
 from nature_game import Rules, exact
+from nature_game.base.errors import ParameterError
 from nature_game.cli import main
-from nature_game.composition import compose_road, exact_occupancy, mixture_table, sample_payoffs
-from nature_game.errors import ParameterError
-from nature_game.exact_solver import ExactSolver
-from nature_game.expert import Expert
-from nature_game.features import feature_expectations, truncation_steps
-from nature_game.mc_control import MonteCarloControl
-from nature_game.mwal import mwal
-from nature_game.nature import nature_policy
-from nature_game.pipeline import Settings
-from nature_game.policy import NATURE, Policy
-from nature_game.tabular import StateSpace, TabularPolicy
+from nature_game.game.features import truncation_steps
+from nature_game.learning.composition import (
+    compose_road,
+    exact_occupancy,
+    mixture_table,
+    sample_payoffs,
+)
+from nature_game.learning.exact_solver import ExactSolver
+from nature_game.learning.mc_control import MonteCarloControl
+from nature_game.learning.mwal import mwal
+from nature_game.learning.pipeline import Settings
+from nature_game.policies.expert import Expert
+from nature_game.policies.feature_rollouts import feature_expectations
+from nature_game.policies.nature import nature_policy
+from nature_game.policies.policy import NATURE, Policy
+from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 GAMMA = 0.9
 K = 6  # the "lanes" features of five lanes

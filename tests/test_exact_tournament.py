@@ -17,17 +17,17 @@ import pandas as pd
 import pytest
 
 import scenarios
-from analysis.report import write_report
-from analysis.tournament import Scenario, Tournament, exact_game
-from analysis.tournament_run import run_tournament
-from analysis.tournament_store import ResultsDirectoryError, load_tournament
+from analysis.reports.reproduce import write_report
+from analysis.tournaments.run import run_tournament
+from analysis.tournaments.spec import Scenario, Tournament, exact_game
+from analysis.tournaments.store import ResultsDirectoryError, load_tournament
 from nature_game import Road, Rules, exact
+from nature_game.base.errors import ParameterError
 from nature_game.cli import main
-from nature_game.errors import ParameterError
 from nature_game.exact import ModelTooLargeError
-from nature_game.nature import CAR_STRATEGIES, nature_policy
-from nature_game.policy import RandomDriver
-from nature_game.rollout import driver_policy
+from nature_game.policies.nature import CAR_STRATEGIES, nature_policy
+from nature_game.policies.policy import RandomDriver
+from nature_game.policies.rollout import driver_policy
 
 STEPS = 40
 

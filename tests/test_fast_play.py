@@ -15,14 +15,14 @@ from support import roads
 
 import scenarios
 from nature_game import Rules
-from nature_game.episodes import Episodes
-from nature_game.features import feature_map
-from nature_game.mc_control import MonteCarloControl, _first_visit_returns
-from nature_game.mwal import _add_visits
-from nature_game.nature import Mixture, Nature, NoCars, RandomLane, TwoCars, nature_policy
-from nature_game.policy import RandomDriver
-from nature_game.stacked import Assigned, AssignedTables
-from nature_game.tabular import (
+from nature_game.game.features import feature_map
+from nature_game.learning.mc_control import MonteCarloControl, _first_visit_returns
+from nature_game.learning.mwal import _add_visits
+from nature_game.policies.episodes import Episodes
+from nature_game.policies.nature import Mixture, Nature, NoCars, RandomLane, TwoCars, nature_policy
+from nature_game.policies.policy import RandomDriver
+from nature_game.policies.stacked import Assigned, AssignedTables
+from nature_game.policies.tabular import (
     StateSpace,
     TabularPolicy,
     kernel_space,
@@ -117,7 +117,7 @@ class UserTwoCars(TwoCars):
 
 
 def test_play_states_needs_a_tabular_driver():
-    from nature_game.rollout import driver_policy
+    from nature_game.policies.rollout import driver_policy
 
     rules = Rules(scenarios.get("R1"))
     episodes = Episodes(rules, nature_policy("mixture"), driver_policy("expert"), games=2, seed=0)
@@ -315,7 +315,7 @@ def test_a_mixture_of_built_ins_and_no_cars_is_compiled():
 @pytest.mark.parametrize("mode", ["switch", "mixture"])
 def test_play_states_is_play_for_primitives_and_a_composite_side_by_side(mode):
     """The assessment's driver: each primitive and the composite in their own games."""
-    from nature_game.composition import CompositePolicy
+    from nature_game.learning.composition import CompositePolicy
 
     rules = Rules(scenarios.get("fig4"))
     space = StateSpace.of(rules)

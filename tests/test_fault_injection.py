@@ -29,7 +29,7 @@ from runs_support import (
     tournament_state,
 )
 
-from nature_game import rundir
+from nature_game.base import rundir
 
 pytestmark = pytest.mark.slow
 

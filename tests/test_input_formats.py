@@ -1,8 +1,8 @@
 """Users' files are read exactly as documented, or refused in one line that says where.
 
 The formats: payoff files (``docs/tournaments.md``, "Payoff files"), road files
-(``docs/game.md``, "Roads") and policy files (``nature_game.tabular``); the shared rules
-are ``nature_game.inputs``. Learner specs keep their hyperparameters literal-only.
+(``docs/game.md``, "Roads") and policy files (``nature_game.policies.tabular``); the shared rules
+are ``nature_game.base.inputs``. Learner specs keep their hyperparameters literal-only.
 """
 
 from __future__ import annotations
@@ -18,17 +18,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import scenarios
-from analysis.tournament import parse_entrant
-from nature_game.cli import main
-from nature_game.errors import NatureGameError, ParameterError, RoadFormatError
-from nature_game.metagame import (
+from analysis.tournaments.spec import parse_entrant
+from nature_game.base.errors import NatureGameError, ParameterError, RoadFormatError
+from nature_game.base.matrix_game import (
     MAX_PAYOFF,
     MatrixGame,
     PayoffFileError,
     parse_payoffs,
     read_payoffs,
 )
-from nature_game.tabular import PolicyFileError, StateSpace, TabularPolicy
+from nature_game.cli import main
+from nature_game.policies.tabular import PolicyFileError, StateSpace, TabularPolicy
 
 ROOT = Path(__file__).resolve().parents[1]
 BOM = b"\xef\xbb\xbf"

@@ -15,7 +15,7 @@ import agents
 from agents import Learner, learner
 from analysis.selfplay import self_play
 from nature_game import ParameterError, UnknownNameError
-from nature_game.metagame import MatrixGame
+from nature_game.base.matrix_game import MatrixGame
 
 LEARNERS = agents.names()
 FULL = [name for name in LEARNERS if agents.learner_class(name).feedback == "full"]

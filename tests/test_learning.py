@@ -15,19 +15,20 @@ import nature_game
 import scenarios
 from agents import MultiplicativeWeights, paper_beta
 from nature_game import Engine, ParameterError, Road, Rules, nature_policy
-from nature_game import demonstrations as demos
-from nature_game.composition import (
+from nature_game.game.features import truncation_steps
+from nature_game.learning import demonstrations as demos
+from nature_game.learning.composition import (
     CompositePolicy,
     compose,
     compose_road,
     mixture_table,
     sample_payoffs,
 )
-from nature_game.expert import Expert
-from nature_game.features import feature_expectations, truncation_steps
-from nature_game.mc_control import MonteCarloControl
-from nature_game.mwal import game_matrix_entry, mwal
-from nature_game.tabular import PolicyFileError, StateSpace, TabularPolicy
+from nature_game.learning.mc_control import MonteCarloControl
+from nature_game.learning.mwal import game_matrix_entry, mwal
+from nature_game.policies.expert import Expert
+from nature_game.policies.feature_rollouts import feature_expectations
+from nature_game.policies.tabular import PolicyFileError, StateSpace, TabularPolicy
 
 # -- multiplicative weights in the paper's form ------------------------------------------
 

@@ -12,11 +12,11 @@ import agents
 import nature_game
 import scenarios
 from nature_game import Rules, nature_policy, rollout
+from nature_game.base.plugins import PluginError
 from nature_game.cli import main
-from nature_game.composition import compose, compose_road
-from nature_game.metagame import estimate
-from nature_game.plugins import PluginError
-from nature_game.tabular import StateSpace, TabularPolicy
+from nature_game.learning.composition import compose, compose_road
+from nature_game.policies.metagame import estimate
+from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "nature_agents.md"
 

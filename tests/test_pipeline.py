@@ -10,10 +10,10 @@ import pandas as pd
 import pytest
 
 import scenarios
-from nature_game import demonstrations as demos
 from nature_game.cli import main
-from nature_game.pipeline import QUICK, reproduce
-from nature_game.primitives import LibraryError, load_library
+from nature_game.learning import demonstrations as demos
+from nature_game.learning.pipeline import QUICK, reproduce
+from nature_game.learning.primitives import LibraryError, load_library
 
 TABLES = {
     "assessment.parquet": [
@@ -127,14 +127,14 @@ def test_same_seed_same_tables_with_one_or_two_jobs(quick_run, tmp_path):
 
 def test_reusing_the_primitives_gives_the_same_later_stages(quick_run, tmp_path):
     reused = tmp_path / "reused"
-    reproduce(reused, QUICK.replace(seed=3), primitives=quick_run / "primitives", report=False)
+    reproduce(reused, QUICK.replace(seed=3), primitives=quick_run / "primitives")
     for name in ("composition.parquet", "assessment.parquet", "primitives.parquet"):
         pd.testing.assert_frame_equal(read(quick_run, name), read(reused, name))
 
 
 def test_another_seed_gives_other_results(quick_run, tmp_path):
     other = tmp_path / "other"
-    reproduce(other, QUICK.replace(seed=4), primitives=quick_run / "primitives", report=False)
+    reproduce(other, QUICK.replace(seed=4), primitives=quick_run / "primitives")
     a, b = read(quick_run, "assessment.parquet"), read(other, "assessment.parquet")
     assert not a["deviations_per_step"].equals(b["deviations_per_step"])
 
@@ -189,7 +189,7 @@ def test_a_foreign_directory_is_refused_even_with_force(tmp_path, capsys):
 
 
 def test_a_failing_run_writes_nothing(tmp_path, monkeypatch):
-    import nature_game.pipeline as pipeline
+    import nature_game.learning.pipeline as pipeline
 
     def broken(*args, **kwargs):
         raise RuntimeError("the compose stage broke")
@@ -197,7 +197,7 @@ def test_a_failing_run_writes_nothing(tmp_path, monkeypatch):
     monkeypatch.setattr(pipeline, "compose_roads", broken)
     out = tmp_path / "never"
     with pytest.raises(RuntimeError, match="broke"):
-        reproduce(out, QUICK, report=False)
+        reproduce(out, QUICK)
     assert not out.exists()
     assert not list(tmp_path.iterdir())
 

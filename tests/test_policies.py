@@ -17,10 +17,10 @@ from nature_game import (
     RandomDriver,
     Rules,
     UnknownNameError,
-    kernels,
     nature_policy,
 )
-from nature_game.nature import (
+from nature_game.game import kernels
+from nature_game.policies.nature import (
     CarStrategy,
     Mixture,
     NoCars,

@@ -1,4 +1,4 @@
-"""The report of a run (analysis.report) and its figures (analysis.plots), on synthetic tables."""
+"""The report of a run (analysis.reports.reproduce) and its figures, on synthetic tables."""
 
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis import document, plots
-from analysis.plots import (
+from analysis.reports import document, plots
+from analysis.reports.plots import (
     assessment_plot,
     assessment_summary,
     confidence_interval,
@@ -30,7 +30,7 @@ from analysis.plots import (
     mwal_plot,
     weights_plot,
 )
-from analysis.report import ReportError, load_results, write_report
+from analysis.reports.reproduce import ReportError, load_results, write_report
 
 PRIMITIVES = [f"R{k}" for k in range(1, 9)]
 ROADS = list("abcdefghijk")
@@ -456,7 +456,7 @@ def test_a_bad_run_json_names_the_file(tmp_path, text, problem):
 
 
 def test_report_error_is_a_value_error_and_a_nature_game_error():
-    from nature_game.errors import NatureGameError
+    from nature_game.base.errors import NatureGameError
 
     assert issubclass(ReportError, ValueError) and issubclass(ReportError, NatureGameError)
 
@@ -687,7 +687,7 @@ def test_t_quantile_matches_the_tables(p, df, expected):
 # --- the package -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["analysis.plots", "analysis.report"])
+@pytest.mark.parametrize("name", ["analysis.reports.plots", "analysis.reports.reproduce"])
 def test_module_examples(name):
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
@@ -715,7 +715,7 @@ def test_the_package_reexports_and_loads_matplotlib_lazily():
 
 
 def test_claims_on_tables_built_to_hold_or_fail(tmp_path):
-    from analysis.claims import check_claims
+    from analysis.reports.claims import check_claims
 
     directory = write_tables(tmp_path / "results")
     results = load_results(directory)
@@ -746,7 +746,7 @@ def test_claims_leave_out_what_partial_tables_cannot_speak_to():
     """A composition of fig4 with two regions, a library without R4, an assessment without
     R8: each claim that needs the missing part is left out (it was a KeyError in the report),
     and the others are checked as before."""
-    from analysis.claims import check_claims
+    from analysis.reports.claims import check_claims
 
     names = ["R1", "R2", "R3", "R5", "R6", "R7", "R8"]  # no R4
     rows = [

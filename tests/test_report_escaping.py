@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from markdown_it import MarkdownIt
 
 import scenarios
-from analysis.document import (
+from analysis.reports.document import (
     PNG_SIGNATURE,
     Figure,
     Heading,
@@ -31,9 +31,9 @@ from analysis.document import (
     render_html,
     render_markdown,
 )
-from analysis.report import write_report
-from analysis.tournament import Scenario, Tournament
-from analysis.tournament_run import run_tournament
+from analysis.reports.reproduce import write_report
+from analysis.tournaments.run import run_tournament
+from analysis.tournaments.spec import Scenario, Tournament
 
 #: What users' names try: HTML, Markdown's constructs, matplotlib's mathematics.
 HOSTILE = (

@@ -1,5 +1,5 @@
 """Results directories: committed whole, the user's files kept, checked first, locked, resumed
-only from sound parts, cleaned of what killed runs left (``nature_game.rundir``).
+only from sound parts, cleaned of what killed runs left (``nature_game.base.rundir``).
 
 The reproduce runs are ``runs_support.TINY`` reusing one library (about 2 s each).
 """
@@ -19,17 +19,17 @@ import pyarrow.parquet as pq
 import pytest
 from runs_support import TINY, payoff_file, run_state, same_run, tables, tournament
 
-from analysis.tournament_run import run_tournament
-from analysis.tournament_store import ResultsDirectoryError
+from analysis.tournaments.run import run_tournament
+from analysis.tournaments.store import ResultsDirectoryError
 from nature_game.cli import main
-from nature_game.pipeline import reproduce
+from nature_game.learning.pipeline import reproduce
 
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
     """A finished tiny run (seed 0): its library and demonstrations are reused."""
     out = tmp_path_factory.mktemp("base") / "run"
-    reproduce(out, TINY, report=False)
+    reproduce(out, TINY)
     return out
 
 
@@ -38,7 +38,6 @@ def reuse(base):
     return {
         "primitives": base / "primitives",
         "demonstrations": base / "demonstrations.parquet",
-        "report": False,
     }
 
 
@@ -118,7 +117,7 @@ def test_force_keeps_the_files_the_project_did_not_write(base, reuse, tmp_path):
 
 def test_force_refuses_a_users_file_under_a_name_the_run_writes(base, reuse, tmp_path, capsys):
     run = tmp_path / "run"
-    shutil.copytree(base, run)  # its record lists what the run wrote: no report (report=False)
+    shutil.copytree(base, run)  # its record lists what the run wrote: no report (no finish)
     (run / "report.md").write_text("my own report")
     before = snapshot(run)
     arguments = ["reproduce", "--out", str(run), "--quick", "--force", "--no-progress"]
@@ -133,7 +132,7 @@ def test_force_refuses_a_users_file_under_a_name_the_run_writes(base, reuse, tmp
 
 def test_without_renameat2_a_commit_moves_the_entries_in_place(base, reuse, tmp_path, monkeypatch):
     """The fallback (another system, a network file system): journaled moves, in place."""
-    from nature_game import rundir
+    from nature_game.base import rundir
 
     monkeypatch.setattr(rundir, "_EXCHANGE_WORKS", {})
     monkeypatch.setattr(rundir, "_renameat2", lambda: None)
@@ -159,7 +158,7 @@ def _never(*args, **kwargs):
 def test_compose_and_assess_refuse_an_occupied_out_before_computing(
     base, tmp_path, monkeypatch, capsys, command
 ):
-    import nature_game.pipeline as pipeline
+    import nature_game.learning.pipeline as pipeline
 
     monkeypatch.setattr(pipeline, "compose_roads", _never)
     occupied = tmp_path / "occupied"

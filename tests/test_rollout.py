@@ -9,7 +9,7 @@ import pytest
 import nature_game
 import scenarios
 from nature_game import NATURE, ParameterError, Policy, Rules, UnknownNameError, rollout
-from nature_game.policy import DRIVER
+from nature_game.policies.policy import DRIVER
 
 
 class StayDriver(Policy):

@@ -8,7 +8,7 @@ from gymnasium import spaces
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nature_game.spaces import FastDiscrete
+from nature_game.envs.spaces import FastDiscrete
 
 VALUES = st.one_of(
     st.integers(-5, 25),

@@ -17,16 +17,17 @@ import pytest
 import scenarios
 from agents import learner
 from analysis.equilibrium import nash_conv
-from analysis.leaderboard import leaderboard, payoff_table
 from analysis.selfplay import Match, play_matches, self_play
-from analysis.tournament import Scenario, Tournament, parse_entrant, parse_entrants, play_unit
-from analysis.tournament_run import SchedulerError, run_tasks, run_tournament
-from analysis.tournament_store import ResultsDirectoryError, load_tournament
-from nature_game.errors import ParameterError, UnknownNameError
-from nature_game.metagame import MatrixGame, estimate, sample_rounds
-from nature_game.nature import nature_policy
-from nature_game.rollout import driver_policy
-from nature_game.rules import Rules
+from analysis.tournaments.leaderboard import leaderboard, payoff_table
+from analysis.tournaments.run import SchedulerError, run_tasks, run_tournament
+from analysis.tournaments.spec import Scenario, Tournament, parse_entrant, parse_entrants, play_unit
+from analysis.tournaments.store import ResultsDirectoryError, load_tournament
+from nature_game.base.errors import ParameterError, UnknownNameError
+from nature_game.base.matrix_game import MatrixGame
+from nature_game.game.rules import Rules
+from nature_game.policies.metagame import estimate, sample_rounds
+from nature_game.policies.nature import nature_policy
+from nature_game.policies.rollout import driver_policy
 
 A = np.random.default_rng(86).random((8, 6))
 

@@ -1,5 +1,5 @@
-"""The report of a tournament or self-play run (analysis.tournament_report) and its figures
-(analysis.learning_plots), on small real tournaments played with run_tournament."""
+"""The report of a tournament or self-play run (analysis.reports.tournament) and its figures
+(analysis.reports.learning_plots), on small real tournaments played with run_tournament."""
 
 from __future__ import annotations
 
@@ -19,10 +19,9 @@ from matplotlib.axes import Axes
 from matplotlib.colors import to_hex
 from test_report import assert_real_image, decode_image, read_page, write_tables
 
-from analysis.document import ReportError
 from analysis.equilibrium import nash_conv, nash_equilibria, solve_zero_sum
-from analysis.leaderboard import payoff_table
-from analysis.learning_plots import (
+from analysis.reports.document import ReportError
+from analysis.reports.learning_plots import (
     SIDE_COLOURS,
     exploitability_plot,
     game_heatmap,
@@ -33,17 +32,18 @@ from analysis.learning_plots import (
     strategy_plot,
     value_plot,
 )
-from analysis.report import write_report
-from analysis.stats import confidence_interval
-from analysis.tournament import Scenario, Tournament
-from analysis.tournament_report import (
+from analysis.reports.reproduce import write_report
+from analysis.reports.tournament import (
     shown_matches,
     solve_game,
     strategy_table,
     write_tournament_report,
 )
-from analysis.tournament_run import run_tournament
-from analysis.tournament_store import ResultsDirectoryError, load_tournament
+from analysis.stats import confidence_interval
+from analysis.tournaments.leaderboard import payoff_table
+from analysis.tournaments.run import run_tournament
+from analysis.tournaments.spec import Scenario, Tournament
+from analysis.tournaments.store import ResultsDirectoryError, load_tournament
 
 A = np.random.default_rng(86).random((8, 6))
 #: A general-sum 4 x 3 game with three equilibria (nashpy's vertex enumeration finds them all).

@@ -1,0 +1,604 @@
+"""The report of a run: one self-contained HTML page (and the same in Markdown).
+
+``nature-game reproduce --out DIR`` writes its results as tidy tables in ``DIR`` and then calls
+:func:`write_report`, which reads whichever of them exist, draws the figures after the paper's
+figures 3, 4, 5, 7 and 8 (:mod:`analysis.reports.plots`) and writes
+
+* ``DIR/report.html``: one page that opens offline, every figure embedded as a base64 PNG, no
+  external style sheet, script, font or link;
+* ``DIR/report.md``: the same content in Markdown, the figures saved in ``DIR/figures/`` and
+  linked relatively.
+
+The tables (a partial run may lack some; its section then says "not in this run"):
+
+========================  ===================================================================
+``primitives.parquet``    one row per (primitive, driver, lane): ``primitive``, ``driver``
+                          (``expert`` or ``apprentice``), ``lane``, ``lane_use``,
+                          ``collisions_per_step``
+``composition.parquet``   one row per (road, region, iteration, primitive): ``road``,
+                          ``region``, ``iteration``, ``primitive``, ``weight``, ``game_value``
+``assessment.parquet``    one row per (road, policy, seed): ``road``, ``policy``, ``seed``,
+                          ``steps``, ``deviations_per_step``, ``collisions_per_step``
+``mwal.parquet``          one row per (primitive, iteration, feature): ``primitive``,
+                          ``iteration``, ``feature``, ``weight``, ``mu``, ``mu_expert``,
+                          ``game``, ``value``
+``run.json``              ``seed``, ``quick``, ``version``, ``road_lengths`` (road -> rows),
+                          ``stages`` (stage -> seconds), and any other keys
+========================  ===================================================================
+
+A results directory that does not exist, a table that cannot be read, lacks a column, holds a
+column of the wrong kind or repeats a key raise :class:`ReportError`, naming the file and the
+problem. The report is written to a temporary file and renamed into place, so a failure never
+leaves a half-written ``report.html``.
+
+A directory that holds a tournament (``tournament.json``, written by ``nature-game tournament``
+or ``nature-game selfplay``) gets that run's report instead (:mod:`analysis.reports.tournament`);
+``nature-game report DIR`` calls :func:`write_report` for any of the three.
+
+This module holds the content of the report only; the blocks it is made of, their rendering to
+HTML and Markdown, the atomic writes and the checked reading of tables are generic, in
+:mod:`analysis.reports.document` (:class:`ReportError` is defined there and importable from here).
+
+Example:
+    >>> from analysis.reports.reproduce import write_report
+    >>> write_report("results")  # doctest: +SKIP
+    PosixPath('results/report.html')
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+import scenarios
+from analysis.reports.claims import check_claims
+from analysis.reports.document import (
+    INTEGER,
+    NUMBER,
+    TEXT,
+    Block,
+    Heading,
+    Paragraph,
+    ReportError,
+    Table,
+    draw_figure,
+    format_floats,
+    read_json_object,
+    read_table,
+    with_ci,
+    write_document,
+)
+from analysis.reports.plots import (
+    COMPOSITE,
+    METRICS,
+    PRIMITIVE_AVERAGE,
+    assessment_plot,
+    assessment_summary,
+    confidence_interval,
+    game_value_plot,
+    lane_use_plot,
+    mwal_plot,
+    natural_key,
+    weights_plot,
+)
+from analysis.reports.tournament import write_tournament_report
+from analysis.tournaments.store import MANIFEST
+from nature_game.base.errors import NatureGameError
+
+__all__ = [
+    "TABLES",
+    "ReportError",
+    "Results",
+    "confidence_interval",
+    "load_results",
+    "write_report",
+]
+
+#: Every table of a run: its file name, its columns and the kind each holds, and its key.
+TABLES: dict[str, tuple[str, dict[str, str], tuple[str, ...]]] = {
+    "primitives": (
+        "primitives.parquet",
+        {
+            "primitive": TEXT,
+            "driver": TEXT,
+            "lane": INTEGER,
+            "lane_use": NUMBER,
+            "collisions_per_step": NUMBER,
+        },
+        ("primitive", "driver", "lane"),
+    ),
+    "composition": (
+        "composition.parquet",
+        {
+            "road": TEXT,
+            "region": INTEGER,
+            "iteration": INTEGER,
+            "primitive": TEXT,
+            "weight": NUMBER,
+            "game_value": NUMBER,
+        },
+        ("road", "region", "iteration", "primitive"),
+    ),
+    "assessment": (
+        "assessment.parquet",
+        {
+            "road": TEXT,
+            "policy": TEXT,
+            "seed": INTEGER,
+            "steps": INTEGER,
+            "deviations_per_step": NUMBER,
+            "collisions_per_step": NUMBER,
+        },
+        ("road", "policy", "seed"),
+    ),
+    "mwal": (
+        "mwal.parquet",
+        {
+            "primitive": TEXT,
+            "iteration": INTEGER,
+            "feature": TEXT,
+            "weight": NUMBER,
+            "mu": NUMBER,
+            "mu_expert": NUMBER,
+            "game": NUMBER,
+            "value": NUMBER,
+        },
+        ("primitive", "iteration", "feature"),
+    ),
+}
+_RUN_FILE = "run.json"
+_RUN_KEYS = ("seed", "quick", "version", "road_lengths", "stages")
+_NOT_IN_RUN = "not in this run"
+#: The roads whose composition the report draws, and the paper figure each follows.
+_FIGURE_ROADS = {"fig4": "4", "fig5": "5"}
+
+
+@dataclass(frozen=True)
+class Results:
+    """The tables of a run, as read by :func:`load_results`; a missing table is ``None``.
+
+    Attributes:
+        directory: the results directory.
+        run: the metadata of ``run.json``.
+        primitives: ``primitives.parquet``.
+        composition: ``composition.parquet``.
+        assessment: ``assessment.parquet``.
+        mwal: ``mwal.parquet``.
+    """
+
+    directory: Path
+    run: dict[str, Any] | None = None
+    primitives: pd.DataFrame | None = field(default=None, repr=False)
+    composition: pd.DataFrame | None = field(default=None, repr=False)
+    assessment: pd.DataFrame | None = field(default=None, repr=False)
+    mwal: pd.DataFrame | None = field(default=None, repr=False)
+
+    def road_lengths(self) -> dict[str, int]:
+        """Road name -> rows: ``run.json``'s ``road_lengths``, else the built-in roads' lengths.
+
+        Returns:
+            The lengths of the roads of the assessment table (and any ``run.json`` lists);
+            a road that neither knows is left out.
+        """
+        lengths = {
+            str(road): int(rows) for road, rows in (self.run or {}).get("road_lengths", {}).items()
+        }
+        roads = set() if self.assessment is None else set(self.assessment["road"])
+        for road in sorted(roads - set(lengths)):
+            length = _builtin_length(road)
+            if length is not None:
+                lengths[road] = length
+        return lengths
+
+
+def _builtin_length(road: str) -> int | None:
+
+    try:
+        return int(scenarios.get(road).length)
+    except (NatureGameError, OSError):
+        return None
+
+
+# --- reading ----------------------------------------------------------------------------------
+
+
+def load_results(results_dir: str | PathLike[str]) -> Results:
+    """Read and check the tables of a results directory.
+
+    Args:
+        results_dir: the directory ``nature-game reproduce --out`` wrote.
+
+    Returns:
+        The tables that exist, checked against their schemas (see the module docstring).
+
+    Raises:
+        ReportError: when the directory does not exist, or a table cannot be read, lacks a
+            column, holds a column of the wrong kind or repeats a key; the message names the
+            file and the problem.
+    """
+    directory = Path(results_dir)
+    if not directory.exists():
+        raise ReportError(f"results directory {directory} does not exist")
+    if not directory.is_dir():
+        raise ReportError(f"results directory {directory} is not a directory")
+    tables = {name: read_table(directory / spec[0], *spec[1:]) for name, spec in TABLES.items()}
+    return Results(directory=directory, run=_read_run(directory / _RUN_FILE), **tables)
+
+
+def _read_run(path: Path) -> dict[str, Any] | None:
+    run = read_json_object(path)
+    if run is None:
+        return None
+    missing = [key for key in _RUN_KEYS if key not in run]
+    if missing:
+        raise ReportError(f"{path}: lacks the key(s) {', '.join(map(repr, missing))}")
+    for key in ("road_lengths", "stages"):
+        entries = run[key]
+        if not isinstance(entries, dict) or not all(
+            isinstance(value, int | float) and not isinstance(value, bool)
+            for value in entries.values()
+        ):
+            raise ReportError(f"{path}: {key!r} should map names to numbers, not {entries!r}")
+    return run
+
+
+# --- the content, as blocks rendered to HTML and to Markdown ----------------------------------
+
+
+def _run_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Run", "run")]
+    run = results.run
+    if run is None:
+        return [*blocks, Paragraph(f"Run metadata (`{_RUN_FILE}`): {_NOT_IN_RUN}.")]
+    rows = [(key, _show(run[key])) for key in ("seed", "quick", "version")]
+    lengths = sorted(run["road_lengths"].items(), key=lambda item: (item[1], natural_key(item[0])))
+    rows.append(("road_lengths", ", ".join(f"{road}: {rows}" for road, rows in lengths)))
+    rows += [(key, _show(value)) for key, value in run.items() if key not in _RUN_KEYS]
+    blocks.append(
+        Table(pd.DataFrame(rows, columns=["key", "value"]), f"The run's metadata (`{_RUN_FILE}`).")
+    )
+    stages = pd.DataFrame(
+        [(str(name), float(seconds)) for name, seconds in run["stages"].items()],
+        columns=["stage", "seconds"],
+    )
+    if not stages.empty:
+        total = pd.DataFrame([("total", stages["seconds"].sum())], columns=stages.columns)
+        stages = pd.concat([stages, total], ignore_index=True)
+        stages["seconds"] = stages["seconds"].map(lambda seconds: f"{seconds:.1f}")
+        blocks.append(Table(stages, "Time taken by each stage of the run, in seconds."))
+    return blocks
+
+
+def _show(value: object) -> str:
+    return value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+
+
+def _primitives_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Primitives (figure 3)", "primitives")]
+    table = results.primitives
+    if table is None:
+        return [*blocks, Paragraph(f"Primitives (`primitives.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, Paragraph("`primitives.parquet` has no rows.")]
+    blocks.append(
+        draw_figure(
+            "fig3_lane_use",
+            "After the paper's figure 3(c): the share of steps spent in each lane (lanes "
+            "numbered from 0, left to right) by the expert and by the apprentice, the "
+            "primitive MWAL learned from the expert, on each basis road R1 .. R8. Each "
+            "panel's title gives each driver's collisions per step.",
+            lambda: lane_use_plot(table),
+        )
+    )
+    wide = table.pivot_table(
+        index=["primitive", "driver"], columns="lane", values="lane_use", aggfunc="first"
+    )
+    wide.columns = [f"lane {lane}" for lane in wide.columns]
+    wide["collisions/step"] = table.groupby(["primitive", "driver"])["collisions_per_step"].first()
+    wide = wide.reset_index()
+    wide = wide.sort_values(
+        ["primitive", "driver"],
+        key=lambda column: column.map(natural_key if column.name == "primitive" else _driver_rank),
+    )
+    blocks.append(
+        Table(
+            format_floats(wide),
+            "Lane use (share of steps per lane) and collisions per step of the expert and the "
+            "apprentice, per primitive.",
+        )
+    )
+    return blocks
+
+
+def _driver_rank(driver: str) -> tuple[int, str]:
+    return ({"expert": 0, "apprentice": 1}.get(driver, 2), driver)
+
+
+def _composition_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Composition (figures 4 and 5)", "composition")]
+    table = results.composition
+    if table is None:
+        return [*blocks, Paragraph(f"Composition (`composition.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, Paragraph("`composition.parquet` has no rows.")]
+    roads = set(table["road"])
+    for road, number in _FIGURE_ROADS.items():
+        blocks.append(Heading(3, f"Road {road} (figure {number})", f"road-{road}"))
+        if road not in roads:
+            blocks.append(Paragraph(f"Road {road}: {_NOT_IN_RUN}."))
+            continue
+        blocks.append(
+            draw_figure(
+                f"fig{number}b_game_value_{road}",
+                f"After the paper's figure {number}(b): the game value of the composite "
+                f"strategy in each region of road {road} over the iterations of the game "
+                "against nature.",
+                lambda road=road: game_value_plot(table, road),
+            )
+        )
+        blocks.append(
+            draw_figure(
+                f"fig{number}d_weights_{road}",
+                f"After the paper's figure {number}(d): the weight of each primitive in the "
+                f"composite strategy of each region of road {road}, at the final iteration.",
+                lambda road=road: weights_plot(table, road),
+            )
+        )
+    blocks.append(Heading(3, "Final weights on every composed road", "final-weights"))
+    blocks.append(
+        Table(
+            format_floats(_final_weights(table), 3),
+            "Per road and region: the number of iterations, the game value at the first and at "
+            "the final iteration, the final weight of each primitive, and the primitive of "
+            "largest weight.",
+        )
+    )
+    return blocks
+
+
+def _final_weights(table: pd.DataFrame) -> pd.DataFrame:
+    last = table.groupby(["road", "region"])["iteration"].transform("max")
+    first = table.groupby(["road", "region"])["iteration"].transform("min")
+    final = table[table["iteration"] == last]
+    weights = final.pivot_table(
+        index=["road", "region"], columns="primitive", values="weight", aggfunc="first"
+    )
+    primitives = sorted(weights.columns, key=natural_key)
+    weights = weights[primitives]
+    summary = pd.DataFrame(
+        {
+            "iterations": final.groupby(["road", "region"])["iteration"].first(),
+            "game value (first)": table[table["iteration"] == first]
+            .groupby(["road", "region"])["game_value"]
+            .first(),
+            "game value (final)": final.groupby(["road", "region"])["game_value"].first(),
+        }
+    )
+    summary = summary.join(weights)
+    summary["largest weight"] = weights.idxmax(axis=1)
+    summary = summary.reset_index()
+    return summary.sort_values(
+        ["road", "region"],
+        key=lambda column: column.map(natural_key) if column.name == "road" else column,
+    ).reset_index(drop=True)
+
+
+def _assessment_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "Assessment (figures 7 and 8)", "assessment")]
+    table = results.assessment
+    if table is None:
+        return [*blocks, Paragraph(f"Assessment (`assessment.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, Paragraph("`assessment.parquet` has no rows.")]
+    lengths = results.road_lengths()
+    seeds = table["seed"].nunique()
+    steps = ", ".join(str(value) for value in sorted(set(table["steps"])))
+    for metric, (number, name) in {
+        "deviations_per_step": ("7", "deviations from the paved road"),
+        "collisions_per_step": ("8", "collisions"),
+    }.items():
+        blocks.append(
+            draw_figure(
+                f"fig{number}_{metric.removesuffix('_per_step')}",
+                f"After the paper's figure {number}: {name} per step ({steps} steps per "
+                "road, policy and seed) of the eight primitives, the composite (thick black) "
+                "and the primitive average (dashed grey) on the assessment roads, sorted by "
+                f"increasing length. Points are means over {seeds} seed(s); error bars are "
+                "95% Student t confidence intervals over seeds (none with one seed).",
+                lambda metric=metric: assessment_plot(table, metric, lengths),
+            )
+        )
+    for metric in METRICS:
+        summary = assessment_summary(table, metric)
+        blocks.append(Paragraph(_composite_verdict(summary, metric)))
+        blocks.append(
+            Table(
+                _assessment_table(summary, table, lengths),
+                f"Mean {METRICS[metric]} over seeds ± the half-width of its 95% Student t "
+                "confidence interval (no half-width with one seed), per road (sorted by "
+                "length) and policy; 'primitive average' is the mean of the primitives per road "
+                "and seed.",
+            )
+        )
+    return blocks
+
+
+def _assessment_table(
+    summary: pd.DataFrame, table: pd.DataFrame, lengths: Mapping[str, int]
+) -> pd.DataFrame:
+    cells = summary.assign(
+        cell=[
+            with_ci(mean, half)
+            for mean, half in zip(summary["mean"], summary["half_width"], strict=True)
+        ]
+    ).pivot(index="road", columns="series", values="cell")
+    policies = sorted(set(cells.columns) - {COMPOSITE, PRIMITIVE_AVERAGE}, key=natural_key)
+    columns = policies + [name for name in (COMPOSITE, PRIMITIVE_AVERAGE) if name in cells]
+    roads = sorted(cells.index, key=lambda road: (road not in lengths, lengths.get(road, 0), road))
+    cells = cells.loc[roads, columns]
+    cells.insert(0, "length", [str(lengths[road]) if road in lengths else "?" for road in roads])
+    cells.insert(1, "seeds", table.groupby("road")["seed"].nunique().loc[roads].astype(str))
+    cells.columns.name = None
+    return cells.reset_index()
+
+
+def _composite_verdict(summary: pd.DataFrame, metric: str) -> str:
+    means = summary.pivot(index="road", columns="series", values="mean")
+    if COMPOSITE not in means or PRIMITIVE_AVERAGE not in means:
+        return f"{METRICS[metric].capitalize()}: the composite or the primitives are missing."
+    below = means[COMPOSITE] < means[PRIMITIVE_AVERAGE]
+    roads = sorted(means.index, key=natural_key)
+    others = [road for road in roads if not below[road]]
+    text = (
+        f"{METRICS[metric].capitalize()}: the composite's mean is below the primitive "
+        f"average's on {int(below.sum())} of {len(roads)} road(s)"
+    )
+    return text + (f" (not on {', '.join(others)})." if others else ".")
+
+
+def _mwal_blocks(results: Results) -> list[Block]:
+    blocks: list[Block] = [Heading(2, "MWAL convergence", "mwal")]
+    table = results.mwal
+    if table is None:
+        return [*blocks, Paragraph(f"MWAL's log (`mwal.parquet`): {_NOT_IN_RUN}.")]
+    if table.empty:
+        return [*blocks, Paragraph("`mwal.parquet` has no rows.")]
+    blocks.append(
+        draw_figure(
+            "mwal_convergence",
+            "MWAL's game value over its iterations, one line per primitive.",
+            lambda: mwal_plot(table),
+        )
+    )
+    rows = []
+    for primitive, log in table.groupby("primitive"):
+        first, last = log["iteration"].min(), log["iteration"].max()
+        final = log[log["iteration"] == last]
+        gap = (final["mu"] - final["mu_expert"]).abs()
+        rows.append(
+            (
+                primitive,
+                int(last),
+                float(log.loc[log["iteration"] == first, "value"].iloc[0]),
+                float(final["value"].iloc[0]),
+                float(gap.max()),
+                str(final.loc[gap.idxmax(), "feature"]),
+            )
+        )
+    summary = pd.DataFrame(
+        rows,
+        columns=[
+            "primitive",
+            "iterations",
+            "value (first)",
+            "value (final)",
+            "max |mu - mu_expert| (final)",
+            "at feature",
+        ],
+    )
+    summary = summary.sort_values("primitive", key=lambda column: column.map(natural_key))
+    blocks.append(
+        Table(
+            format_floats(summary),
+            "Per primitive: MWAL's iterations, the game value at the first and the final "
+            "iteration, and the largest gap between the apprentice's and the expert's feature "
+            "expectations at the final iteration.",
+        )
+    )
+    return blocks
+
+
+def _claims_blocks(results: Results) -> list[Block]:
+
+    claims = check_claims(
+        {
+            "primitives": results.primitives,
+            "composition": results.composition,
+            "assessment": results.assessment,
+        }
+    )
+    blocks: list[Block] = [Heading(2, "The paper's claims", "claims")]
+    if claims.empty:
+        return [*blocks, Paragraph(f"The tables the claims need are {_NOT_IN_RUN}.")]
+    held = int(claims["held"].sum())
+    blocks.append(
+        Paragraph(
+            f"{held} of {len(claims)} checks held. Each claim of the paper is tested on this "
+            "run's tables with the threshold its statement gives (`analysis/reports/claims.py`); "
+            "nothing is tuned, and a claim that does not hold is shown as it is."
+        )
+    )
+    summary = (
+        claims.groupby(["figure", "claim"], sort=False)["held"]
+        .agg(held="sum", checks="count")
+        .reset_index()
+    )
+    blocks.append(Table(summary, "How many places each claim held in."))
+    blocks.append(
+        Table(
+            claims.assign(held=claims["held"].map({True: "yes", False: "no"})),
+            "Every check: where, whether it held, and what was measured.",
+        )
+    )
+    return blocks
+
+
+def _blocks(results: Results, name: str) -> list[Block]:
+    return [
+        Heading(1, "nature-game: reproduction report"),
+        Paragraph(
+            "Rosman & Ramamoorthy (ICRA 2010), A Game-Theoretic Procedure for Learning "
+            f"Hierarchically Structured Strategies: the results in `{name}`."
+        ),
+        *_run_blocks(results),
+        *_primitives_blocks(results),
+        *_composition_blocks(results),
+        *_assessment_blocks(results),
+        *_mwal_blocks(results),
+        *_claims_blocks(results),
+    ]
+
+
+def write_report(results_dir: str | PathLike[str], *, name: str | None = None) -> Path:
+    """Write ``report.html`` (and ``report.md``, ``figures/*.png``) for a results directory.
+
+    A directory that holds a tournament's manifest (``tournament.json``: ``nature-game
+    tournament`` or ``nature-game selfplay`` wrote it) gets the tournament's or self-play
+    run's report, :func:`analysis.reports.tournament.write_tournament_report`; any other, the
+    report of a reproduce run, below.
+
+    The reproduce report reads whichever tables of the run exist (see the module docstring),
+    draws every figure it can (after the paper's figures 3, 4, 5, 7 and 8, and MWAL's
+    convergence) and writes one self-contained HTML page, every figure embedded as a base64
+    PNG, with sections: run metadata; primitives; composition on ``fig4`` and ``fig5`` with a
+    table of the final weights on every composed road; assessment; MWAL convergence. A section
+    whose table is missing says so in one line. The same content goes to ``report.md``, with
+    the figures in ``figures/``. Every figure is closed once encoded. Each file is written to a
+    temporary file in its directory and renamed into place, ``report.html`` last.
+
+    Args:
+        results_dir: the directory ``nature-game reproduce --out`` (or ``tournament``,
+            ``selfplay``) wrote the tables to.
+        name: what the report calls the results (default: the directory's name; ``reproduce``
+            builds its results in a temporary directory and passes the final one's).
+
+    Returns:
+        The path of ``report.html``.
+
+    Raises:
+        ReportError: when the directory does not exist, a table is unreadable or malformed
+            (the message names the file and the problem), or a tournament is unfinished.
+        analysis.tournaments.store.ResultsDirectoryError: when a tournament's file is missing
+            or corrupt (naming it).
+    """
+    directory = Path(results_dir)
+    if (directory / MANIFEST).is_file():
+        return write_tournament_report(directory, name=name)
+    results = load_results(directory)
+    return write_document(results.directory, _blocks(results, name or results.directory.name))

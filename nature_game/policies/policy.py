@@ -1,0 +1,185 @@
+"""Per-step policies: what one agent does at each step, for one game or many.
+
+A :class:`Policy` acts for one agent (``nature_0`` or ``driver_0``). The same
+object serves a single PettingZoo environment and the batched engine:
+
+* on the AEC environment, ``policy.act(observation, info)`` takes what
+  ``env.last()`` returned for its agent and gives one action;
+* on :class:`~nature_game.game.engine.Engine` it takes the observations of all
+  ``B`` games (arrays with a leading batch axis) and gives ``B`` actions.
+
+A single observation is handled as a batch of one, so a seeded policy makes
+the same draws either way. Every random draw comes from the policy's own
+``numpy.random.Generator``, set by ``seed`` and by :meth:`Policy.reset`.
+
+A policy is *bound* to the rules of the game it plays
+(:meth:`Policy.bind`) before it acts; the runners (``rollout``, the Gymnasium
+view, the command line) bind the policies they are given.
+
+Example:
+    >>> import nature_game
+    >>> env = nature_game.env(road="R3")
+    >>> env.reset(seed=1)
+    >>> nature = nature_game.nature_policy("mixture", seed=2).bind(env.unwrapped.rules)
+    >>> obs, *_ = env.last()
+    >>> env.step(nature.act(obs))
+"""
+
+from __future__ import annotations
+
+import abc
+import inspect
+from collections.abc import Mapping
+from typing import Any, ClassVar, Self
+
+import numpy as np
+
+from nature_game.base import plugins
+from nature_game.base.errors import ParameterError
+from nature_game.game.rules import Rules
+
+__all__ = ["DRIVER", "NATURE", "Policy", "RandomDriver", "load_policy"]
+
+#: The agent ids of docs/game.md, "One time step"; nature acts first in every cycle.
+NATURE, DRIVER = "nature_0", "driver_0"
+
+SeedLike = int | np.random.SeedSequence | None
+
+
+class Policy(abc.ABC):
+    """A seeded, batched per-step policy for one agent (see the module docstring).
+
+    Subclasses set :attr:`agent` and implement :meth:`act_batch`; they may
+    override :meth:`_bind` to check the rules and precompute tables.
+
+    Args:
+        seed: seeds the policy's generator; ``None`` draws fresh entropy.
+    """
+
+    #: The agent this policy acts for, ``"nature_0"`` or ``"driver_0"``.
+    agent: ClassVar[str]
+
+    def __init__(self, *, seed: SeedLike = None) -> None:
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self.rules: Rules | None = None
+
+    def bind(self, rules: Rules) -> Self:
+        """Prepare to play the game of ``rules``; returns the policy itself."""
+        if not isinstance(rules, Rules):
+            raise ParameterError(f"a policy binds to Rules, not {type(rules).__name__}")
+        self._bind(rules)
+        self.rules = rules
+        return self
+
+    def _bind(self, rules: Rules) -> None:  # noqa: B027 - an optional hook, empty by default
+        """Check that the policy can play these rules; precompute what it needs."""
+
+    def reset(self, seed: SeedLike = None) -> Self:
+        """Restart the generator: from ``seed`` if given, else from the policy's seed."""
+        if seed is not None:
+            self.seed = seed
+        self.rng = np.random.default_rng(self.seed)
+        return self
+
+    def act(self, observation: Any, info: Mapping[str, Any] | None = None) -> Any:
+        """The action for one observation, or the actions for a batch of them.
+
+        Args:
+            observation: the agent's observation from ``env.last()``, or the
+                batched observations of an engine.
+            info: the agent's info (one game's dict, or a dict of arrays).
+
+        Returns:
+            One action for one observation (an ``int``, or an int array for a
+            ``MultiDiscrete`` space); an array of ``B`` actions for a batch.
+        """
+        if self.rules is None:
+            raise RuntimeError(
+                f"{type(self).__name__} is not bound to a game: call "
+                "policy.bind(env.unwrapped.rules) (or engine.rules) first"
+            )
+        single = _is_single(observation)
+        if single:
+            observation = _add_batch_axis(observation)
+            info = {k: np.asarray([v]) for k, v in (info or {}).items()}
+        actions = self.act_batch(observation, info or {})
+        if not single:
+            return actions
+        first = actions[0]
+        return int(first) if np.ndim(first) == 0 else first
+
+    @abc.abstractmethod
+    def act_batch(self, observation: Any, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The actions for a batch of ``B`` observations: int ``(B,)`` or ``(B, k)``."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(seed={self.seed!r})"
+
+
+def _is_single(observation: Any) -> bool:
+    if isinstance(observation, Mapping):
+        return np.ndim(observation["observation"]) == 1
+    return np.ndim(observation) == 1
+
+
+def _add_batch_axis(observation: Any) -> Any:
+    if isinstance(observation, Mapping):
+        return {key: _add_batch_axis(value) for key, value in observation.items()}
+    if isinstance(observation, tuple):
+        return tuple(_add_batch_axis(value) for value in observation)
+    return np.asarray(observation)[None]
+
+
+class RandomDriver(Policy):
+    """A driver that moves left, stays or moves right uniformly at random."""
+
+    agent = DRIVER
+
+    def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """One uniformly random action in ``{0, 1, 2}`` per game."""
+        return self.rng.integers(0, 3, size=len(observation))
+
+
+def load_policy(
+    spec: str, agent: str, *, seed: SeedLike = None, group: str | None = None
+) -> Policy | None:
+    """A user's policy named ``"package.module:Name"``, or an installed plugin's; else ``None``.
+
+    ``Name`` may be a :class:`Policy` subclass (made with ``seed=`` if it takes
+    one, else with no arguments), a ready policy, or a function that returns
+    one. An installed package offers policies under the entry-point ``group``.
+
+    Raises:
+        nature_game.base.plugins.PluginError: if it cannot be imported, or is not a
+            policy for ``agent``.
+    """
+    if plugins.is_import_path(spec):
+        found = plugins.load(spec, f"{agent} policy")
+    elif group is not None:
+        found = plugins.entry_point(group, spec, f"{agent} policy")
+        if found is None:
+            return None
+    else:
+        return None
+    if isinstance(found, Policy):
+        policy = found
+    elif inspect.isclass(found) and issubclass(found, Policy):
+        takes_seed = "seed" in inspect.signature(found).parameters
+        policy = found(seed=seed) if takes_seed else found()
+    elif callable(found) and not inspect.isclass(found):
+        policy = found()
+    else:
+        raise plugins.PluginError(
+            f"{spec} is not a policy: give a nature_game.Policy subclass, a policy, or a "
+            "function that returns one (see docs/nature_agents.md)"
+        )
+    if not isinstance(policy, Policy):
+        raise plugins.PluginError(
+            f"{spec} returned {type(policy).__name__}, not a nature_game.Policy"
+        )
+    if policy.agent != agent:
+        raise plugins.PluginError(
+            f"{spec} breaks the protocol: it acts for {policy.agent!r}, not {agent!r}"
+        )
+    return policy
