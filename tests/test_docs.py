@@ -4,30 +4,56 @@ from __future__ import annotations
 
 import doctest
 import importlib
+import pkgutil
 import re
 from pathlib import Path
 
 import pytest
 
-MODULES = [
-    "agents.base",
-    "nature_game.game.road",
-    "nature_game.game.engine",
-    "nature_game.policies.nature",
-    "nature_game.policies.policy",
-    "nature_game.policies.rollout",
-    "nature_game.envs.gym_env",
-    "nature_game.base.seeding",
-    "analysis.stats",
-    "scenarios",
-]
 ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("nature_game", "agents", "scenarios", "analysis")
+
+
+def _modules() -> list[str]:
+    """Every module of the project's packages, found by walking them (none listed by hand)."""
+    names = []
+    for top in PACKAGES:
+        package = importlib.import_module(top)
+        names.append(top)
+        names += [
+            info.name
+            for info in pkgutil.walk_packages(package.__path__, prefix=f"{top}.")
+            if not info.name.endswith("__main__")  # running it is the command line's test
+        ]
+    return sorted(names)
+
+
+MODULES = _modules()
 
 
 @pytest.mark.parametrize("name", MODULES)
 def test_module_examples(name):
+    """Every module's doctests pass (a module without examples passes with none)."""
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 0 and result.failed == 0
+    assert result.failed == 0
+
+
+def test_the_modules_walked_include_every_file_and_their_examples():
+    """The walk finds every module file, so no module's examples are left out."""
+    files = {
+        ".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+        for top in PACKAGES
+        for path in (ROOT / top).rglob("*.py")
+        if path.name != "__main__.py"
+    }
+    assert set(MODULES) == files
+    finder = doctest.DocTestFinder()
+    with_examples = {
+        name
+        for name in MODULES
+        if any(test.examples for test in finder.find(importlib.import_module(name)))
+    }
+    assert {"nature_game.game.engine", "agents.base", "scenarios"} <= with_examples
 
 
 def test_readme_examples():
