@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.tournaments.run import run_tournament
-from analysis.tournaments.spec import DEFAULT_BATCH, Scenario, Tournament, play_unit
+from analysis.tournaments.spec import DEFAULT_BATCH, GameSource, Tournament, play_unit
 
 
 def best_time(run, repeat: int) -> float:
@@ -74,7 +74,7 @@ def main() -> None:
         path = Path(folder) / "g8x6.csv"
         np.savetxt(path, matrix, delimiter=",")
         base = Tournament(
-            scenarios=(Scenario("payoffs", str(path)),),
+            scenarios=(GameSource("payoffs", str(path)),),
             iterations=args.iterations,
             seeds=args.seeds,
         )

@@ -63,11 +63,11 @@ def payoff_file(path: Path) -> Path:
 
 def tournament(payoffs: Path, **changes: Any):
     """:data:`SMALL` on ``payoffs``, with ``changes``."""
-    from analysis.tournaments.spec import Scenario, Tournament
+    from analysis.tournaments.spec import GameSource, Tournament
 
     settings = {**SMALL, **changes}
     settings = {k: tuple(v) if isinstance(v, list) else v for k, v in settings.items()}
-    return Tournament(scenarios=(Scenario("payoffs", str(payoffs)),), **settings)
+    return Tournament(scenarios=(GameSource("payoffs", str(payoffs)),), **settings)
 
 
 def tables(directory: Path) -> dict[str, pd.DataFrame]:

@@ -19,7 +19,7 @@ import pytest
 import scenarios
 from analysis.reports.reproduce import write_report
 from analysis.tournaments.run import run_tournament
-from analysis.tournaments.spec import Scenario, Tournament, exact_game
+from analysis.tournaments.spec import GameSource, Tournament, exact_game
 from analysis.tournaments.store import ResultsDirectoryError, load_tournament
 from nature_game import Road, Rules, exact
 from nature_game.base.errors import ParameterError
@@ -36,7 +36,7 @@ def small(metagame: str | None, kind: str = "metagame", games: int = 256) -> Tou
     return Tournament(
         drivers=("hedge", "expert"),
         natures=("hedge", "two_cars"),
-        scenarios=(Scenario(kind, "R3", games=games, steps=STEPS, metagame=metagame),),
+        scenarios=(GameSource(kind, "R3", games=games, steps=STEPS, metagame=metagame),),
         iterations=30,
         seeds=1,
     )
@@ -127,20 +127,20 @@ def test_an_old_manifest_without_the_field_reads_as_estimated(runs, tmp_path):
 
 
 def test_auto_is_settled_when_the_scenario_is_made(tmp_path):
-    assert Scenario("metagame", "R3", metagame="auto").metagame == "exact"
+    assert GameSource("metagame", "R3", metagame="auto").metagame == "exact"
     wide = wide_road(tmp_path)
-    assert Scenario("metagame", wide, metagame="auto").metagame == "estimate"
-    assert Scenario("env", "R3", metagame="auto").metagame == "exact"
-    assert Scenario("metagame", "R3").metagame == "estimate"
-    too_big = Scenario("metagame", wide, metagame="exact")  # made, and recorded as asked
+    assert GameSource("metagame", wide, metagame="auto").metagame == "estimate"
+    assert GameSource("env", "R3", metagame="auto").metagame == "exact"
+    assert GameSource("metagame", "R3").metagame == "estimate"
+    too_big = GameSource("metagame", wide, metagame="exact")  # made, and recorded as asked
     with pytest.raises(ModelTooLargeError, match=r"5,326,335 states.*max_states=2,000,000"):
         too_big.prepare(np.random.SeedSequence(0))
     with pytest.raises(ModelTooLargeError, match="two_cars"):
-        Tournament(scenarios=(Scenario("metagame", "R3"), too_big)).prepare()
+        Tournament(scenarios=(GameSource("metagame", "R3"), too_big)).prepare()
     with pytest.raises(ParameterError, match="metagame must be one of"):
-        Scenario("metagame", "R3", metagame="exactly")
+        GameSource("metagame", "R3", metagame="exactly")
     with pytest.raises(ParameterError, match="takes no metagame"):
-        Scenario("payoffs", "game.csv", metagame="exact")
+        GameSource("payoffs", "game.csv", metagame="exact")
 
 
 def test_the_report_says_exact(runs, tmp_path):

@@ -33,7 +33,7 @@ from analysis.reports.document import (
 )
 from analysis.reports.reproduce import write_report
 from analysis.tournaments.run import run_tournament
-from analysis.tournaments.spec import Scenario, Tournament
+from analysis.tournaments.spec import GameSource, Tournament
 
 #: What users' names try: HTML, Markdown's constructs, matplotlib's mathematics.
 HOSTILE = (
@@ -205,7 +205,7 @@ def hostile_tournament(tmp_path_factory) -> Path:
     tournament = Tournament(
         drivers=("hedge",),  # one learner a side: the report's figures take their time
         natures=("regret_matching",),
-        scenarios=(Scenario("payoffs", str(game)),),
+        scenarios=(GameSource("payoffs", str(game)),),
         iterations=40,
         seeds=1,
     )

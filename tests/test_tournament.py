@@ -20,7 +20,13 @@ from analysis.equilibrium import nash_conv
 from analysis.selfplay import Match, play_matches, self_play
 from analysis.tournaments.leaderboard import leaderboard, payoff_table
 from analysis.tournaments.run import SchedulerError, run_tasks, run_tournament
-from analysis.tournaments.spec import Scenario, Tournament, parse_entrant, parse_entrants, play_unit
+from analysis.tournaments.spec import (
+    GameSource,
+    Tournament,
+    parse_entrant,
+    parse_entrants,
+    play_unit,
+)
 from analysis.tournaments.store import ResultsDirectoryError, load_tournament
 from nature_game.base.errors import ParameterError, UnknownNameError
 from nature_game.base.matrix_game import MatrixGame
@@ -43,7 +49,7 @@ def small(payoffs: Path, **changes) -> Tournament:
     settings = dict(
         drivers=("hedge", "regret_matching", "exp3"),
         natures=("hedge", "fictitious_play", "col_2"),
-        scenarios=(Scenario("payoffs", str(payoffs)),),
+        scenarios=(GameSource("payoffs", str(payoffs)),),
         iterations=200,
         seeds=2,
         batch=4,
@@ -530,7 +536,7 @@ def test_a_tournament_on_a_road_in_the_environment(tmp_path):
     tournament = Tournament(
         drivers=("hedge", "expert"),
         natures=("exp3", "two_cars"),
-        scenarios=(Scenario("env", "R3", games=32, steps=20),),
+        scenarios=(GameSource("env", "R3", games=32, steps=20),),
         iterations=120,
         seeds=2,
         log_every=40,

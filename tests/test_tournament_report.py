@@ -42,7 +42,7 @@ from analysis.reports.tournament import (
 from analysis.stats import confidence_interval
 from analysis.tournaments.leaderboard import payoff_table
 from analysis.tournaments.run import run_tournament
-from analysis.tournaments.spec import Scenario, Tournament
+from analysis.tournaments.spec import GameSource, Tournament
 from analysis.tournaments.store import ResultsDirectoryError, load_tournament
 
 A = np.random.default_rng(86).random((8, 6))
@@ -80,7 +80,7 @@ SCENARIO_H3 = [
 # --- real tournaments ----------------------------------------------------------------------------
 
 
-def played(out: Path, scenarios: tuple[Scenario, ...], **settings) -> Path:
+def played(out: Path, scenarios: tuple[GameSource, ...], **settings) -> Path:
     """``out``, where run_tournament has played the tournament of ``settings``."""
     run_tournament(Tournament(scenarios=scenarios, **settings), out)
     return out
@@ -99,7 +99,7 @@ def payoff_tournament(directory: Path) -> Path:
     general = directory / "gs.npz"
     zero_sum = payoff_file(directory)
     np.savez(general, A=GENERAL[0], B=GENERAL[1])
-    scenarios = (Scenario("payoffs", str(zero_sum)), Scenario("payoffs", str(general)))
+    scenarios = (GameSource("payoffs", str(zero_sum)), GameSource("payoffs", str(general)))
     return played(
         directory / "results",
         scenarios,
@@ -113,7 +113,7 @@ def payoff_tournament(directory: Path) -> Path:
 
 def road_tournament(directory: Path) -> Path:
     """Road R3's meta-game (a quick estimate): hedge and the expert against exp3 and two_cars."""
-    road = (Scenario("metagame", "R3", games=16, steps=30),)
+    road = (GameSource("metagame", "R3", games=16, steps=30),)
     return played(
         directory / "road",
         road,
@@ -126,7 +126,7 @@ def road_tournament(directory: Path) -> Path:
 
 
 def selfplay_run(directory: Path) -> Path:
-    scenario = (Scenario("payoffs", str(payoff_file(directory))),)
+    scenario = (GameSource("payoffs", str(payoff_file(directory))),)
     return played(
         directory / "selfplay",
         scenario,
@@ -214,7 +214,12 @@ def test_every_section_and_figure_is_there(payoffs):
     page = read_page(payoffs / "report.html")
     assert page.heading_texts("h1") == ["nature-game: tournament report"]
     assert page.heading_texts("h2") == ["Run", "Leaderboard", "Scenario g86", "Scenario gs"]
-    assert page.heading_texts("h3") == ["Scenario g86", "Scenario gs", *SCENARIO_H3, *SCENARIO_H3]
+    assert page.heading_texts("h3") == [
+        "Scenario g86",
+        "Scenario gs",
+        *SCENARIO_H3,
+        *SCENARIO_H3,
+    ]
     expected = [f"leaderboard_{s}" for s in ("g86", "gs")] + [
         f"{kind}_{s}" for s in ("g86", "gs") for kind in FIGURE_KINDS
     ]

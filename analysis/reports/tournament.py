@@ -85,7 +85,7 @@ from analysis.reports.learning_plots import (
     strategy_plot,
     value_plot,
 )
-from analysis.tournaments.spec import Scenario, parse_entrant
+from analysis.tournaments.spec import GameSource, parse_entrant
 from analysis.tournaments.store import MANIFEST, TournamentResult, games_frame, load_tournament
 from nature_game.base.matrix_game import MatrixGame
 
@@ -286,7 +286,7 @@ def _entrant_list(entrants: Sequence[str]) -> str:
     )
 
 
-def _scenario_words(scenario: Scenario, game: MatrixGame) -> str:
+def _scenario_words(scenario: GameSource, game: MatrixGame) -> str:
     m, n = game.shape
     shape = f"{m} × {n}, {'zero-sum' if game.is_zero_sum else 'general-sum'}"
     if scenario.kind == "payoffs":
@@ -310,7 +310,7 @@ def _scenario_words(scenario: Scenario, game: MatrixGame) -> str:
     return f"{scenario.name}: {found}"
 
 
-def _game_caption(scenario: Scenario, game: MatrixGame) -> str:
+def _game_caption(scenario: GameSource, game: MatrixGame) -> str:
     """How the heatmap's game was found: exact, estimated (its largest standard error), read."""
     if game.standard_errors is not None:
         largest = number(float(np.max(game.standard_errors)))
@@ -513,7 +513,7 @@ def _verdict(result: TournamentResult, scenario: str, solved: SolvedGame) -> str
 
 
 def _scenario_blocks(
-    result: TournamentResult, scenario: Scenario, slug: str, games: pd.DataFrame
+    result: TournamentResult, scenario: GameSource, slug: str, games: pd.DataFrame
 ) -> list[Block]:
     name = scenario.name
     game = result.games[name]

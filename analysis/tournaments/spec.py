@@ -15,7 +15,9 @@ as tidy tables instead of nested lists.
 * a strategy of the scenario's game on that side (``two_cars``, ``expert`` ...):
   the fixed pure strategy, played every round.
 
-**Scenarios** (:class:`Scenario`):
+**Game sources** (:class:`GameSource`; a tournament's tables, manifest and messages call
+each one a *scenario*, a game to play on, which is not a road of the :mod:`scenarios`
+package, though a road scenario plays one):
 
 * ``payoffs``: a payoff file (:func:`nature_game.base.matrix_game.read_payoffs`);
 * ``metagame``: a road's meta-game, estimated on the engine
@@ -27,7 +29,7 @@ as tidy tables instead of nested lists.
   (:func:`nature_game.policies.metagame.sample_rounds`); the meta-game is the game in
   which NashConv is measured.
 
-**A road's meta-game** (:attr:`Scenario.metagame`) is ``"estimate"`` (the
+**A road's meta-game** (:attr:`GameSource.metagame`) is ``"estimate"`` (the
 default: rollouts, with standard errors), ``"exact"`` (:func:`exact_game`: the
 finite MDP of :mod:`nature_game.exact` against each of nature's stationary
 strategies, no standard errors; refused with the model's own
@@ -86,8 +88,8 @@ __all__ = [
     "METAGAME_METHODS",
     "SUMMARY_MEASURES",
     "Entrant",
+    "GameSource",
     "Prepared",
-    "Scenario",
     "Tournament",
     "TournamentError",
     "Unit",
@@ -100,7 +102,7 @@ __all__ = [
 
 #: The scenario kinds (see the module docstring).
 KINDS = ("payoffs", "metagame", "env")
-#: How a road scenario's meta-game is found (:attr:`Scenario.metagame`).
+#: How a road scenario's meta-game is found (:attr:`GameSource.metagame`).
 METAGAME_METHODS = ("estimate", "exact", "auto")
 #: The default entrants on both sides: eight learners of :mod:`agents`.
 DEFAULT_LEARNERS = (
@@ -225,8 +227,8 @@ def parse_entrants(text: str) -> list[str]:
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """Where the matches are played (see the module docstring).
+class GameSource:
+    """Where the matches are played: a game source, a *scenario* in the tables (module docstring).
 
     Attributes:
         kind: ``"payoffs"``, ``"metagame"`` or ``"env"``.
@@ -458,7 +460,7 @@ class Tournament:
 
     drivers: tuple[str, ...] = DEFAULT_LEARNERS
     natures: tuple[str, ...] = DEFAULT_LEARNERS
-    scenarios: tuple[Scenario, ...] = ()
+    scenarios: tuple[GameSource, ...] = ()
     iterations: int = 1000
     seeds: int = 3
     seed: int = 0
@@ -518,7 +520,7 @@ class Tournament:
         values = dict(data)
         values["drivers"] = tuple(values.get("drivers", DEFAULT_LEARNERS))
         values["natures"] = tuple(values.get("natures", DEFAULT_LEARNERS))
-        values["scenarios"] = tuple(Scenario(**s) for s in values.get("scenarios", ()))
+        values["scenarios"] = tuple(GameSource(**s) for s in values.get("scenarios", ()))
         return cls(**values)
 
     def fingerprint(self) -> str:
@@ -567,7 +569,7 @@ class Tournament:
         return np.random.SeedSequence(self.seed, spawn_key=(_SEED_MATCHES, match))
 
     def scenario_seed(self, index: int) -> np.random.SeedSequence:
-        """Scenario ``index``'s branch: child ``(1, index)`` of ``SeedSequence(seed)``."""
+        """The game source ``index``'s branch: child ``(1, index)`` of ``SeedSequence(seed)``."""
         return np.random.SeedSequence(self.seed, spawn_key=(_SEED_SCENARIOS, index))
 
     def prepare(self) -> list[Prepared]:

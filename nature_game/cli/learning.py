@@ -177,21 +177,21 @@ def _scenario_options(sub: argparse.ArgumentParser, positive: Callable[[str], in
 
 
 def _scenarios(args: argparse.Namespace) -> tuple:
-    from analysis.tournaments.spec import Scenario
+    from analysis.tournaments.spec import GameSource
 
     if args.payoffs:
         if args.primitives or args.in_env or args.metagame:
             raise NatureGameError(
                 "--primitives, --in-env, --metagame and --exact go with --road, not --payoffs"
             )
-        return tuple(Scenario("payoffs", str(path)) for path in args.payoffs)
+        return tuple(GameSource("payoffs", str(path)) for path in args.payoffs)
     kind = "env" if args.in_env else "metagame"
     primitives = str(args.primitives) if args.primitives else None
     roads = [road.strip() for road in args.road.split(",") if road.strip()]
     if not roads:
         raise NatureGameError(f"--road {args.road!r} names no road")
     return tuple(
-        Scenario(
+        GameSource(
             kind,
             road,
             primitives=primitives,
