@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from nature_game.base import checks
 from nature_game.base.errors import ParameterError
 from nature_game.game.road import Road
 from nature_game.game.terrain import TerrainCatalogue
@@ -76,22 +77,16 @@ class Rules:
         lanes = self.road.lanes
         if lanes > MAX_LANES:
             raise ParameterError(f"a game has at most {MAX_LANES} lanes; this road has {lanes}")
-        _check_int("horizon", self.horizon, low=1, high=100)
+        horizon = checks.integer("horizon", self.horizon, low=1, high=100)
+        object.__setattr__(self, "horizon", horizon)
         if self.max_spawn is None:
             object.__setattr__(self, "max_spawn", min(DEFAULT_MAX_SPAWN, lanes))
-        _check_int("max_spawn", self.max_spawn, low=0, high=lanes)
+        max_spawn = checks.integer("max_spawn", self.max_spawn, low=0, high=lanes)
+        object.__setattr__(self, "max_spawn", max_spawn)
         for name in ("paved_reward", "unpaved_reward", "collision_reward"):
-            value = getattr(self, name)
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not np.isfinite(value)
-            ):
-                raise ParameterError(f"{name} must be a finite number, not {value!r}")
-        if not isinstance(self.terrain_control, bool):
-            raise ParameterError(
-                f"terrain_control must be True or False, not {self.terrain_control!r}"
-            )
+            object.__setattr__(self, name, checks.finite(name, getattr(self, name)))
+        terrain_control = checks.flag("terrain_control", self.terrain_control)
+        object.__setattr__(self, "terrain_control", terrain_control)
         sets = tuple(
             combo
             for size in range(self.max_spawn + 1)
@@ -175,10 +170,3 @@ class Rules:
         road row (the gap to the driver shrinks by one each step).
         """
         return (row + 1 + self.horizon) % self.road.length
-
-
-def _check_int(name: str, value: object, *, low: int, high: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ParameterError(f"{name} must be an integer, not {value!r}")
-    if not low <= value <= high:
-        raise ParameterError(f"{name} must be in {low}..{high}, not {value}")
