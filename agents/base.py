@@ -50,6 +50,7 @@ from typing import Any, ClassVar, NoReturn, Self
 import numpy as np
 
 from agents.kernels import choose, first_off_simplex, scale_gains
+from nature_game.base import checks
 from nature_game.base.errors import NatureGameError, ParameterError
 
 __all__ = [
@@ -329,8 +330,7 @@ class Learner(abc.ABC):
             payoff_range: the lowest and highest payoff it may be given.
             seed: re-seed the generator (else from the learner's ``seed``).
         """
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-            raise ParameterError(f"{self.name}: n must be a positive integer, not {n!r}")
+        n = checks.positive_integer(f"{self.name}: n", n)
         low, high = (float(v) for v in payoff_range)
         check_payoff_range(low, high, f"{self.name}: payoff_range")
         try:

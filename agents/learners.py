@@ -40,6 +40,7 @@ from agents.kernels import (
     share_maxima,
     softmax,
 )
+from nature_game.base import checks
 from nature_game.base.errors import ParameterError
 
 __all__ = [
@@ -78,15 +79,6 @@ def _sizes(valid: np.ndarray) -> np.ndarray:
     return valid.sum(axis=1, keepdims=True).astype(np.float64)
 
 
-def _positive(name: str, value: object, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ParameterError(f"{name} must be a finite number, not {value!r}")
-    if value < 0 or (value == 0 and not allow_zero):
-        kind = "non-negative" if allow_zero else "positive"
-        raise ParameterError(f"{name} must be {kind}, not {value}")
-    return float(value)
-
-
 class MultiplicativeWeights(Learner):
     """``mw``: the paper's multiplicative weights, ``W(i) <- W(i) beta^(1 - g(i))``.
 
@@ -109,10 +101,9 @@ class MultiplicativeWeights(Learner):
         self.rounds = rounds
 
     def _check_params(self) -> None:
-        if self.beta is not None and not (0 < _positive("beta", self.beta) <= 1):
+        if self.beta is not None and checks.positive("beta", self.beta) > 1:
             raise ParameterError(f"beta must be in (0, 1], not {self.beta}")
-        if isinstance(self.rounds, bool) or not isinstance(self.rounds, int) or self.rounds < 1:
-            raise ParameterError(f"rounds must be a positive integer, not {self.rounds!r}")
+        checks.positive_integer("rounds", self.rounds)
 
     @property
     def beta_(self) -> float:
@@ -155,7 +146,7 @@ class Hedge(Learner):
 
     def _check_params(self) -> None:
         if self.eta != "anytime":
-            _positive("eta", self.eta)
+            checks.positive("eta", self.eta)
 
     def _initial(self, valid: np.ndarray) -> dict:
         if self.eta == "anytime":  # eta_t = sqrt(8 ln n) * (1 / sqrt(t + 1))
@@ -334,7 +325,7 @@ class Exp3(Learner):
         self.gamma = gamma
 
     def _check_params(self) -> None:
-        if not 0 < _positive("gamma", self.gamma) <= 1:
+        if checks.positive("gamma", self.gamma) > 1:
             raise ParameterError(f"gamma must be in (0, 1], not {self.gamma}")
 
     def _initial(self, valid: np.ndarray) -> dict:

@@ -56,6 +56,8 @@ from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
 
+from nature_game.base.checks import is_integer, is_positive
+
 __all__ = [
     "BROWSER_NAMES",
     "BROWSER_VARIABLE",
@@ -346,11 +348,11 @@ def check_in_browser(
     if not page.is_file():
         raise FileNotFoundError(f"{html_path}: no such page to check")
     for name, value in (("width", width), ("height", height)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+        if value is not None and not is_integer(value):
             raise ValueError(f"{name} should be a whole number of pixels, not {value!r}")
         if value is not None and value <= 0:
             raise ValueError(f"{name} should be a positive number of pixels, not {value}")
-    if not timeout > 0:
+    if not is_positive(timeout):
         raise ValueError(f"timeout should be a positive number of seconds, not {timeout!r}")
     target = None if screenshot is None else Path(screenshot).resolve()
     if target is not None and not target.parent.is_dir():

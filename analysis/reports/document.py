@@ -78,6 +78,7 @@ from typing import TYPE_CHECKING, Any
 import pandas as pd
 import pyarrow as pa
 
+from nature_game.base.checks import is_integer
 from nature_game.base.errors import NatureGameError
 
 if TYPE_CHECKING:
@@ -157,7 +158,7 @@ class Heading:
     anchor: str | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.level, bool) or not isinstance(self.level, int):
+        if not is_integer(self.level):
             raise ValueError(f"Heading {self.text!r}: level should be an int, not {self.level!r}")
         if not 1 <= self.level <= 6:
             raise ValueError(f"Heading {self.text!r}: level {self.level} is not in 1 .. 6")

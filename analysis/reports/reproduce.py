@@ -89,6 +89,7 @@ from analysis.reports.plots import (
 )
 from analysis.reports.tournament import write_tournament_report
 from analysis.tournaments.store import MANIFEST
+from nature_game.base.checks import is_number
 from nature_game.base.errors import NatureGameError
 
 __all__ = [
@@ -240,10 +241,7 @@ def _read_run(path: Path) -> dict[str, Any] | None:
         raise ReportError(f"{path}: lacks the key(s) {', '.join(map(repr, missing))}")
     for key in ("road_lengths", "stages"):
         entries = run[key]
-        if not isinstance(entries, dict) or not all(
-            isinstance(value, int | float) and not isinstance(value, bool)
-            for value in entries.values()
-        ):
+        if not isinstance(entries, dict) or not all(map(is_number, entries.values())):
             raise ReportError(f"{path}: {key!r} should map names to numbers, not {entries!r}")
     return run
 

@@ -26,7 +26,6 @@ refused only when play starts (``hedge(eta=-1)``) leaves the directory as it was
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import threading
@@ -45,7 +44,7 @@ from analysis.tournaments.spec import (
     play_unit,
 )
 from analysis.tournaments.store import TournamentResult, TournamentStore
-from nature_game.base import rundir
+from nature_game.base import checks, rundir
 from nature_game.base.errors import NatureGameError
 from nature_game.base.workers import process_pool
 
@@ -155,7 +154,7 @@ def connect(address: str, *, timeout: float = CONNECT_TIMEOUT) -> Any:
             scheduler does), or it has no worker within that time.
     """
     check_address(address)
-    if not (isinstance(timeout, int | float) and 0 < timeout < math.inf):
+    if not checks.is_positive(timeout):
         raise SchedulerError(
             f"the scheduler's timeout must be a positive number of seconds, not {timeout!r}"
         )

@@ -69,6 +69,7 @@ from agents import names as learner_names
 from agents.registry import learner_class, make
 from analysis.selfplay import PAYOFFS, Match, Played, play_matches
 from nature_game import exact
+from nature_game.base import checks
 from nature_game.base.errors import NatureGameError, ParameterError, UnknownNameError
 from nature_game.base.matrix_game import MatrixGame, check_payoff_file, read_payoffs
 from nature_game.base.seeding import child
@@ -489,8 +490,7 @@ class Tournament:
             ("seeds", self.seeds),
             ("batch", self.batch),
         ):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ParameterError(f"{name} must be a positive integer, not {value!r}")
+            object.__setattr__(self, name, checks.positive_integer(name, value))
         if self.log_every is None:
             object.__setattr__(self, "log_every", max(1, self.iterations // 100))
         if self.log_every < 1:

@@ -10,12 +10,12 @@ means the same thing wherever it is given:
 * a **probability** is a number in ``[0, 1]`` (NaN is not);
 * a **flag** is ``True`` or ``False`` (not ``1``, not ``"yes"``).
 
-The predicates (:func:`is_integer`, :func:`is_number`, :func:`is_finite`,
+The predicates (:func:`is_integer`, :func:`is_number`, :func:`is_finite`, :func:`is_positive`,
 :func:`is_probability`) say whether a value is one; the checks (:func:`integer`,
 :func:`positive_integer`, :func:`finite`, :func:`positive`, :func:`probability`,
-:func:`flag`) refuse one that is not with a
-:class:`~nature_game.base.errors.ParameterError` of one line, ``NAME must be WHAT, not
-VALUE``, and return it as the Python ``int``, ``float`` or ``bool`` it stands for.
+:func:`flag`) refuse one that is not with a :class:`~nature_game.base.errors.ParameterError`
+of one line, ``NAME must be WHAT, not VALUE``, and return it as the Python ``int``,
+``float`` or ``bool`` it stands for.
 
 Example:
     >>> import numpy as np
@@ -59,6 +59,7 @@ __all__ = [
     "is_finite",
     "is_integer",
     "is_number",
+    "is_positive",
     "is_probability",
     "positive",
     "positive_integer",
@@ -90,6 +91,11 @@ def is_finite(value: object) -> bool:
         return math.isfinite(value)
     except OverflowError:  # an int past the largest float
         return False
+
+
+def is_positive(value: object) -> bool:
+    """Whether ``value`` is a finite number (:func:`is_finite`) above 0."""
+    return is_finite(value) and value > 0
 
 
 def is_probability(value: object) -> bool:
@@ -163,7 +169,7 @@ def positive(name: str, value: object) -> float:
             ``NAME must be positive, not VALUE`` for one at or below 0.
     """
     number = finite(name, value)
-    if not number > 0:
+    if not is_positive(number):
         _refuse(name, "positive", str(value))
     return number
 

@@ -32,8 +32,12 @@ import argparse
 import decimal
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
+
+from nature_game.base import checks
+from nature_game.base.errors import ParameterError
 
 __all__ = [
     "SEED_MAX",
@@ -78,19 +82,16 @@ def integer(text: str) -> int:
 
 
 def positive(text: str) -> int:
-    """A positive integer (:func:`integer`)."""
+    """A positive integer (:func:`integer`, :func:`nature_game.base.checks.positive_integer`)."""
     value = _integer(text, "a positive integer")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, not {value}")
-    return value
+    return _argument(checks.positive_integer, value)
 
 
 def seed(text: str) -> int:
     """A master seed: an integer (:func:`integer`) in ``0 .. SEED_MAX``."""
-    value = _integer(text, "a seed, an integer in 0..2**63-1")
-    if not 0 <= value <= SEED_MAX:
-        raise argparse.ArgumentTypeError(f"must be a seed, an integer in 0..2**63-1, not {value}")
-    return value
+    what = "a seed, an integer in 0..2**63-1"
+    value = _integer(text, what)
+    return _argument(checks.integer, value, low=0, high=SEED_MAX, what=what)
 
 
 def _integer(text: str, what: str) -> int:
@@ -100,13 +101,25 @@ def _integer(text: str, what: str) -> int:
         raise argparse.ArgumentTypeError(f"must be {what}, not {text!r}") from None
 
 
+def _argument(check: Callable[..., int], value: int, **options: Any) -> int:
+    """``check(None, value, **options)``, a :mod:`~nature_game.base.checks` check, for argparse.
+
+    The check's refusal, ``must be ..., not VALUE``, becomes argparse's error, which names
+    the option.
+    """
+    try:
+        return check(None, value, **options)
+    except ParameterError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def probability(text: str) -> float:
     """A number in ``[0, 1]``."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a number in [0, 1], not {text!r}") from None
-    if math.isnan(value) or not 0 <= value <= 1:
+    if not checks.is_probability(value):
         raise argparse.ArgumentTypeError(f"must be in [0, 1], not {text}")
     return value
 
@@ -117,7 +130,7 @@ def seconds(text: str) -> float:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not 0 < value < math.inf:
+    if not checks.is_positive(value):
         raise argparse.ArgumentTypeError(f"must be a positive number of seconds, not {text!r}")
     return value
 

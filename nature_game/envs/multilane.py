@@ -152,7 +152,8 @@ from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_wrapper_fn
 
 import scenarios
-from nature_game.base.errors import IllegalActionError, ParameterError
+from nature_game.base import checks
+from nature_game.base.errors import IllegalActionError
 from nature_game.envs import render
 from nature_game.envs.spaces import FastDiscrete
 from nature_game.game.engine import Engine, Step
@@ -198,16 +199,10 @@ class raw_env(AECEnv[str, Any, Any]):
             terrain_control=terrain_control,
         )
         self.engine = Engine(self.rules, batch_size=1, max_steps=max_steps)
-        if (
-            isinstance(start_row, bool)
-            or not isinstance(start_row, int | np.integer)
-            or not (0 <= start_row < self.rules.road.length)
-        ):
-            raise ParameterError(
-                f"start_row must be a row of the road, 0..{self.rules.road.length - 1}, "
-                f"not {start_row!r}"
-            )
-        self.start_row = int(start_row)
+        last = self.rules.road.length - 1
+        self.start_row = checks.integer(
+            "start_row", start_row, low=0, high=last, what=f"a row of the road, 0..{last}"
+        )
         self.render_mode = render.check_mode(render_mode)
         self.possible_agents = [NATURE, DRIVER]
         self._build_spaces()

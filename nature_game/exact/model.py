@@ -83,6 +83,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from nature_game.base import checks
 from nature_game.base.errors import ParameterError
 from nature_game.base.matrix_game import MatrixGame
 from nature_game.game.engine import Engine, Step
@@ -715,12 +716,6 @@ class Evaluation:
     gamma: float
 
 
-def _check_steps(steps: int) -> int:
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-        raise ParameterError(f"steps must be a positive integer, not {steps!r}")
-    return int(steps)
-
-
 def evaluate(
     model: ExactModel,
     driver: Policy | np.ndarray | Any,
@@ -737,7 +732,7 @@ def evaluate(
     :func:`nature_game.policies.metagame.estimate`
     estimate (their per-step means over ``steps`` steps).
     """
-    steps = _check_steps(steps)
+    steps = checks.positive_integer("steps", steps)
     table = action_table(model, driver)
     backward = policy_matrix(model, table).T.tocsr()
     x = model.start(start_row)
@@ -785,7 +780,7 @@ def feature_expectations(
     ``se`` is zero and ``games`` is 0: nothing is sampled.
     """
     fmap = feature_map(features)
-    steps = truncation_steps(gamma) if steps is None else _check_steps(steps)
+    steps = truncation_steps(gamma) if steps is None else checks.positive_integer("steps", steps)
     table = action_table(model, driver)
     backward = policy_matrix(model, table).T.tocsr()
     phi = model.features(fmap)
@@ -831,7 +826,7 @@ def policy_values(
     r_pi = np.sum(table * reward, axis=1)
     values = np.zeros(model.n_states)
     if steps is not None:
-        for _ in range(_check_steps(steps)):
+        for _ in range(checks.positive_integer("steps", steps)):
             values = r_pi + gamma * (matrix @ values)
         return values
     if not 0 <= gamma < 1:
@@ -936,7 +931,7 @@ def backward_induction(
     reward = model.reward if reward is None else np.asarray(reward, dtype=np.float64)
     values = np.zeros(model.n_states)
     q = np.zeros_like(reward)
-    for _ in range(_check_steps(steps)):
+    for _ in range(checks.positive_integer("steps", steps)):
         q = _backup(model, reward, values, 1.0)
         values = q.max(axis=1)
     return values, q.argmax(axis=1)

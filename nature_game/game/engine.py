@@ -36,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from nature_game.base import checks
 from nature_game.base.errors import IllegalActionError, ParameterError
 from nature_game.game import kernels
 from nature_game.game.road import PAVED_THRESHOLD
@@ -45,7 +46,6 @@ from nature_game.game.terrain import AS_GIVEN
 __all__ = ["Engine", "Step", "TabularStep"]
 
 _LEFT, _STAY, _RIGHT = 0, 1, 2
-_INTEGERS = (int, np.integer)
 #: The largest table of legal spawn actions per occupancy the engine keeps (entries).
 _MAX_MASK_TABLE = 1 << 22
 
@@ -130,21 +130,13 @@ class Engine:
     """
 
     def __init__(self, rules: Rules, batch_size: int = 1, *, max_steps: int | None = None) -> None:
-        if (
-            isinstance(batch_size, bool)
-            or not isinstance(batch_size, int | np.integer)
-            or batch_size < 1
-        ):
-            raise ParameterError(f"batch_size must be a positive integer, not {batch_size!r}")
-        if max_steps is not None and (
-            isinstance(max_steps, bool)
-            or not isinstance(max_steps, int | np.integer)
-            or max_steps < 1
-        ):
-            raise ParameterError(f"max_steps must be a positive integer or None, not {max_steps!r}")
         self.rules = rules
-        self.batch_size = int(batch_size)
-        self.max_steps = None if max_steps is None else int(max_steps)
+        self.batch_size = checks.positive_integer("batch_size", batch_size)
+        self.max_steps = (
+            None
+            if max_steps is None
+            else checks.integer("max_steps", max_steps, low=1, what="a positive integer or None")
+        )
         road = rules.road
         self._lanes = road.lanes
         self._length = road.length
@@ -401,11 +393,8 @@ class Engine:
         return f" (game {game} of {self.batch_size})" if self.batch_size > 1 else ""
 
     def _as_actions(self, who: str, actions: object, n: int) -> np.ndarray:
-        if (
-            self.batch_size == 1
-            and isinstance(actions, _INTEGERS)
-            and not isinstance(actions, bool)
-        ):  # the environment's case: one game, one integer
+        if self.batch_size == 1 and checks.is_integer(actions):
+            # the environment's case: one game, one integer
             if not 0 <= actions < n:
                 raise IllegalActionError(f"{who}'s action {int(actions)} is not in 0..{n - 1}")
             return np.array([actions], dtype=np.int64)

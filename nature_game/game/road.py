@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nature_game.base import checks
 from nature_game.base.errors import ParameterError, RoadFormatError
 from nature_game.base.inputs import NotUTF8Error, decode_text, split_lines, without_bom
 
@@ -78,7 +79,7 @@ class Road:
             )
         if not np.all(np.isfinite(grid)) or grid.min() < 0 or grid.max() > 1:
             raise ParameterError("a road's navigability must lie in [0, 1] in every cell")
-        _check_region_length(region_length)
+        region_length = checks.integer("region_length", region_length, low=1)
         if grid.shape[0] % region_length:
             raise ParameterError(
                 f"a road of {grid.shape[0]} rows cannot be cut into regions of "
@@ -217,7 +218,7 @@ class Road:
                 column=1,
                 source=source,
             )
-        _check_region_length(region_length)
+        region_length = checks.integer("region_length", region_length, low=1)
         if len(rows) % region_length:
             extra = len(rows) % region_length
             raise RoadFormatError(
@@ -287,13 +288,6 @@ class Road:
 
 def _rebuild(navigability: np.ndarray, region_length: int, name: str | None) -> Road:
     return Road(navigability, region_length, name=name)
-
-
-def _check_region_length(region_length: int) -> None:
-    if isinstance(region_length, bool) or not isinstance(region_length, int | np.integer):
-        raise ParameterError(f"region_length must be an integer, not {region_length!r}")
-    if region_length < 1:
-        raise ParameterError(f"region_length must be at least 1, not {region_length}")
 
 
 def _cell_value(char: str, *, line: int, column: int, source: str | None) -> float:

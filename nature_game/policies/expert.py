@@ -34,6 +34,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from nature_game.base import checks
 from nature_game.base.errors import ParameterError
 from nature_game.game.rules import Rules
 from nature_game.policies.policy import DRIVER, Policy, SeedLike
@@ -57,13 +58,7 @@ class Expert(Policy):
 
     def __init__(self, *, epsilon: float = 0.1, seed: SeedLike = None) -> None:
         super().__init__(seed=seed)
-        if (
-            isinstance(epsilon, bool)
-            or not isinstance(epsilon, int | float)
-            or not 0 <= epsilon <= 1
-        ):
-            raise ParameterError(f"epsilon must be in [0, 1], not {epsilon!r}")
-        self.epsilon = float(epsilon)
+        self.epsilon = checks.probability("epsilon", epsilon)
 
     def _bind(self, rules: Rules) -> None:
         road = rules.road

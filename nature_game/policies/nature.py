@@ -43,6 +43,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from nature_game.base import checks
 from nature_game.base.errors import ParameterError, UnknownNameError
 from nature_game.game import kernels
 from nature_game.game.rules import LANE_BITS, Rules
@@ -242,9 +243,7 @@ class _Spawning(_Bitwise):
     """A car strategy that spawns with probability ``p`` per step."""
 
     def __init__(self, p: float = 0.5) -> None:
-        if isinstance(p, bool) or not isinstance(p, int | float) or not 0 <= p <= 1:
-            raise ParameterError(f"the spawn probability p must be in [0, 1], not {p!r}")
-        self.p = float(p)
+        self.p = checks.probability("the spawn probability p", p)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(p={self.p})"

@@ -26,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 import scenarios
+from nature_game.base import checks
 from nature_game.base.errors import ParameterError, UnknownNameError
 from nature_game.game.road import Road
 from nature_game.game.rules import Rules
@@ -112,8 +113,7 @@ def rollout(
         rules = road
     else:
         rules = Rules(scenarios.resolve(road), **rules_options)
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-        raise ParameterError(f"steps must be a positive integer, not {steps!r}")
+    steps = checks.positive_integer("steps", steps)
     episodes = Episodes(
         rules,
         resolve_policy(nature, NATURE),
