@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from collections.abc import Mapping
 
 import numpy as np
@@ -21,7 +22,9 @@ from nature_game.policies.expert import Expert
 from nature_game.policies.feature_rollouts import feature_expectations as mc_feature_expectations
 from nature_game.policies.metagame import estimate
 from nature_game.policies.nature import (
+    CAR_STRATEGIES,
     Mixture,
+    Nature,
     NoCars,
     RandomLane,
     RandomPavedLane,
@@ -29,7 +32,14 @@ from nature_game.policies.nature import (
     nature_policy,
     spawn_sets,
 )
-from nature_game.policies.policy import NATURE, Policy, RandomDriver
+from nature_game.policies.policy import (
+    DRIVER,
+    NATURE,
+    DriverModel,
+    Policy,
+    RandomDriver,
+    SpawnModel,
+)
 from nature_game.policies.rollout import rollout
 from nature_game.policies.tabular import StateSpace, TabularPolicy
 
@@ -364,6 +374,92 @@ def test_a_users_nature_with_probabilities_is_modelled():
     frame = rollout(driver, LeftLaneNature(seed=0), rules, games=2000, steps=40, seed=3)
     per_game = frame["reward"].to_numpy() / 40
     assert abs(per_game.mean() - want) < 4.5 * per_game.std(ddof=1) / math.sqrt(2000)
+
+
+# -- the protocols: what the model reads of a nature and of a driver ----------------------
+
+
+def test_every_built_in_nature_and_driver_is_a_model_of_its_protocol():
+    """The exact model reads policies through SpawnModel and DriverModel, built-ins included."""
+    rules = Rules(scenarios.get("R1"), horizon=2)
+    for name, cls in CAR_STRATEGIES.items():
+        by_name = nature_policy(name)
+        assert isinstance(by_name, SpawnModel) and not isinstance(by_name, DriverModel), name
+        assert isinstance(Nature(cls()), SpawnModel), name
+    drivers = [_uniform(rules), Expert(), RandomDriver()]
+    for driver in drivers:
+        assert isinstance(driver, DriverModel) and not isinstance(driver, SpawnModel), driver
+    # and each one's probabilities are what the model evaluates it by
+    model = exact.build_model(rules, "random_lane")
+    info = {"row": model.row, "lane": model.lane}
+    for driver in drivers:
+        want = driver.bind(rules).probabilities(model.observations(), info)
+        np.testing.assert_array_equal(exact.action_table(model, driver), want)
+    np.testing.assert_array_equal(exact.action_table(model, RandomDriver()), 1 / 3)
+
+
+class RowDriver:
+    """A user's driver model that is no Policy: left on even rows, right on odd ones.
+
+    Its second parameter is not called ``info``: the model passes the driver's info by
+    position, as the DriverModel protocol says, whatever the parameter's name.
+    """
+
+    def probabilities(self, observation: np.ndarray, situation: Mapping) -> np.ndarray:
+        out = np.zeros((len(observation), 3))
+        odd = np.asarray(situation["row"]) % 2
+        out[np.arange(len(observation)), 2 * odd] = 1.0
+        return out
+
+
+def test_a_users_driver_model_is_evaluated_with_its_row():
+    rules = Rules(scenarios.get("fig4"), horizon=2)  # three regions: the row is not observed
+    model = exact.build_model(rules, "random_lane")
+    driver = RowDriver()
+    assert isinstance(driver, DriverModel)
+    want = exact.greedy_table(2 * (model.row % 2))
+    np.testing.assert_array_equal(exact.action_table(model, driver), want)
+    got, table = exact.evaluate(model, driver, steps=30), exact.evaluate(model, want, steps=30)
+    assert got.reward_per_step == table.reward_per_step
+    np.testing.assert_array_equal(got.occupancy, table.occupancy)
+
+
+def test_what_is_no_model_of_its_protocol_is_refused_in_one_line():
+    rules = Rules(scenarios.get("R1"), horizon=2)
+    model = exact.build_model(rules, "random_lane")
+
+    class Silent:  # neither protocol
+        def __repr__(self) -> str:
+            return "Silent()"
+
+    assert not isinstance(Silent(), DriverModel) and not isinstance(Silent(), SpawnModel)
+    driver_message = (
+        "an exact evaluation needs the driver's action probabilities: Silent() has no "
+        "probabilities(observation) method (see docs/exact.md)"
+    )
+    with pytest.raises(ParameterError, match=f"^{re.escape(driver_message)}$"):
+        exact.evaluate(model, Silent())
+    nature_message = (
+        "an exact model needs nature's spawn probabilities: Silent() is not a built-in "
+        "strategy and has no spawn_probabilities(observation) method (see docs/exact.md)"
+    )
+    with pytest.raises(ParameterError, match=f"^{re.escape(nature_message)}$"):
+        exact.build_model(rules, Silent())
+
+    class SpawningDriver(RandomDriver):  # a spawn model, but a policy for the driver
+        def spawn_probabilities(self, observation: np.ndarray) -> np.ndarray:
+            raise AssertionError("never read")
+
+    assert SpawningDriver.agent == DRIVER
+    with pytest.raises(ParameterError, match=r"acts for driver_0, not for nature_0$"):
+        exact.build_model(rules, SpawningDriver(seed=0))
+
+    class ReadableNature(LeftLaneNature):  # a driver model, but a policy for nature
+        def probabilities(self, observation: np.ndarray, info: Mapping) -> np.ndarray:
+            raise AssertionError("never read")
+
+    with pytest.raises(ParameterError, match=r"acts for nature_0, not for driver_0$"):
+        exact.evaluate(model, ReadableNature())
 
 
 # -- optimal policies ---------------------------------------------------------------------

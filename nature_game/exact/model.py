@@ -51,13 +51,17 @@ state and every spawn, so the rules stay written in one place.
 **Nature's probabilities** come from the strategies' ``probabilities`` methods
 (:meth:`nature_game.policies.nature.CarStrategy.probabilities`), derived from their
 sampling ``spawn`` methods, which remain the source of truth (tests check the
-two agree). A user's nature is modelled when it offers
-``spawn_probabilities(observation)`` (see
-:meth:`nature_game.policies.nature.Nature.spawn_probabilities`).
-A driver policy is evaluated when it offers ``probabilities(observation)``
-(as :class:`~nature_game.policies.tabular.TabularPolicy` does), or is the built-in
-:class:`~nature_game.policies.policy.RandomDriver`, or is given as a table over the
-model's states.
+two agree). A user's nature is modelled when it is a
+:class:`~nature_game.policies.policy.SpawnModel`, offering
+``spawn_probabilities(observation)`` (as
+:meth:`nature_game.policies.nature.Nature.spawn_probabilities` does).
+A driver policy is evaluated when it is a
+:class:`~nature_game.policies.policy.DriverModel`, offering
+``probabilities(observation, info)`` (as
+:class:`~nature_game.policies.tabular.TabularPolicy`,
+:class:`~nature_game.policies.expert.Expert` and
+:class:`~nature_game.policies.policy.RandomDriver` do), or is given as a table over
+the model's states.
 
 Example:
     >>> import scenarios
@@ -74,11 +78,9 @@ Example:
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -89,7 +91,14 @@ from nature_game.game.engine import Engine, Step
 from nature_game.game.features import FeatureExpectations, FeatureMap, feature_map, truncation_steps
 from nature_game.game.rules import Rules
 from nature_game.policies.nature import CarStrategy, Nature, nature_policy, spawn_sets
-from nature_game.policies.policy import DRIVER, NATURE, Policy, RandomDriver
+from nature_game.policies.policy import (
+    DRIVER,
+    NATURE,
+    DriverModel,
+    Policy,
+    SeedLike,
+    SpawnModel,
+)
 from nature_game.policies.tabular import N_ACTIONS, StateSpace, TabularPolicy, sample_actions
 
 __all__ = [
@@ -203,11 +212,15 @@ def _digits(codes: np.ndarray, lanes: int, horizon: int) -> np.ndarray:
 # -- nature's side ----------------------------------------------------------------
 
 SpawnProbabilities = Callable[[np.ndarray], np.ndarray]
+#: A nature the exact model takes: a built-in car strategy's name, a car strategy, or a
+#: :class:`~nature_game.policies.policy.SpawnModel` (a :class:`Nature` policy is one).
+NatureSpec = str | CarStrategy | SpawnModel
+#: A driver the exact model takes: a table ``(S, 3)`` over the model's states, or a
+#: :class:`~nature_game.policies.policy.DriverModel`.
+DriverSpec = np.ndarray | DriverModel
 
 
-def _nature_side(
-    nature: str | CarStrategy | Policy | Any, rules: Rules, p: float
-) -> tuple[str, SpawnProbabilities, int]:
+def _nature_side(nature: NatureSpec, rules: Rules, p: float) -> tuple[str, SpawnProbabilities, int]:
     """Nature's name, its spawn distribution per state observation, and its largest spawn."""
     if isinstance(nature, str):
         nature = nature_policy(nature, p=p)
@@ -220,32 +233,24 @@ def _nature_side(
             nature.spawn_probabilities,
             min(nature.cars.needs_spawn, rules.max_spawn),
         )
-    spawn_probabilities = _bound_method(
-        nature,
-        "spawn_probabilities",
-        NATURE,
-        rules,
-        f"an exact model needs nature's spawn probabilities: {nature!r} is not a built-in "
-        "strategy and has no spawn_probabilities(observation) method (see docs/exact.md)",
-    )
-    return type(nature).__name__, spawn_probabilities, rules.max_spawn
+    if not isinstance(nature, SpawnModel):
+        raise ParameterError(
+            f"an exact model needs nature's spawn probabilities: {nature!r} is not a built-in "
+            "strategy and has no spawn_probabilities(observation) method (see docs/exact.md)"
+        )
+    _bind(nature, NATURE, rules)
+    return type(nature).__name__, nature.spawn_probabilities, rules.max_spawn
 
 
-def _bound_method(
-    policy: Any, name: str, agent: str, rules: Rules, missing: str
-) -> Callable[..., np.ndarray]:
-    """``policy``'s method ``name`` (refused with ``missing``), a policy bound to ``rules`` first.
+def _bind(model: SpawnModel | DriverModel, agent: str, rules: Rules) -> None:
+    """Bind ``model`` to ``rules`` if it is a :class:`~nature_game.policies.policy.Policy`.
 
-    A :class:`~nature_game.policies.policy.Policy` must act for ``agent``.
+    Such a policy must act for ``agent``; a model that is no policy is used as it is.
     """
-    method = getattr(policy, name, None)
-    if not callable(method):
-        raise ParameterError(missing)
-    if isinstance(policy, Policy):
-        if policy.agent != agent:
-            raise ParameterError(f"{policy!r} acts for {policy.agent}, not for {agent}")
-        policy.bind(rules)
-    return method
+    if isinstance(model, Policy):
+        if model.agent != agent:
+            raise ParameterError(f"{model!r} acts for {model.agent}, not for {agent}")
+        model.bind(rules)
 
 
 # -- the model --------------------------------------------------------------------
@@ -392,7 +397,7 @@ class ExactModel:
 
 def check_model(
     rules: Rules,
-    nature: str | CarStrategy | Policy | Any = "mixture",
+    nature: NatureSpec = "mixture",
     *,
     p: float = 0.5,
     max_states: int = DEFAULT_MAX_STATES,
@@ -410,7 +415,7 @@ def check_model(
 
 
 def _checked(
-    rules: Rules, nature: str | CarStrategy | Policy | Any, p: float, max_states: int
+    rules: Rules, nature: NatureSpec, p: float, max_states: int
 ) -> tuple[str, SpawnProbabilities, int]:
     """Nature's side (:func:`_nature_side`) of a model that can be built, else the error."""
     if not isinstance(rules, Rules):
@@ -441,7 +446,7 @@ def _checked(
 
 def build_model(
     rules: Rules,
-    nature: str | CarStrategy | Policy | Any = "mixture",
+    nature: NatureSpec = "mixture",
     *,
     p: float = 0.5,
     max_states: int = DEFAULT_MAX_STATES,
@@ -452,9 +457,10 @@ def build_model(
         rules: the game; terrain control must be off.
         nature: a built-in car strategy's name (with spawn probability ``p``),
             a :class:`~nature_game.policies.nature.CarStrategy`, a
-            :class:`~nature_game.policies.nature.Nature` policy, or any nature policy
-            with ``spawn_probabilities(observation)`` (the protocol of
-            :meth:`nature_game.policies.nature.Nature.spawn_probabilities`).
+            :class:`~nature_game.policies.nature.Nature` policy, or any
+            :class:`~nature_game.policies.policy.SpawnModel`: an object with
+            ``spawn_probabilities(observation)``, as
+            :meth:`nature_game.policies.nature.Nature.spawn_probabilities`.
         p: the spawn probability of a strategy given by name.
         max_states: refuse models with more states than this.
 
@@ -611,17 +617,18 @@ def _check_probabilities(
 # -- policies on the model ---------------------------------------------------------
 
 
-def action_table(model: ExactModel, driver: Policy | np.ndarray | Any) -> np.ndarray:
+def action_table(model: ExactModel, driver: DriverSpec) -> np.ndarray:
     """The driver's action distribution in every state of the model, float ``(S, 3)``.
 
     Args:
         model: the model.
-        driver: a table ``(S, 3)`` over the model's states (a full-state policy);
-            the built-in :class:`~nature_game.policies.policy.RandomDriver`; or any object
-            with ``probabilities(observation) -> (B, 3)`` over the driver's
-            observations (as :class:`~nature_game.policies.tabular.TabularPolicy`), or
-            ``probabilities(observation, info)`` when it also reads the driver's
-            ``info`` (``row`` and ``lane``; as :class:`~nature_game.policies.expert.Expert`).
+        driver: a table ``(S, 3)`` over the model's states (a full-state policy), or
+            any :class:`~nature_game.policies.policy.DriverModel`: an object with
+            ``probabilities(observation, info) -> (B, 3)`` over the driver's
+            observations, given the driver's ``info`` (``row`` and ``lane``) too, which
+            :class:`~nature_game.policies.expert.Expert` reads and
+            :class:`~nature_game.policies.tabular.TabularPolicy` and
+            :class:`~nature_game.policies.policy.RandomDriver` ignore.
     """
     if isinstance(driver, np.ndarray):
         table = np.asarray(driver, dtype=np.float64)
@@ -630,22 +637,14 @@ def action_table(model: ExactModel, driver: Policy | np.ndarray | Any) -> np.nda
                 f"a full-state policy table must have shape ({model.n_states}, 3), not "
                 f"{table.shape}"
             )
-    elif isinstance(driver, RandomDriver):
-        table = np.full((model.n_states, N_ACTIONS), 1 / N_ACTIONS)
     else:
-        probabilities = _bound_method(
-            driver,
-            "probabilities",
-            DRIVER,
-            model.rules,
-            f"an exact evaluation needs the driver's action probabilities: {driver!r} has no "
-            "probabilities(observation) method (see docs/exact.md)",
-        )
-        observations = model.observations()
-        if "info" in inspect.signature(probabilities).parameters:  # it reads its row, too
-            table = probabilities(observations, {"row": model.row, "lane": model.lane})
-        else:
-            table = probabilities(observations)
+        if not isinstance(driver, DriverModel):
+            raise ParameterError(
+                f"an exact evaluation needs the driver's action probabilities: {driver!r} has "
+                "no probabilities(observation) method (see docs/exact.md)"
+            )
+        _bind(driver, DRIVER, model.rules)
+        table = driver.probabilities(model.observations(), {"row": model.row, "lane": model.lane})
         table = np.asarray(table, dtype=np.float64)
         if table.shape != (model.n_states, N_ACTIONS):
             raise ParameterError(
@@ -723,7 +722,7 @@ def _check_steps(steps: int) -> int:
 
 def evaluate(
     model: ExactModel,
-    driver: Policy | np.ndarray | Any,
+    driver: DriverSpec,
     *,
     steps: int = 200,
     start_row: int = 0,
@@ -768,7 +767,7 @@ def evaluate(
 
 def feature_expectations(
     model: ExactModel,
-    driver: Policy | np.ndarray | Any,
+    driver: DriverSpec,
     features: str | FeatureMap = "lanes",
     *,
     gamma: float = 0.9,
@@ -803,7 +802,7 @@ def feature_expectations(
 
 def policy_values(
     model: ExactModel,
-    driver: Policy | np.ndarray | Any,
+    driver: DriverSpec,
     reward: np.ndarray | None = None,
     *,
     gamma: float = 0.9,
@@ -989,7 +988,7 @@ class FullStatePolicy(Policy):
 
     agent = DRIVER
 
-    def __init__(self, model: ExactModel, table: np.ndarray, *, seed: Any = None) -> None:
+    def __init__(self, model: ExactModel, table: np.ndarray, *, seed: SeedLike = None) -> None:
         super().__init__(seed=seed)
         self.model = model
         self.table = action_table(model, np.asarray(table, dtype=np.float64))
@@ -1008,8 +1007,8 @@ class FullStatePolicy(Policy):
 
 
 def meta_game(
-    drivers: Mapping[str, Policy | np.ndarray | Any],
-    natures: Mapping[str, str | CarStrategy | Policy | Any],
+    drivers: Mapping[str, DriverSpec],
+    natures: Mapping[str, NatureSpec],
     rules: Rules,
     *,
     steps: int = 200,

@@ -113,7 +113,8 @@ class Expert(Policy):
     def probabilities(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """The distribution of :meth:`act_batch`'s action in each game, float ``(B, 3)``.
 
-        For exact models (:mod:`nature_game.exact`, which passes the row in ``info``).
+        The :class:`~nature_game.policies.policy.DriverModel` protocol, for exact models
+        (:mod:`nature_game.exact`, which passes the row in ``info``).
         With ``epsilon``, uniform; otherwise the action of the best comparisons a-d, and
         among equals (rule e), the first staying action (``argmin`` takes the first, and a
         move clipped at the road's edge stays), else left and right with 1/2 each (the

@@ -16,6 +16,12 @@ A policy is *bound* to the rules of the game it plays
 (:meth:`Policy.bind`) before it acts; the runners (``rollout``, the Gymnasium
 view, the command line) bind the policies they are given.
 
+Two protocols say what the exact model (:mod:`nature_game.exact`) reads of a
+policy beside its draws: a :class:`SpawnModel` gives nature's spawn distribution
+per state, a :class:`DriverModel` the driver's action distribution per
+observation. Both are structural (``typing.Protocol``, checked at run time by
+``isinstance``): any object with the method qualifies, a :class:`Policy` or not.
+
 Example:
     >>> import nature_game
     >>> env = nature_game.env(road="R3")
@@ -30,7 +36,7 @@ from __future__ import annotations
 import abc
 import inspect
 from collections.abc import Mapping
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, Protocol, Self, runtime_checkable
 
 import numpy as np
 
@@ -38,7 +44,15 @@ from nature_game.base import plugins
 from nature_game.base.errors import ParameterError
 from nature_game.game.rules import Rules
 
-__all__ = ["DRIVER", "NATURE", "Policy", "RandomDriver", "load_policy"]
+__all__ = [
+    "DRIVER",
+    "NATURE",
+    "DriverModel",
+    "Policy",
+    "RandomDriver",
+    "SpawnModel",
+    "load_policy",
+]
 
 #: The agent ids of docs/game.md, "One time step"; nature acts first in every cycle.
 NATURE, DRIVER = "nature_0", "driver_0"
@@ -131,6 +145,52 @@ def _add_batch_axis(observation: Any) -> Any:
     return np.asarray(observation)[None]
 
 
+@runtime_checkable
+class SpawnModel(Protocol):
+    """A stationary nature whose spawn distribution can be read, state by state.
+
+    What :func:`nature_game.exact.build_model` needs of a nature it is not given by name or
+    as a car strategy (:meth:`nature_game.policies.nature.Nature.spawn_probabilities` is the
+    built-in one). A :class:`Policy` among them is bound to the game first, and must act
+    for ``nature_0``.
+    """
+
+    def spawn_probabilities(self, observation: np.ndarray) -> np.ndarray:
+        """The distribution of the spawn action in each state, float ``(B, n_lane_sets)``.
+
+        Args:
+            observation: nature's state observations, int ``(B, 2 + W)``: row, lane and
+                the car distance per lane (``H + 1`` for none), without the action mask.
+
+        Returns:
+            Per row a distribution over ``rules.lane_sets``, which keeps to the action
+            mask (no car in a lane that holds one).
+        """
+        ...
+
+
+@runtime_checkable
+class DriverModel(Protocol):
+    """A driver whose action distribution can be read, observation by observation.
+
+    What the exact model (:func:`nature_game.exact.action_table`) needs of a driver it is
+    not given as a table over its states: the built-in ones are
+    :class:`~nature_game.policies.tabular.TabularPolicy`,
+    :class:`~nature_game.policies.expert.Expert` and :class:`RandomDriver`. A
+    :class:`Policy` among them is bound to the game first, and must act for ``driver_0``.
+    """
+
+    def probabilities(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The distribution of the driver's action in each game, float ``(B, 3)``.
+
+        Args:
+            observation: the driver's observations, int ``(B, 2 + W)`` (docs/game.md).
+            info: the driver's info, as :meth:`Policy.act_batch` takes it: ``row`` and
+                ``lane``, int ``(B,)``; a driver that does not read its row ignores it.
+        """
+        ...
+
+
 class RandomDriver(Policy):
     """A driver that moves left, stays or moves right uniformly at random."""
 
@@ -139,6 +199,15 @@ class RandomDriver(Policy):
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
         """One uniformly random action in ``{0, 1, 2}`` per game."""
         return self.rng.integers(0, 3, size=len(observation))
+
+    def probabilities(
+        self, observation: np.ndarray, info: Mapping[str, np.ndarray] | None = None
+    ) -> np.ndarray:
+        """The distribution of :meth:`act_batch`'s action: 1/3 each, float ``(B, 3)``.
+
+        The :class:`DriverModel` protocol; ``info`` is not read.
+        """
+        return np.full((len(np.atleast_2d(observation)), 3), 1 / 3)
 
 
 def load_policy(

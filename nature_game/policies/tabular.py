@@ -278,8 +278,14 @@ class TabularPolicy(Policy):
     def _bind(self, rules: Rules) -> None:
         self.space.check(rules)
 
-    def probabilities(self, observation: np.ndarray) -> np.ndarray:
-        """The action distribution for each observation, float ``(B, 3)``."""
+    def probabilities(
+        self, observation: np.ndarray, info: Mapping[str, np.ndarray] | None = None
+    ) -> np.ndarray:
+        """The action distribution for each observation, float ``(B, 3)``.
+
+        The :class:`~nature_game.policies.policy.DriverModel` protocol; ``info`` is not
+        read (the table sees only the observation).
+        """
         return table_rows(self.table, self.space.index(np.atleast_2d(observation)))
 
     def act_batch(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
