@@ -4,7 +4,8 @@
 * :mod:`~nature_game.base.checks`: the argument checks (one place for each);
 * :mod:`~nature_game.base.seeding`: every random draw's ``SeedSequence``;
 * :mod:`~nature_game.base.plugins`: ``module:Name`` imports of a user's classes;
-* :mod:`~nature_game.base.matrix_game`: :class:`MatrixGame` and payoff files;
+* :mod:`~nature_game.base.matrix_game`: the matrix games
+  (:class:`~nature_game.base.matrix_game.MatrixGame`) and payoff files;
 * :mod:`~nature_game.base.inputs`: the readers shared by every input file;
 * :mod:`~nature_game.base.rundir`: results directories (atomic, locked);
 * :mod:`~nature_game.base.workers`: process pools that Ctrl-C stops cleanly.

@@ -101,9 +101,10 @@ class Episodes:
     def compiled(self) -> bool:
         """Whether :meth:`play_states` plays these games in one kernel a step.
 
-        It does for a tabular driver the kernel can play (:func:`~nature_game.policies.tabular.
-        kernel_space`: a :class:`~nature_game.policies.tabular.TabularPolicy`, tables side by side,
-        a composite, or such policies :class:`~nature_game.policies.stacked.Assigned` to the games)
+        It does for a tabular driver the kernel can play
+        (:func:`~nature_game.policies.tabular.kernel_space`: a
+        :class:`~nature_game.policies.tabular.TabularPolicy`, tables side by side, a composite,
+        or such policies :class:`~nature_game.policies.stacked.Assigned` to the games)
         against a :class:`~nature_game.policies.nature.Nature` of a built-in car strategy (or a
         mixture of them) with fixed terrain, in a game without terrain control.
         """
