@@ -569,3 +569,18 @@ def test_a_strategy_without_probabilities_is_refused_by_name():
     rules = Rules(scenarios.get("R1"), horizon=2)
     with pytest.raises(ParameterError, match="needs its probabilities"):
         exact.build_model(rules, Mixture([Secret(0.5), RandomLane(0.5)]))
+
+
+def test_a_driver_model_of_one_argument_is_refused_in_one_line():
+    """``probabilities(observation)`` alone (the form docs/exact.md once described) was a
+    TypeError from inside the model; it is one line saying the form a driver model has."""
+
+    class OneArgument:
+        agent = "driver"
+
+        def probabilities(self, observation):
+            return np.full((len(observation["lanes"]), 3), 1 / 3)
+
+    model = exact.build_model(Rules(scenarios.get("R1")), "none")
+    with pytest.raises(ParameterError, match=r"probabilities\(observation, info\) raised TypeErr"):
+        exact.evaluate(model, OneArgument(), steps=3)

@@ -645,7 +645,14 @@ def action_table(model: ExactModel, driver: DriverSpec) -> np.ndarray:
                 "no probabilities(observation) method (see docs/exact.md)"
             )
         _bind(driver, DRIVER, model.rules)
-        table = driver.probabilities(model.observations(), {"row": model.row, "lane": model.lane})
+        info = {"row": model.row, "lane": model.lane}
+        try:
+            table = driver.probabilities(model.observations(), info)
+        except TypeError as err:  # most often a probabilities(observation) of one argument
+            raise ParameterError(
+                f"{driver!r}.probabilities(observation, info) raised TypeError: {err} (a driver "
+                "model takes the observations and the driver's info; see docs/exact.md)"
+            ) from err
         table = np.asarray(table, dtype=np.float64)
         if table.shape != (model.n_states, N_ACTIONS):
             raise ParameterError(
