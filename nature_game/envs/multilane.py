@@ -302,8 +302,9 @@ class raw_env(AECEnv[str, Any, Any]):
             self._cumulative_rewards[NATURE] = 0.0
             self.agent_selection = DRIVER
             return
-        step = self.engine.step(
-            self._pending, self.engine.check_driver_action(action), validate=False
+        spawn, terrain = self._pending
+        step = self.engine.step_unchecked(
+            spawn, self.engine.check_driver_action(action), terrain=terrain
         )
         reward = step.reward.item(0)
         self.rewards[DRIVER] = reward

@@ -550,7 +550,7 @@ def _engine_step(
     engine = Engine(rules, batch_size=games)
     engine.set_state(row=row, lane=lane, distance=distance)
     spawns = np.broadcast_to(np.asarray(spawn, dtype=np.int64), (games,))
-    step = engine.step((spawns, None), np.full(games, action, dtype=np.int64), validate=False)
+    step = engine.step_unchecked(spawns, np.full(games, action, dtype=np.int64))
     return step, engine.distance
 
 

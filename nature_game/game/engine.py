@@ -1,7 +1,10 @@
 """The rules engine: ``B`` independent driving games stepped at once (docs/game.md).
 
-The rules of a time step are written once, in :func:`nature_game.game.kernels.step`
-(compiled, game by game), which :meth:`Engine.step` calls after checking the actions.
+The rules of a time step are written once, in :func:`nature_game.game.kernels.game_step`
+(compiled, one game's step): :meth:`Engine.step` checks the actions and plays it in every
+game (:func:`~nature_game.game.kernels.step`), :meth:`Engine.step_unchecked` plays it on
+actions checked before, and :meth:`Engine.step_tabular` after a tabular driver and a
+compiled nature have acted (:func:`~nature_game.game.kernels.step_tabular`).
 The PettingZoo environment (:mod:`nature_game.envs.multilane`) is this engine with
 ``B = 1``, and rollouts, the Gymnasium view and every later stage run on it,
 so no two parts of the project can disagree about the game.
@@ -30,7 +33,6 @@ everything else follows from the actions.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Iterator, Mapping
 from typing import NamedTuple
 
@@ -163,28 +165,31 @@ class Engine:
         self._occupied: np.ndarray | None = None
         # The rules of a step read lookup tables: the lane after each action, the next
         # row, and a car's distance after one step (a car at distance 1 leaves).
-        self._next_lane_flat = np.clip(
+        next_lane = np.clip(
             np.arange(self._lanes)[:, None] + np.array([_LEFT, _STAY, _RIGHT]) - _STAY,
             0,
             self._lanes - 1,
         ).ravel()  # flat: lane * 3 + action
         self._next_row = (np.arange(self._length) + 1) % self._length
-        self._closer = np.arange(-1, self._no_car, dtype=np.int64)
-        self._closer[1] = self._no_car
-        self._closer[self._no_car] = self._no_car
-        self._paved_reward = float(rules.paved_reward)
-        self._unpaved_reward = float(rules.unpaved_reward)
-        self._collision_reward = float(rules.collision_reward)
+        closer = np.arange(-1, self._no_car, dtype=np.int64)
+        closer[1] = self._no_car
+        closer[self._no_car] = self._no_car
+        self._tables = kernels.Tables(
+            next_lane=next_lane,
+            next_row=self._next_row,
+            closer=closer,
+            horizon=int(self._horizon),
+            threshold=float(PAVED_THRESHOLD),
+            paved_reward=float(rules.paved_reward),
+            unpaved_reward=float(rules.unpaved_reward),
+            collision_reward=float(rules.collision_reward),
+        )
         self._terrain_table = rules.terrain.table(road) if rules.terrain is not None else None
-        # what the step's kernel reads without terrain control: the road, and no choices
-        self._road_grid = np.array(road.navigability, dtype=np.float64)[None]
-        self._no_terrain_table = np.zeros((0, 0, 1, self._lanes))
-        self._no_terrain = np.zeros(0, dtype=np.int64)
-        # what it reads of the players in a plain step: nothing (see kernels.step)
-        none, no_index = np.zeros(0, dtype=np.int64), np.zeros(0)
-        self._no_players = (
-            *(np.zeros((0, 3)), none, 0, none, 0, 0, 1, no_index, none, no_index, none, none),
-            *(np.zeros((0, 0)), none, np.zeros((0, 0), dtype=np.int64), none, none),
+        # what the step reads without terrain control: the road's cells, and no choices
+        self._as_given = kernels.Terrain(
+            navigability=np.array(road.navigability, dtype=np.float64)[None],
+            table=np.zeros((0, 0, 1, self._lanes)),
+            choice=np.zeros(0, dtype=np.int64),
         )
         self._lane_tables = kernels.lane_tables(self._lanes)  # nature's lane choices
         self._np_random: np.random.Generator | None = None
@@ -485,46 +490,68 @@ class Engine:
 
     # -- the rules of one step -------------------------------------------------
 
-    def step(self, nature: object, driver: object, *, validate: bool = True) -> Step:
-        """Play one step of every game (the rules in the module docstring).
+    def step(self, nature: object, driver: object) -> Step:
+        """Check both players' actions, then play one step of every game.
+
+        The rules of the module docstring, played by
+        :func:`nature_game.game.kernels.step`.
 
         Args:
             nature: nature's action per game: int ``(B,)`` spawn actions, or
                 ``(B, 2)`` rows ``[spawn, terrain]`` with terrain control.
             driver: the driver's action per game, int ``(B,)``.
-            validate: check the actions first. ``False`` is for the
-                environment, which checks each agent's action as it is taken;
-                it then passes nature's checked ``(spawn, terrain)`` pair.
 
         Raises:
             IllegalActionError: for an action the rules or masks rule out.
             RuntimeError: before :meth:`reset`, or after truncation.
         """
         self._check_can_step()
-        if validate:
-            spawn, terrain = self.check_nature_action(nature)
-            driver = self.check_driver_action(driver)
-        else:
-            spawn, terrain = nature
-        out = self._outputs()
+        spawn, terrain = self.check_nature_action(nature)
+        return self._play(spawn, self.check_driver_action(driver), terrain)
+
+    def step_unchecked(
+        self, spawn: np.ndarray, driver: np.ndarray, *, terrain: np.ndarray | None = None
+    ) -> Step:
+        """Play one step of every game on actions checked before, as :meth:`step` plays it.
+
+        For the environment, which checks each agent's action as it is taken, and for
+        exact models, which step from every state with the legal actions only: the
+        actions are those :meth:`check_nature_action` and :meth:`check_driver_action`
+        return, and they are not checked again.
+
+        Args:
+            spawn: nature's spawn action per game (an index of ``rules.lane_sets``),
+                int ``(B,)``.
+            driver: the driver's action per game, int ``(B,)``.
+            terrain: nature's terrain action per game, int ``(B,)``: with terrain
+                control only, where it is needed.
+
+        Raises:
+            ParameterError: without ``terrain`` under terrain control.
+            RuntimeError: before :meth:`reset`, or after truncation.
+        """
+        self._check_can_step()
+        if terrain is None and self._navigability is not None:
+            raise ParameterError("with terrain control step_unchecked needs nature's terrain=")
+        return self._play(spawn, driver, terrain)
+
+    def _play(self, spawn: np.ndarray, driver: object, terrain: np.ndarray | None) -> Step:
+        """One step of every game on checked actions (:meth:`step`, :meth:`step_unchecked`)."""
+        out = self._outcome()
         kernels.step(
-            False,
-            *self._no_players,
-            self._row,
-            self._lane,
-            self._distance,
-            np.ascontiguousarray(driver, dtype=np.int64),
-            self._set_bits.take(spawn),
-            *self._rules_arguments(terrain),
-            *out,
+            self._state(),
+            kernels.Actions(
+                driver=np.ascontiguousarray(driver, dtype=np.int64),
+                spawn=self._set_bits.take(spawn),
+            ),
+            self._tables,
+            self._terrain(terrain),
+            out,
         )
-        row, lane, dist, paved, collision, reward = out
-        spawned = self._set_lanes.take(spawn, axis=0)
-        self._row, self._lane, self._distance = row, lane, dist
-        self._occupied = None
-        self.steps += 1
+        self._advance(out)
         truncated = self.max_steps is not None and self.steps >= self.max_steps
-        return Step(row, lane, reward, ~paved, collision, spawned, truncated)
+        spawned = self._set_lanes.take(spawn, axis=0)
+        return Step(out.row, out.lane, out.reward, ~out.paved, out.collision, spawned, truncated)
 
     def _check_can_step(self) -> None:
         if not self._started:
@@ -534,40 +561,37 @@ class Engine:
                 f"the episode was truncated after max_steps={self.max_steps} steps; call reset()"
             )
 
-    def _outputs(self) -> tuple[np.ndarray, ...]:
+    def _state(self) -> kernels.State:
+        """The games' state, as the step kernels read it."""
+        return kernels.State(row=self._row, lane=self._lane, distance=self._distance)
+
+    def _terrain(self, choice: np.ndarray | None) -> kernels.Terrain:
+        """The navigability the step kernels read, and nature's terrain choices (if it has any)."""
+        if self._navigability is None:
+            return self._as_given
+        return kernels.Terrain(
+            navigability=self._navigability,
+            table=self._terrain_table,
+            choice=np.ascontiguousarray(choice, dtype=np.int64),
+        )
+
+    def _outcome(self) -> kernels.Outcome:
         """Fresh arrays for a step's results: row, lane, distance, paved, collision, reward."""
         n = self.batch_size
-        return (
-            np.empty(n, dtype=np.int64),
-            np.empty(n, dtype=np.int64),
-            np.empty((n, self._lanes), dtype=np.int64),
-            np.empty(n, dtype=bool),
-            np.empty(n, dtype=bool),
-            np.empty(n),
+        return kernels.Outcome(
+            row=np.empty(n, dtype=np.int64),
+            lane=np.empty(n, dtype=np.int64),
+            distance=np.empty((n, self._lanes), dtype=np.int64),
+            paved=np.empty(n, dtype=bool),
+            collision=np.empty(n, dtype=bool),
+            reward=np.empty(n),
         )
 
-    @functools.cached_property
-    def _fixed_rules(self) -> tuple[object, ...]:
-        """:meth:`_rules_arguments` of a game without terrain control (they do not change)."""
-        return self._rules_arguments(None)
-
-    def _rules_arguments(self, terrain: np.ndarray | None) -> tuple[object, ...]:
-        """The step kernel's rules: its tables, the terrain (and nature's choice), the rewards."""
-        per_game = self._navigability is not None
-        return (
-            self._next_lane_flat,
-            self._next_row,
-            self._closer,
-            self._horizon,
-            self._navigability if per_game else self._road_grid,
-            per_game,
-            self._terrain_table if per_game else self._no_terrain_table,
-            np.ascontiguousarray(terrain, dtype=np.int64) if per_game else self._no_terrain,
-            PAVED_THRESHOLD,
-            self._paved_reward,
-            self._unpaved_reward,
-            self._collision_reward,
-        )
+    def _advance(self, out: kernels.Outcome) -> None:
+        """Make a step's new state the games' state, and count the step."""
+        self._row, self._lane, self._distance = out.row, out.lane, out.distance
+        self._occupied = None
+        self.steps += 1
 
     def step_tabular(
         self,
@@ -582,7 +606,7 @@ class Engine:
 
         What :meth:`driver_observation`, the driver's ``act``, nature's ``act`` and
         :meth:`step` do one after another, game by game in
-        :func:`nature_game.game.kernels.step`, with the policies' draws made
+        :func:`nature_game.game.kernels.step_tabular`, with the policies' draws made
         beforehand (:meth:`nature_game.policies.episodes.Episodes.play_states` makes them).
         Without terrain control only.
 
@@ -600,33 +624,43 @@ class Engine:
         self._check_can_step()
         if self._navigability is not None:
             raise ParameterError("step_tabular plays games without terrain control only")
-        n = self.batch_size
-        state, driver, spawn = (np.empty(n, dtype=np.int64) for _ in range(3))
-        out = self._outputs()
-        kernels.step(
-            True,
-            table.reshape(-1, table.shape[-1]),
-            np.ascontiguousarray(which, dtype=np.int64),
-            space.n_states,
-            *space.kernel_index(),
-            u_driver,
-            *nature,
-            *self._lane_tables,
-            paved_at_spawn,
-            state,
-            self._row,
-            self._lane,
-            self._distance,
-            driver,
-            spawn,
-            *self._fixed_rules,
-            *out,
+        strides, offset, cap, region_length = space.kernel_index()
+        chosen = kernels.Chosen(
+            state=np.empty(self.batch_size, dtype=np.int64),
+            action=np.empty(self.batch_size, dtype=np.int64),
         )
-        row, lane, dist, paved, collision, reward = out
-        self._row, self._lane, self._distance = row, lane, dist
-        self._occupied = None
-        self.steps += 1
-        return TabularStep(state, driver, lane, paved, collision, reward)
+        out = self._outcome()
+        kernels.step_tabular(
+            kernels.TabularDriver(
+                table=table.reshape(-1, table.shape[-1]),
+                which=np.ascontiguousarray(which, dtype=np.int64),
+                n_states=int(space.n_states),
+                strides=strides,
+                offset=int(offset),
+                cap=int(cap),
+                region_length=int(region_length),
+                u=u_driver,
+            ),
+            kernels.NatureDraws(
+                kinds=nature.kinds,
+                p=nature.p,
+                rows=nature.rows,
+                pick=nature.pick,
+                u=nature.u,
+                lane_count=self._lane_tables[0],
+                lane_nth=self._lane_tables[1],
+                paved_at_spawn=paved_at_spawn,
+            ),
+            self._state(),
+            self._tables,
+            self._as_given,
+            chosen,
+            out,
+        )
+        self._advance(out)
+        return TabularStep(
+            chosen.state, chosen.action, out.lane, out.paved, out.collision, out.reward
+        )
 
 
 class _NatureView(Mapping):

@@ -1,7 +1,12 @@
 """The game's compiled kernels (numba): the step, free lanes, nature's strategies, draws.
 
-:func:`step` is the rule of a time step (docs/game.md, "One time step"), for every game;
-:class:`nature_game.game.engine.Engine` validates the actions and calls it.
+:func:`game_step` is the rule of a time step (docs/game.md, "One time step"), stated once
+for one game; :func:`step` plays it in every game with the players' actions given
+(:meth:`nature_game.game.engine.Engine.step` checks the actions and calls it), and
+:func:`step_tabular` plays it after a tabular driver and a compiled nature strategy have
+acted, game by game (:meth:`nature_game.game.engine.Engine.step_tabular`). Their arguments
+come in named groups (:class:`State`, :class:`Actions`, :class:`Tables`, :class:`Terrain`,
+:class:`Outcome`, :class:`TabularDriver`, :class:`NatureDraws`, :class:`Chosen`).
 :func:`free_lanes` is the rule of which lanes hold no car (the engine's mask and
 nature's strategies both ask it). The rules of :mod:`nature_game.policies.nature`'s
 ``random_lane``, ``random_paved_lane``,
@@ -25,9 +30,10 @@ statement of the rules with ``array_equal``).
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 __all__ = [
     "DRAWS",
@@ -35,13 +41,23 @@ __all__ = [
     "RANDOM_LANE",
     "RANDOM_PAVED_LANE",
     "TWO_CARS",
+    "Actions",
+    "Chosen",
+    "NatureDraws",
+    "Outcome",
+    "State",
+    "Tables",
+    "TabularDriver",
+    "Terrain",
     "check_table",
     "choose_lane",
     "free_lanes",
+    "game_step",
     "lane_tables",
     "sample_rows",
     "spawn_bits",
     "step",
+    "step_tabular",
 ]
 
 #: The kinds of built-in car strategy.
@@ -206,150 +222,346 @@ def check_table(table: np.ndarray, tolerance: float) -> int:
     return status
 
 
-# the step's arrays are C-contiguous (a third faster to index than any strides)
-_STEP = (
-    "void(boolean, F2, I1, int64, I1, int64, int64, int64, F1, I1, F1, I1, I1, F2, I1, I2, I1, I1,"
-    " I1, I1, I2, I1,"
-    " I1, I1, I1, I1, int64, F3, boolean, F4, I1, float64, float64, float64, float64, I1, I1,"
-    " I2, B1, B1, F1)"
-)
-for _code, _type in {
-    "F1": "float64[::1]",
-    "F2": "float64[:, ::1]",
-    "F3": "float64[:, :, ::1]",
-    "F4": "float64[:, :, :, ::1]",
-    "I1": "int64[::1]",
-    "I2": "int64[:, ::1]",
-    "B1": "boolean[::1]",
-}.items():
-    _STEP = _STEP.replace(_code, _type)
+# -- a time step ----------------------------------------------------------------------------
+#
+# The step's arguments come in named groups (namedtuples, which numba reads by field name):
+# two arrays of the same type can no longer be swapped without a word, since a group put in
+# another's place has another type, and the compiled signatures below refuse it. Their
+# arrays are C-contiguous (a third faster to index than any strides).
 
 
-@njit(_STEP, cache=True, nogil=True)
-def step(
-    tabular,
-    table,
-    which,
-    n_states,
-    strides,
-    offset,
-    cap,
-    region_length,
-    u_driver,
-    kinds,
-    p,
-    rows,
-    pick,
-    u_nature,
-    lane_count,
-    lane_nth,
-    paved_at_spawn,
-    out_state,
-    row,
-    lane,
-    distance,
-    driver,
-    spawn,
-    next_lane,
-    next_row,
-    closer,
-    horizon,
-    navigability,
-    per_game,
-    terrain_table,
-    terrain,
-    threshold,
-    paved_reward,
-    unpaved_reward,
-    collision_reward,
-    out_row,
-    out_lane,
-    out_distance,
-    out_paved,
-    out_collision,
-    out_reward,
-):
-    """One time step of every game: the rules in :mod:`nature_game.game.engine`'s docstring.
+class State(NamedTuple):
+    """Each game's state, read by a step.
 
-    With ``tabular``, the two players act first, game by game: the driver's state index
-    (the ``index`` of :meth:`nature_game.game.engine.Engine.driver_observation` in a
-    :class:`nature_game.policies.tabular.StateSpace` or MC control's groups: ``lane``,
-    ``row % region_length`` and each distance, capped at ``cap``, weighted by
-    ``strides``, less ``offset``) goes into ``out_state``; its action, drawn with
-    ``u_driver`` (:func:`sample_rows`) from row ``which[game] * n_states + state`` of
-    ``table``, a stack of tables made flat, into ``driver``; nature's spawn, from its draws
-    (:func:`spawn_bits`: ``kinds``, ``p``, ``rows``, ``pick``, ``u_nature``, with
-    ``lane_count`` and ``lane_nth`` of :func:`lane_tables`; the free
-    lanes of :func:`free_lanes`, and the lanes paved at the spawn row of each row,
-    ``paved_at_spawn``), into ``spawn``. The draws are made beforehand, as the
-    policies make them, so the games are those the policies play step by step.
-    Without ``tabular`` those arguments are not read, and ``driver`` and ``spawn``
-    hold the actions.
-
-    The step's arguments:
-        row, lane: each game's row and lane.
-        distance: each game's car distances, int ``(B, W)``.
-        driver: the driver's actions (0 left, 1 stay, 2 right).
-        spawn: the bitmask of the lanes nature puts a car in, per game.
-        next_lane: the lane after each action, flat ``(W * 3,)``: ``lane * 3 + action``.
-        next_row: the row after each row.
-        closer: a car's distance after one step, by its distance (``H + 1`` for none).
-        horizon: ``H``, the distance a new car appears at.
-        navigability: each game's terrain, float ``(B, L, W)``, written where a game
-            enters a region under terrain control; or the road's, ``(1, L, W)``.
-        per_game: whether ``navigability`` is each game's.
-        terrain_table: every region under every terrain choice, float
-            ``(regions, choices, region_length, W)`` (terrain control only).
-        terrain: nature's terrain choice per game; empty without terrain control.
-        threshold: the navigability from which a cell is paved.
-        paved_reward, unpaved_reward: the reward of a paved and of an unpaved cell.
-        collision_reward: added on a collision.
-        out_row, out_lane, out_distance: the new state, written (not the inputs).
-        out_paved, out_collision, out_reward: whether each game's new cell is paved,
-            whether it collided, and the driver's reward, written.
+    Attributes:
+        row: the driver's row, int ``(B,)``.
+        lane: the driver's lane, int ``(B,)``.
+        distance: the distance of the car in each lane, int ``(B, W)`` (``H + 1`` for none).
     """
+
+    row: np.ndarray
+    lane: np.ndarray
+    distance: np.ndarray
+
+
+class Actions(NamedTuple):
+    """The two players' actions in each game, for :func:`step`.
+
+    Attributes:
+        driver: the driver's action, int ``(B,)`` (0 left, 1 stay, 2 right).
+        spawn: the bitmask of the lanes nature puts a car in, int ``(B,)``.
+    """
+
+    driver: np.ndarray
+    spawn: np.ndarray
+
+
+class Tables(NamedTuple):
+    """What a step reads that does not change while a game is played: lookups and rewards.
+
+    Attributes:
+        next_lane: the lane after each action, flat int ``(W * 3,)``: ``lane * 3 + action``.
+        next_row: the row after each row, int ``(L,)``.
+        closer: a car's distance after one step, by its distance, int ``(H + 2,)``
+            (``H + 1`` for none, and for a car that leaves).
+        horizon: ``H``, the distance a new car appears at.
+        threshold: the navigability from which a cell is paved.
+        paved_reward: the reward of a paved cell.
+        unpaved_reward: the reward of an unpaved cell.
+        collision_reward: added on a collision.
+    """
+
+    next_lane: np.ndarray
+    next_row: np.ndarray
+    closer: np.ndarray
+    horizon: int
+    threshold: float
+    paved_reward: float
+    unpaved_reward: float
+    collision_reward: float
+
+
+class Terrain(NamedTuple):
+    """The cells' navigability, and nature's terrain choices under terrain control.
+
+    Attributes:
+        navigability: float ``(B, L, W)``, each game's terrain under terrain control,
+            written where a game enters a region; else the road's, ``(1, L, W)``.
+        table: every region under every terrain choice, float
+            ``(regions, choices, region_length, W)`` (terrain control only; else
+            ``(0, 0, 1, W)``).
+        choice: nature's terrain choice in each game, int ``(B,)``; empty without
+            terrain control.
+    """
+
+    navigability: np.ndarray
+    table: np.ndarray
+    choice: np.ndarray
+
+
+class Outcome(NamedTuple):
+    """A step's results, written by it (arrays apart from the :class:`State` it read).
+
+    Attributes:
+        row: the driver's new row, int ``(B,)``.
+        lane: the driver's new lane, int ``(B,)``.
+        distance: the new car distances, int ``(B, W)``.
+        paved: whether the cell the driver moved into is paved, bool ``(B,)``.
+        collision: whether a car reached the driver, bool ``(B,)``.
+        reward: the driver's reward, float ``(B,)``.
+    """
+
+    row: np.ndarray
+    lane: np.ndarray
+    distance: np.ndarray
+    paved: np.ndarray
+    collision: np.ndarray
+    reward: np.ndarray
+
+
+class TabularDriver(NamedTuple):
+    """A tabular driver, for :func:`step_tabular`: its tables, its state index and its draws.
+
+    The state index is the ``index`` of
+    :meth:`nature_game.game.engine.Engine.driver_observation` in a
+    :class:`nature_game.policies.tabular.StateSpace` or MC control's groups (their
+    ``kernel_index``): ``lane``, ``row % region_length`` and each distance, capped at
+    ``cap``, weighted by ``strides``, less ``offset``.
+
+    Attributes:
+        table: a stack of tables of action probabilities made flat, float
+            ``(N * n_states, 3)``.
+        which: each game's table in the stack, int ``(B,)``.
+        n_states: the rows of one table.
+        strides: the weights of the lane, the row in the region and each distance,
+            int ``(2 + W,)``.
+        offset: subtracted from the weighted sum.
+        cap: the largest distance told apart.
+        region_length: the rows of a region.
+        u: the driver's uniform in each game, float ``(B,)`` (:func:`sample_rows`).
+    """
+
+    table: np.ndarray
+    which: np.ndarray
+    n_states: int
+    strides: np.ndarray
+    offset: int
+    cap: int
+    region_length: int
+    u: np.ndarray
+
+
+class NatureDraws(NamedTuple):
+    """A compiled nature strategy's draws for one step, for :func:`step_tabular`.
+
+    The fields ``kinds`` to ``u`` are :func:`spawn_bits`' (and those of
+    :class:`nature_game.policies.nature.KernelDraws`); the free lanes are those of
+    :func:`free_lanes`.
+
+    Attributes:
+        kinds: each component's kind.
+        p: each component's spawn probability.
+        rows: each component's first row of ``u``.
+        pick: the component each game plays, int ``(B,)``.
+        u: the uniforms, float ``(sum of the components' DRAWS, B)``.
+        lane_count: :func:`lane_tables`' lane counts of the road's width.
+        lane_nth: :func:`lane_tables`' lanes of each mask.
+        paved_at_spawn: per road row, the bitmask of the lanes paved where a car spawned
+            from that row appears, int ``(L,)``.
+    """
+
+    kinds: np.ndarray
+    p: np.ndarray
+    rows: np.ndarray
+    pick: np.ndarray
+    u: np.ndarray
+    lane_count: np.ndarray
+    lane_nth: np.ndarray
+    paved_at_spawn: np.ndarray
+
+
+class Chosen(NamedTuple):
+    """What a tabular driver chose in each game, written by :func:`step_tabular`.
+
+    Attributes:
+        state: its state index before it acted, int ``(B,)``.
+        action: its action, int ``(B,)``.
+    """
+
+    state: np.ndarray
+    action: np.ndarray
+
+
+def _group(cls: type, *fields: types.Type) -> types.Type:
+    """Numba's type of the namedtuple ``cls`` with fields of the types ``fields``."""
+    return types.BaseTuple.from_types(fields, cls)
+
+
+_I1, _I2 = types.int64[::1], types.int64[:, ::1]
+_F1, _F2 = types.float64[::1], types.float64[:, ::1]
+_B1 = types.boolean[::1]
+_STATE = _group(State, _I1, _I1, _I2)
+_TABLES = _group(Tables, _I1, _I1, _I1, *(types.int64, types.float64), *(types.float64,) * 3)
+_TERRAIN = _group(Terrain, types.float64[:, :, ::1], types.float64[:, :, :, ::1], _I1)
+_OUTCOME = _group(Outcome, _I1, _I1, _I2, _B1, _B1, _F1)
+
+
+@njit(cache=True, nogil=True)
+def game_step(
+    game: int,
+    action: int,
+    spawn: int,
+    state: State,
+    tables: Tables,
+    terrain: Terrain,
+    out: Outcome,
+) -> None:
+    """Game ``game``'s time step (docs/game.md, "One time step"): the rules, stated once.
+
+    :func:`step` and :func:`step_tabular` both play every game's step with it.
+
+    Args:
+        game: the game's index in the batch.
+        action: the driver's action (0 left, 1 stay, 2 right).
+        spawn: the bitmask of the lanes nature puts a car in.
+        state: the state the game is in.
+        tables: the road's tables and the rewards.
+        terrain: the navigability and nature's terrain choices (written where the game
+            enters a region under terrain control).
+        out: where the game's new state and results are written.
+    """
+    distance = state.distance
     lanes = distance.shape[1]
-    length = terrain_table.shape[2]  # a region's rows, under terrain control
-    if tabular:
-        for game in range(row.size):
-            state = lane[game] * strides[0] + row[game] % region_length * strides[1] - offset
+    # 1. the driver moves one lane (or stays) and one row; under terrain control the region
+    # it enters becomes nature's choice of it
+    new_lane = tables.next_lane[state.lane[game] * 3 + action]
+    new_row = tables.next_row[state.row[game]]
+    length = terrain.table.shape[2]  # a region's rows, under terrain control
+    if terrain.choice.size and new_row % length == 0:
+        region = new_row // length
+        for i in range(length):
             for j in range(lanes):
-                state += min(distance[game, j], cap) * strides[2 + j]
-            out_state[game] = state
-        # the table's rows in a loop of their own: a large table is read from memory, and
-        # short independent iterations let the reads overlap
-        for game in range(row.size):
-            state = out_state[game]
-            state += which[game] * n_states  # the stack of tables, flat: each game's own
-            driver[game] = _sample(table, state, u_driver[game])
-    for game in range(row.size):
-        if tabular:
-            c = pick[game]
-            free = _free(distance, game, horizon)
-            paved_lanes = paved_at_spawn[row[game]]
-            spawn[game] = _spawn_one(
-                kinds[c], p[c], u_nature, rows[c], game, free, paved_lanes, lane_count, lane_nth
-            )
-        # 1. the driver moves one lane (or stays) and one row; under terrain control the
-        # region it enters becomes nature's choice of it
-        new_lane = next_lane[lane[game] * 3 + driver[game]]
-        new_row = next_row[row[game]]
-        if terrain.size and new_row % length == 0:
-            region = new_row // length
-            for i in range(length):
-                for j in range(lanes):
-                    navigability[game, new_row + i, j] = terrain_table[region, terrain[game], i, j]
-        # 2. cars come one row closer; one that reaches the driver's lane collides
-        collision = distance[game, new_lane] == 1
-        # 3. nature's new cars appear at the horizon
-        bits = spawn[game]
-        for j in range(lanes):
-            out_distance[game, j] = horizon if bits >> j & 1 else closer[distance[game, j]]
-        # 4. the reward of the cell moved into
-        paved = navigability[game if per_game else 0, new_row, new_lane] >= threshold
-        reward = paved_reward if paved else unpaved_reward
-        out_reward[game] = reward + np.float64(collision) * collision_reward
-        out_row[game] = new_row
-        out_lane[game] = new_lane
-        out_paved[game] = paved
-        out_collision[game] = collision
+                terrain.navigability[game, new_row + i, j] = terrain.table[
+                    region, terrain.choice[game], i, j
+                ]
+    # 2. cars come one row closer; one that reaches the driver's lane collides
+    collision = distance[game, new_lane] == 1
+    # 3. nature's new cars appear at the horizon
+    for j in range(lanes):
+        out.distance[game, j] = (
+            tables.horizon if spawn >> j & 1 else tables.closer[distance[game, j]]
+        )
+    # 4. the reward of the cell moved into (the road's cells, without terrain control)
+    grid = game if terrain.choice.size else 0
+    paved = terrain.navigability[grid, new_row, new_lane] >= tables.threshold
+    reward = tables.paved_reward if paved else tables.unpaved_reward
+    out.reward[game] = reward + np.float64(collision) * tables.collision_reward
+    out.row[game] = new_row
+    out.lane[game] = new_lane
+    out.paved[game] = paved
+    out.collision[game] = collision
+
+
+@njit(
+    types.void(_STATE, _group(Actions, _I1, _I1), _TABLES, _TERRAIN, _OUTCOME),
+    cache=True,
+    nogil=True,
+)
+def step(state: State, actions: Actions, tables: Tables, terrain: Terrain, out: Outcome) -> None:
+    """One time step of every game, the two players' actions given (:func:`game_step`).
+
+    :meth:`nature_game.game.engine.Engine.step` checks the actions and calls it.
+
+    Args:
+        state: each game's state.
+        actions: each game's driver action and spawn bitmask.
+        tables: the road's tables and the rewards.
+        terrain: the navigability and nature's terrain choices.
+        out: the new state and the results, written.
+    """
+    for game in range(state.row.size):
+        game_step(game, actions.driver[game], actions.spawn[game], state, tables, terrain, out)
+
+
+@njit(cache=True, nogil=True)
+def _state_index(game: int, driver: TabularDriver, state: State) -> int:
+    """Game ``game``'s state index in the driver's table (see :class:`TabularDriver`)."""
+    strides = driver.strides
+    index = (
+        state.lane[game] * strides[0]
+        + state.row[game] % driver.region_length * strides[1]
+        - driver.offset
+    )
+    for j in range(state.distance.shape[1]):
+        index += min(state.distance[game, j], driver.cap) * strides[2 + j]
+    return index
+
+
+@njit(cache=True, nogil=True)
+def _nature_spawn(game: int, nature: NatureDraws, state: State, horizon: int) -> int:
+    """Game ``game``'s spawn bitmask, from nature's draws (as :func:`spawn_bits` makes it)."""
+    c = nature.pick[game]
+    return _spawn_one(
+        nature.kinds[c],
+        nature.p[c],
+        nature.u,
+        nature.rows[c],
+        game,
+        _free(state.distance, game, horizon),
+        nature.paved_at_spawn[state.row[game]],
+        nature.lane_count,
+        nature.lane_nth,
+    )
+
+
+@njit(
+    types.void(
+        _group(TabularDriver, _F2, _I1, types.int64, _I1, *(types.int64,) * 3, _F1),
+        _group(NatureDraws, _I1, _F1, _I1, _I1, _F2, _I1, _I2, _I1),
+        _STATE,
+        _TABLES,
+        _TERRAIN,
+        _group(Chosen, _I1, _I1),
+        _OUTCOME,
+    ),
+    cache=True,
+    nogil=True,
+)
+def step_tabular(
+    driver: TabularDriver,
+    nature: NatureDraws,
+    state: State,
+    tables: Tables,
+    terrain: Terrain,
+    chosen: Chosen,
+    out: Outcome,
+) -> None:
+    """One time step of every game in which the two players act first, game by game.
+
+    The driver's state index and its action, drawn with its uniform (:func:`sample_rows`)
+    from row ``which[game] * n_states + state`` of its stack of tables, go into
+    ``chosen``; nature's spawn is made from its draws as :func:`spawn_bits` makes it, on
+    the free lanes of :func:`free_lanes`; then :func:`game_step` plays the step. The draws
+    are made beforehand, as the policies make them, so the games are those the policies
+    play step by step (:meth:`nature_game.game.engine.Engine.step_tabular`).
+
+    Args:
+        driver: the tabular driver and its draws.
+        nature: nature's draws.
+        state: each game's state.
+        tables: the road's tables and the rewards.
+        terrain: the navigability (nature's terrain choices are not drawn here).
+        chosen: the driver's state indices and actions, written.
+        out: the new state and the results, written.
+    """
+    games = state.row.size
+    for game in range(games):
+        chosen.state[game] = _state_index(game, driver, state)
+    # the table's rows in a loop of their own: a large table is read from memory, and short
+    # independent iterations let the reads overlap
+    for game in range(games):
+        row = chosen.state[game] + driver.which[game] * driver.n_states  # each game's table
+        chosen.action[game] = _sample(driver.table, row, driver.u[game])
+    for game in range(games):
+        spawn = _nature_spawn(game, nature, state, tables.horizon)
+        game_step(game, chosen.action[game], spawn, state, tables, terrain, out)
