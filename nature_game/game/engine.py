@@ -1,10 +1,10 @@
 """The rules engine: ``B`` independent driving games stepped at once (docs/game.md).
 
-The rules of a time step are written once, in :func:`nature_game.game.kernels.game_step`
-(compiled, one game's step): :meth:`Engine.step` checks the actions and plays it in every
-game (:func:`~nature_game.game.kernels.step`), :meth:`Engine.step_unchecked` plays it on
-actions checked before, and :meth:`Engine.step_tabular` after a tabular driver and a
-compiled nature have acted (:func:`~nature_game.game.kernels.step_tabular`).
+The rules of a time step are written once, in :func:`nature_game.game.kernels.world_step`
+(compiled, game by game): :meth:`Engine.step` checks the actions and plays it
+(:func:`~nature_game.game.kernels.step`), :meth:`Engine.step_unchecked` plays it on actions
+checked before, and :meth:`Engine.step_tabular` after a tabular driver and a compiled nature
+have acted (:func:`~nature_game.game.kernels.step_tabular`).
 The PettingZoo environment (:mod:`nature_game.envs.multilane`) is this engine with
 ``B = 1``, and rollouts, the Gymnasium view and every later stage run on it,
 so no two parts of the project can disagree about the game.

@@ -1,10 +1,10 @@
 """The game's compiled kernels (numba): the step, free lanes, nature's strategies, draws.
 
-:func:`game_step` is the rule of a time step (docs/game.md, "One time step"), stated once
-for one game; :func:`step` plays it in every game with the players' actions given
+:func:`world_step` is the rule of a time step (docs/game.md, "One time step"), stated once,
+for every game; :func:`step` plays it on the players' actions given
 (:meth:`nature_game.game.engine.Engine.step` checks the actions and calls it), and
-:func:`step_tabular` plays it after a tabular driver and a compiled nature strategy have
-acted, game by game (:meth:`nature_game.game.engine.Engine.step_tabular`). Their arguments
+:func:`step_tabular` after a tabular driver and a compiled nature strategy have acted in the
+kernel (:meth:`nature_game.game.engine.Engine.step_tabular`). Their arguments
 come in named groups (:class:`State`, :class:`Actions`, :class:`Tables`, :class:`Terrain`,
 :class:`Outcome`, :class:`TabularDriver`, :class:`NatureDraws`, :class:`Chosen`).
 :func:`free_lanes` is the rule of which lanes hold no car (the engine's mask and
@@ -52,12 +52,12 @@ __all__ = [
     "check_table",
     "choose_lane",
     "free_lanes",
-    "game_step",
     "lane_tables",
     "sample_rows",
     "spawn_bits",
     "step",
     "step_tabular",
+    "world_step",
 ]
 
 #: The kinds of built-in car strategy.
@@ -392,83 +392,86 @@ class Chosen(NamedTuple):
     action: np.ndarray
 
 
-def _group(cls: type, *fields: types.Type) -> types.Type:
-    """Numba's type of the namedtuple ``cls`` with fields of the types ``fields``."""
-    return types.BaseTuple.from_types(fields, cls)
+# The groups cross into the compiled steps as plain tuples and are named again inside by
+# their own classes: numba's dispatcher types a plain tuple in C, a namedtuple in Python
+# (some 5 us a group, a call: the engine's step of one game took 2.4 times as long). Inside,
+# a group goes whole only to a pass over every game, which takes its fields into local
+# names before its loop: an array taken from a group in the loop, or a group handed to a
+# function for each game, has its reference count kept at every game (the tabular step of
+# 2,048 games took from 1.2 to 3.5 times as long).
+def _fields(*types_: types.Type) -> types.Type:
+    """Numba's type of a plain tuple of ``types_``: a group as it crosses into a kernel."""
+    return types.BaseTuple.from_types(types_)
 
 
 _I1, _I2 = types.int64[::1], types.int64[:, ::1]
 _F1, _F2 = types.float64[::1], types.float64[:, ::1]
 _B1 = types.boolean[::1]
-_STATE = _group(State, _I1, _I1, _I2)
-_TABLES = _group(Tables, _I1, _I1, _I1, *(types.int64, types.float64), *(types.float64,) * 3)
-_TERRAIN = _group(Terrain, types.float64[:, :, ::1], types.float64[:, :, :, ::1], _I1)
-_OUTCOME = _group(Outcome, _I1, _I1, _I2, _B1, _B1, _F1)
+_STATE = _fields(_I1, _I1, _I2)
+_TABLES = _fields(_I1, _I1, _I1, types.int64, *(types.float64,) * 4)
+_TERRAIN = _fields(types.float64[:, :, ::1], types.float64[:, :, :, ::1], _I1)
+_OUTCOME = _fields(_I1, _I1, _I2, _B1, _B1, _F1)
 
 
 @njit(cache=True, nogil=True)
-def game_step(
-    game: int,
-    action: int,
-    spawn: int,
-    state: State,
-    tables: Tables,
-    terrain: Terrain,
-    out: Outcome,
+def world_step(
+    state: State, actions: Actions, tables: Tables, terrain: Terrain, out: Outcome
 ) -> None:
-    """Game ``game``'s time step (docs/game.md, "One time step"): the rules, stated once.
+    """One time step of every game (docs/game.md, "One time step"): the rules, stated once.
 
-    :func:`step` and :func:`step_tabular` both play every game's step with it.
+    :func:`step` plays it on the players' actions given, :func:`step_tabular` after the
+    players have acted in the kernel.
 
     Args:
-        game: the game's index in the batch.
-        action: the driver's action (0 left, 1 stay, 2 right).
-        spawn: the bitmask of the lanes nature puts a car in.
-        state: the state the game is in.
+        state: each game's state.
+        actions: each game's driver action and spawn bitmask.
         tables: the road's tables and the rewards.
-        terrain: the navigability and nature's terrain choices (written where the game
+        terrain: the navigability and nature's terrain choices (written where a game
             enters a region under terrain control).
-        out: where the game's new state and results are written.
+        out: the new state and the results, written.
     """
-    distance = state.distance
+    row, lane, distance = state.row, state.lane, state.distance
+    driver, spawn = actions.driver, actions.spawn
+    next_lane, next_row, closer, horizon = (
+        tables.next_lane,
+        tables.next_row,
+        tables.closer,
+        tables.horizon,
+    )
+    navigability, regions, choice = terrain.navigability, terrain.table, terrain.choice
+    new_rows, new_lanes, new_distance = out.row, out.lane, out.distance
+    paved_cells, collisions, rewards = out.paved, out.collision, out.reward
     lanes = distance.shape[1]
-    # 1. the driver moves one lane (or stays) and one row; under terrain control the region
-    # it enters becomes nature's choice of it
-    new_lane = tables.next_lane[state.lane[game] * 3 + action]
-    new_row = tables.next_row[state.row[game]]
-    length = terrain.table.shape[2]  # a region's rows, under terrain control
-    if terrain.choice.size and new_row % length == 0:
-        region = new_row // length
-        for i in range(length):
-            for j in range(lanes):
-                terrain.navigability[game, new_row + i, j] = terrain.table[
-                    region, terrain.choice[game], i, j
-                ]
-    # 2. cars come one row closer; one that reaches the driver's lane collides
-    collision = distance[game, new_lane] == 1
-    # 3. nature's new cars appear at the horizon
-    for j in range(lanes):
-        out.distance[game, j] = (
-            tables.horizon if spawn >> j & 1 else tables.closer[distance[game, j]]
-        )
-    # 4. the reward of the cell moved into (the road's cells, without terrain control)
-    grid = game if terrain.choice.size else 0
-    paved = terrain.navigability[grid, new_row, new_lane] >= tables.threshold
-    reward = tables.paved_reward if paved else tables.unpaved_reward
-    out.reward[game] = reward + np.float64(collision) * tables.collision_reward
-    out.row[game] = new_row
-    out.lane[game] = new_lane
-    out.paved[game] = paved
-    out.collision[game] = collision
+    controlled = choice.size > 0  # each game has its own terrain
+    length = regions.shape[2]  # a region's rows, under terrain control
+    for game in range(row.size):
+        # 1. the driver moves one lane (or stays) and one row; under terrain control the
+        # region it enters becomes nature's choice of it
+        new_lane = next_lane[lane[game] * 3 + driver[game]]
+        new_row = next_row[row[game]]
+        if controlled and new_row % length == 0:
+            region = new_row // length
+            for i in range(length):
+                for j in range(lanes):
+                    navigability[game, new_row + i, j] = regions[region, choice[game], i, j]
+        # 2. cars come one row closer; one that reaches the driver's lane collides
+        collision = distance[game, new_lane] == 1
+        # 3. nature's new cars appear at the horizon
+        bits = spawn[game]
+        for j in range(lanes):
+            new_distance[game, j] = horizon if bits >> j & 1 else closer[distance[game, j]]
+        # 4. the reward of the cell moved into (the road's, without terrain control)
+        paved = navigability[game if controlled else 0, new_row, new_lane] >= tables.threshold
+        reward = tables.paved_reward if paved else tables.unpaved_reward
+        rewards[game] = reward + np.float64(collision) * tables.collision_reward
+        new_rows[game] = new_row
+        new_lanes[game] = new_lane
+        paved_cells[game] = paved
+        collisions[game] = collision
 
 
-@njit(
-    types.void(_STATE, _group(Actions, _I1, _I1), _TABLES, _TERRAIN, _OUTCOME),
-    cache=True,
-    nogil=True,
-)
 def step(state: State, actions: Actions, tables: Tables, terrain: Terrain, out: Outcome) -> None:
-    """One time step of every game, the two players' actions given (:func:`game_step`).
+    """One time step of every game, the two players' actions given (:func:`world_step`).
 
     :meth:`nature_game.game.engine.Engine.step` checks the actions and calls it.
 
@@ -478,55 +481,72 @@ def step(state: State, actions: Actions, tables: Tables, terrain: Terrain, out: 
         tables: the road's tables and the rewards.
         terrain: the navigability and nature's terrain choices.
         out: the new state and the results, written.
+
+    Raises:
+        TypeError: for a group in another's place, or an array of another type or layout.
     """
-    for game in range(state.row.size):
-        game_step(game, actions.driver[game], actions.spawn[game], state, tables, terrain, out)
-
-
-@njit(cache=True, nogil=True)
-def _state_index(game: int, driver: TabularDriver, state: State) -> int:
-    """Game ``game``'s state index in the driver's table (see :class:`TabularDriver`)."""
-    strides = driver.strides
-    index = (
-        state.lane[game] * strides[0]
-        + state.row[game] % driver.region_length * strides[1]
-        - driver.offset
-    )
-    for j in range(state.distance.shape[1]):
-        index += min(state.distance[game, j], driver.cap) * strides[2 + j]
-    return index
-
-
-@njit(cache=True, nogil=True)
-def _nature_spawn(game: int, nature: NatureDraws, state: State, horizon: int) -> int:
-    """Game ``game``'s spawn bitmask, from nature's draws (as :func:`spawn_bits` makes it)."""
-    c = nature.pick[game]
-    return _spawn_one(
-        nature.kinds[c],
-        nature.p[c],
-        nature.u,
-        nature.rows[c],
-        game,
-        _free(state.distance, game, horizon),
-        nature.paved_at_spawn[state.row[game]],
-        nature.lane_count,
-        nature.lane_nth,
-    )
+    _step(tuple(state), tuple(actions), tuple(tables), tuple(terrain), tuple(out))
 
 
 @njit(
-    types.void(
-        _group(TabularDriver, _F2, _I1, types.int64, _I1, *(types.int64,) * 3, _F1),
-        _group(NatureDraws, _I1, _F1, _I1, _I1, _F2, _I1, _I2, _I1),
-        _STATE,
-        _TABLES,
-        _TERRAIN,
-        _group(Chosen, _I1, _I1),
-        _OUTCOME,
-    ),
+    types.void(_STATE, _fields(_I1, _I1), _TABLES, _TERRAIN, _OUTCOME),
     cache=True,
     nogil=True,
 )
+def _step(state_fields, action_fields, table_fields, terrain_fields, out_fields) -> None:
+    """:func:`step` on its groups' fields."""
+    world_step(
+        State(*state_fields),
+        Actions(*action_fields),
+        Tables(*table_fields),
+        Terrain(*terrain_fields),
+        Outcome(*out_fields),
+    )
+
+
+@njit(cache=True, nogil=True)
+def _state_indices(driver: TabularDriver, state: State, out: np.ndarray) -> None:
+    """Each game's state index in the driver's table (see :class:`TabularDriver`), into ``out``."""
+    strides, region_length, offset, cap = (
+        driver.strides,
+        driver.region_length,
+        driver.offset,
+        driver.cap,
+    )
+    row, lane, distance = state.row, state.lane, state.distance
+    for game in range(row.size):
+        index = lane[game] * strides[0] + row[game] % region_length * strides[1] - offset
+        for j in range(distance.shape[1]):
+            index += min(distance[game, j], cap) * strides[2 + j]
+        out[game] = index
+
+
+@njit(cache=True, nogil=True)
+def _driver_actions(driver: TabularDriver, states: np.ndarray, out: np.ndarray) -> None:
+    """Each game's action, drawn from row ``which * n_states + state`` of the tables, into ``out``.
+
+    In a loop of its own: a large table is read from memory, and short independent
+    iterations let the reads overlap.
+    """
+    table, which, n_states, u = driver.table, driver.which, driver.n_states, driver.u
+    for game in range(states.size):
+        row = states[game] + which[game] * n_states  # each game's own table
+        out[game] = _sample(table, row, u[game])
+
+
+@njit(cache=True, nogil=True)
+def _nature_spawns(nature: NatureDraws, state: State, horizon: int, out: np.ndarray) -> None:
+    """Each game's spawn bitmask from nature's draws, into ``out`` (as :func:`spawn_bits`)."""
+    kinds, p, rows, pick, u = nature.kinds, nature.p, nature.rows, nature.pick, nature.u
+    count, nth, paved_at_spawn = nature.lane_count, nature.lane_nth, nature.paved_at_spawn
+    row, distance = state.row, state.distance
+    for game in range(row.size):
+        c = pick[game]
+        free = _free(distance, game, horizon)
+        paved = paved_at_spawn[row[game]]
+        out[game] = _spawn_one(kinds[c], p[c], u, rows[c], game, free, paved, count, nth)
+
+
 def step_tabular(
     driver: TabularDriver,
     nature: NatureDraws,
@@ -536,12 +556,12 @@ def step_tabular(
     chosen: Chosen,
     out: Outcome,
 ) -> None:
-    """One time step of every game in which the two players act first, game by game.
+    """One time step of every game in which the two players act first, in the kernel.
 
     The driver's state index and its action, drawn with its uniform (:func:`sample_rows`)
     from row ``which[game] * n_states + state`` of its stack of tables, go into
     ``chosen``; nature's spawn is made from its draws as :func:`spawn_bits` makes it, on
-    the free lanes of :func:`free_lanes`; then :func:`game_step` plays the step. The draws
+    the free lanes of :func:`free_lanes`; then :func:`world_step` plays the step. The draws
     are made beforehand, as the policies make them, so the games are those the policies
     play step by step (:meth:`nature_game.game.engine.Engine.step_tabular`).
 
@@ -553,15 +573,50 @@ def step_tabular(
         terrain: the navigability (nature's terrain choices are not drawn here).
         chosen: the driver's state indices and actions, written.
         out: the new state and the results, written.
+
+    Raises:
+        TypeError: for a group in another's place, or an array of another type or layout.
+        IndexError: for a state index outside the driver's tables.
     """
-    games = state.row.size
-    for game in range(games):
-        chosen.state[game] = _state_index(game, driver, state)
-    # the table's rows in a loop of their own: a large table is read from memory, and short
-    # independent iterations let the reads overlap
-    for game in range(games):
-        row = chosen.state[game] + driver.which[game] * driver.n_states  # each game's table
-        chosen.action[game] = _sample(driver.table, row, driver.u[game])
-    for game in range(games):
-        spawn = _nature_spawn(game, nature, state, tables.horizon)
-        game_step(game, chosen.action[game], spawn, state, tables, terrain, out)
+    _step_tabular(
+        *(tuple(driver), tuple(nature), tuple(state), tuple(tables)),
+        *(tuple(terrain), tuple(chosen), tuple(out)),
+    )
+
+
+@njit(
+    types.void(
+        _fields(_F2, _I1, types.int64, _I1, *(types.int64,) * 3, _F1),
+        _fields(_I1, _F1, _I1, _I1, _F2, _I1, _I2, _I1),
+        _STATE,
+        _TABLES,
+        _TERRAIN,
+        _fields(_I1, _I1),
+        _OUTCOME,
+    ),
+    cache=True,
+    nogil=True,
+)
+def _step_tabular(
+    driver_fields,
+    nature_fields,
+    state_fields,
+    table_fields,
+    terrain_fields,
+    chosen_fields,
+    out_fields,
+) -> None:
+    """:func:`step_tabular` on its groups' fields."""
+    driver, state, chosen = (
+        TabularDriver(*driver_fields),
+        State(*state_fields),
+        Chosen(*chosen_fields),
+    )
+    tables = Tables(*table_fields)
+    _state_indices(driver, state, chosen.state)
+    _driver_actions(driver, chosen.state, chosen.action)
+    spawn = np.empty(state.row.size, dtype=np.int64)
+    _nature_spawns(NatureDraws(*nature_fields), state, tables.horizon, spawn)
+    world_step(
+        state, Actions(chosen.action, spawn), tables, Terrain(*terrain_fields), Outcome(*out_fields)
+    )
