@@ -312,6 +312,51 @@ def test_cars_further_away_do_not_collide():
     assert engine.step([0], [STAY]).collision[0]
 
 
+# -- the step's two forms ------------------------------------------------------------
+
+
+def random_legal_nature(engine, rng):
+    """A uniformly random legal action of nature per game, in the action space's format."""
+    mask = engine.nature_mask()
+    spawn = np.array([rng.choice(np.flatnonzero(row)) for row in mask])
+    if not engine.rules.terrain_control:
+        return spawn
+    terrain = np.array([rng.choice(np.flatnonzero(row)) for row in engine.terrain_mask()])
+    return np.stack([spawn, terrain], axis=1)
+
+
+@pytest.mark.parametrize("terrain_control", [False, True])
+def test_step_unchecked_plays_checked_actions_as_step_does(terrain_control):
+    """``step(validate=False)`` took a ``(spawn, terrain)`` pair where ``step`` takes actions.
+
+    Each form has its own name now: ``step_unchecked`` takes the checked spawn and terrain
+    actions and plays the same games as ``step``.
+    """
+    rules = Rules(scenarios.get("fig4"), terrain_control=terrain_control)
+    checked, unchecked = Engine(rules, batch_size=8), Engine(rules, batch_size=8)
+    checked.reset(seed=4)
+    unchecked.reset(seed=4)
+    rng = np.random.default_rng(4)
+    for _ in range(12):  # past a region's start
+        nature, driver = random_legal_nature(checked, rng), rng.integers(0, 3, 8)
+        spawn, terrain = unchecked.check_nature_action(nature)
+        ours = unchecked.step_unchecked(spawn, driver, terrain=terrain)
+        theirs = checked.step(nature, driver)
+        for a, b in zip(ours, theirs, strict=True):
+            np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(unchecked.navigability, checked.navigability)
+    with pytest.raises(TypeError, match="validate"):
+        checked.step(nature, driver, validate=False)
+
+
+def test_step_unchecked_under_terrain_control_needs_the_terrain_actions():
+    """Without them it failed in numpy (``int() argument must be ...``), not in one line."""
+    engine = Engine(Rules(scenarios.get("R3"), terrain_control=True))
+    engine.reset(seed=0)
+    with pytest.raises(ParameterError, match="with terrain control step_unchecked needs"):
+        engine.step_unchecked(np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64))
+
+
 # -- terrain control ------------------------------------------------------------------
 
 

@@ -1,8 +1,12 @@
-"""The compiled kernels against the numpy formulas they replace: equal bit for bit."""
+"""The compiled kernels: the learners' against the numpy formulas they replace, equal bit for
+bit; the game's step on its named groups, against a step worked out by hand."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -19,6 +23,7 @@ from agents.kernels import (
     share_maxima,
     softmax,
 )
+from nature_game.game import kernels as game
 
 # rows up to 300 long: numpy's pairwise summation changes form at 8 and at 128
 SHAPES = st.tuples(st.integers(1, 4), st.sampled_from([1, 2, 5, 7, 8, 9, 16, 31, 128, 129, 300]))
@@ -178,3 +183,62 @@ def test_row_max_is_the_masked_numpy_maximum_to_the_last_bit(data):
     valid = data.draw(arrays(np.bool_, shape))
     expected = np.where(valid, values, -np.inf).max(axis=1)
     np.testing.assert_array_equal(row_max(values, valid), expected)
+
+
+# -- the game's step --------------------------------------------------------------------
+
+
+def three_lane_step():
+    """Two games on a 5 x 3 road (lane 2 unpaved), horizon 2: the step's groups, by hand."""
+    ints = functools.partial(np.array, dtype=np.int64)
+    navigability = np.ones((1, 5, 3))
+    navigability[:, :, 2] = 0.0
+    groups = {
+        "state": game.State(
+            row=ints([0, 4]), lane=ints([0, 2]), distance=ints([[3, 1, 3], [2, 3, 3]])
+        ),
+        "actions": game.Actions(driver=ints([2, 0]), spawn=ints([0b100, 0])),
+        "tables": game.Tables(
+            next_lane=ints([0, 0, 1, 0, 1, 2, 1, 2, 2]),  # lane * 3 + action
+            next_row=ints([1, 2, 3, 4, 0]),
+            closer=ints([-1, 3, 1, 3]),  # a car at 1 leaves; 3 is none
+            horizon=2,
+            threshold=0.5,
+            paved_reward=0.0,
+            unpaved_reward=-1.0,
+            collision_reward=-10.0,
+        ),
+        "terrain": game.Terrain(
+            navigability=navigability, table=np.zeros((0, 0, 1, 3)), choice=ints([])
+        ),
+    }
+    out = game.Outcome(
+        row=ints([0, 0]),
+        lane=ints([0, 0]),
+        distance=ints([[0] * 3] * 2),
+        paved=np.zeros(2, dtype=bool),
+        collision=np.zeros(2, dtype=bool),
+        reward=np.zeros(2),
+    )
+    return groups, out
+
+
+def test_the_step_kernel_plays_the_rules_on_named_groups():
+    groups, out = three_lane_step()
+    game.step(**groups, out=out)
+    # game 0 moves right into lane 1, where the car at distance 1 reaches it; a car
+    # comes in lane 2. Game 1 moves left into lane 1 at row 0; its car comes closer.
+    assert out.row.tolist() == [1, 0] and out.lane.tolist() == [1, 1]
+    assert out.distance.tolist() == [[3, 3, 2], [1, 3, 3]]
+    assert out.collision.tolist() == [True, False] and out.paved.tolist() == [True, True]
+    assert out.reward.tolist() == [-10.0, 0.0]
+
+
+def test_the_step_kernel_refuses_a_group_in_another_groups_place():
+    """The kernel of 41 positional arguments took ``row`` for ``out_row`` without a word."""
+    groups, out = three_lane_step()
+    state = groups.pop("state")
+    with pytest.raises(TypeError):
+        game.step(state=out, out=state, **groups)
+    with pytest.raises(TypeError):  # a strided array where the kernel reads contiguous ones
+        game.step(state=state._replace(lane=np.arange(4)[::2]), out=out, **groups)

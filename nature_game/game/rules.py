@@ -11,8 +11,9 @@ in this order (shown for 5 lanes and ``max_spawn=2``)::
     6 .. 15  two cars, in lanes (0,1) (0,2) (0,3) (0,4) (1,2) ... (3,4)
 
 that is, sets by size, and sets of one size in lexicographic order. The
-rules of a time step themselves live in :mod:`nature_game.game.engine`, and only
-there.
+rules of a time step themselves are stated in
+:func:`nature_game.game.kernels.world_step`, and only there; the engine
+(:mod:`nature_game.game.engine`) plays them.
 """
 
 from __future__ import annotations

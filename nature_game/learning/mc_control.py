@@ -111,7 +111,7 @@ class _Aggregation:
         self.space.check(rules, what)
 
     def kernel_index(self) -> tuple[np.ndarray, int, int, int]:
-        """:meth:`index` as :func:`nature_game.game.kernels.step` computes it.
+        """:meth:`index` as :func:`nature_game.game.kernels.step_tabular` computes it.
 
         As :meth:`StateSpace.kernel_index`, with the distances capped at the last class.
         """

@@ -81,7 +81,7 @@ class StateSpace:
         return self.lanes * self.region_length * (self.horizon + 1) ** self.lanes
 
     def kernel_index(self) -> tuple[np.ndarray, int, int, int]:
-        """:meth:`index` as :func:`nature_game.game.kernels.step` computes it.
+        """:meth:`index` as :func:`nature_game.game.kernels.step_tabular` computes it.
 
         The weights of the observation's entries, the offset, the cap on a distance
         (none: ``H + 1``), and the region length.
