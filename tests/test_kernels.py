@@ -1,5 +1,8 @@
-"""The compiled kernels: the learners' against the numpy formulas they replace, equal bit for
-bit; the game's step on its named groups, against a step worked out by hand."""
+"""The compiled kernels against plain statements of what they compute.
+
+The learners' kernels against the numpy formulas they replace, equal bit for bit; the game's
+step on its named groups, against a step worked out by hand.
+"""
 
 from __future__ import annotations
 
