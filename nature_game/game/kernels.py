@@ -432,12 +432,7 @@ def world_step(
     """
     row, lane, distance = state.row, state.lane, state.distance
     driver, spawn = actions.driver, actions.spawn
-    next_lane, next_row, closer, horizon = (
-        tables.next_lane,
-        tables.next_row,
-        tables.closer,
-        tables.horizon,
-    )
+    next_lane, next_row, closer = tables.next_lane, tables.next_row, tables.closer
     navigability, regions, choice = terrain.navigability, terrain.table, terrain.choice
     new_rows, new_lanes, new_distance = out.row, out.lane, out.distance
     paved_cells, collisions, rewards = out.paved, out.collision, out.reward
@@ -459,7 +454,7 @@ def world_step(
         # 3. nature's new cars appear at the horizon
         bits = spawn[game]
         for j in range(lanes):
-            new_distance[game, j] = horizon if bits >> j & 1 else closer[distance[game, j]]
+            new_distance[game, j] = tables.horizon if bits >> j & 1 else closer[distance[game, j]]
         # 4. the reward of the cell moved into (the road's, without terrain control)
         paved = navigability[game if controlled else 0, new_row, new_lane] >= tables.threshold
         reward = tables.paved_reward if paved else tables.unpaved_reward
@@ -507,17 +502,12 @@ def _step(state_fields, action_fields, table_fields, terrain_fields, out_fields)
 @njit(cache=True, nogil=True)
 def _state_indices(driver: TabularDriver, state: State, out: np.ndarray) -> None:
     """Each game's state index in the driver's table (see :class:`TabularDriver`), into ``out``."""
-    strides, region_length, offset, cap = (
-        driver.strides,
-        driver.region_length,
-        driver.offset,
-        driver.cap,
-    )
+    strides, length, offset = driver.strides, driver.region_length, driver.offset
     row, lane, distance = state.row, state.lane, state.distance
     for game in range(row.size):
-        index = lane[game] * strides[0] + row[game] % region_length * strides[1] - offset
+        index = lane[game] * strides[0] + row[game] % length * strides[1] - offset
         for j in range(distance.shape[1]):
-            index += min(distance[game, j], cap) * strides[2 + j]
+            index += min(distance[game, j], driver.cap) * strides[2 + j]
         out[game] = index
 
 
