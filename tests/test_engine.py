@@ -353,7 +353,8 @@ def test_step_unchecked_under_terrain_control_needs_the_terrain_actions():
     """Without them it failed in numpy (``int() argument must be ...``), not in one line."""
     engine = Engine(Rules(scenarios.get("R3"), terrain_control=True))
     engine.reset(seed=0)
-    with pytest.raises(ParameterError, match="with terrain control step_unchecked needs"):
+    words = "with terrain control step_unchecked needs nature's terrain actions"
+    with pytest.raises(ParameterError, match=words):
         engine.step_unchecked(np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64))
 
 

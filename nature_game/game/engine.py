@@ -532,7 +532,9 @@ class Engine:
         """
         self._check_can_step()
         if terrain is None and self._navigability is not None:
-            raise ParameterError("with terrain control step_unchecked needs nature's terrain=")
+            raise ParameterError(
+                "with terrain control step_unchecked needs nature's terrain actions"
+            )
         return self._play(spawn, driver, terrain)
 
     def _play(self, spawn: np.ndarray, driver: object, terrain: np.ndarray | None) -> Step:
@@ -605,8 +607,8 @@ class Engine:
         """One step of a tabular driver against a compiled nature strategy, in one kernel.
 
         What :meth:`driver_observation`, the driver's ``act``, nature's ``act`` and
-        :meth:`step` do one after another, game by game in
-        :func:`nature_game.game.kernels.step_tabular`, with the policies' draws made
+        :meth:`step` do one after another, in one kernel
+        (:func:`nature_game.game.kernels.step_tabular`), with the policies' draws made
         beforehand (:meth:`nature_game.policies.episodes.Episodes.play_states` makes them).
         Without terrain control only.
 

@@ -398,7 +398,7 @@ class Chosen(NamedTuple):
 # a group goes whole only to a pass over every game, which takes its fields into local
 # names before its loop: an array taken from a group in the loop, or a group handed to a
 # function for each game, has its reference count kept at every game (the tabular step of
-# 2,048 games took from 1.2 to 3.5 times as long).
+# 2,048 games took 1.2 and 3.7 times as long).
 def _fields(*types_: types.Type) -> types.Type:
     """Numba's type of a plain tuple of ``types_``: a group as it crosses into a kernel."""
     return types.BaseTuple.from_types(types_)
