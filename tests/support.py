@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from hypothesis import strategies as st
 
 from nature_game import Road
+
+#: The repository's root (the tests sit in folders that mirror the packages).
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @st.composite

@@ -140,3 +140,29 @@ def test_the_in_function_check_sees_an_import_in_a_function(tmp_path):
     assert _in_function_imports(path) == [
         (4, "nature_game", "    from nature_game import base  # lazy: no")
     ]
+
+
+#: The folders of ``tests/`` and the package each tests. nature_game's subpackages give their
+#: own names; the other packages' are named for what they hold, since a folder named
+#: ``agents``, ``scenarios`` or ``analysis`` would shadow the package itself on ``sys.path``.
+MIRRORS = {
+    **{name: f"nature_game.{name}" for name in SUBPACKAGES},
+    "learners": "agents",
+    "roads": "scenarios",
+    "equilibria": "analysis",
+    "tournaments": "analysis.tournaments",
+    "reports": "analysis.reports",
+}
+
+
+def test_the_tests_mirror_the_packages():
+    """Each folder of ``tests/`` with tests is one of :data:`MIRRORS`, and every package is
+    tested in its folder."""
+    folders = {
+        path.name
+        for path in (ROOT / "tests").iterdir()
+        if path.is_dir() and any(path.glob("test_*.py"))
+    }
+    assert folders == set(MIRRORS)
+    for package in MIRRORS.values():
+        assert (ROOT / package.replace(".", "/") / "__init__.py").is_file(), package

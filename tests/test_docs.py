@@ -133,7 +133,7 @@ def test_every_test_the_reliability_table_names_exists():
     """A promise of ``docs/reliability.md`` is held by tests that are there, in the file named."""
     text = (ROOT / "docs" / "reliability.md").read_text()
     defined = {}
-    for path in (ROOT / "tests").glob("test_*.py"):
+    for path in (ROOT / "tests").rglob("test_*.py"):
         for name in re.findall(r"^def (test_\w+)", path.read_text(), re.M):
             defined.setdefault(name, set()).add(path.name)
     named = re.findall(r"`(?:(test_\w+\.py)::)?(test_\w+)`", text)

@@ -23,7 +23,7 @@ lane. A mixture's components draw their rows in turn, then one integer per game
 picks the component (``Generator.integers(0, n_components, B)``). Drawing all the
 rows in one ``Generator.random((rows, B))`` gives the same numbers as drawing
 them one row at a time, so the games are exactly those of the numpy strategies
-these replace (``tests/test_policies.py`` checks them against a plain-numpy
+these replace (``tests/policies/test_policies.py`` checks them against a plain-numpy
 statement of the rules with ``array_equal``).
 """
 

@@ -17,6 +17,7 @@ import pytest
 import seaborn as sns
 from matplotlib.axes import Axes
 from matplotlib.colors import to_hex
+from support import ROOT
 from test_report import assert_real_image, decode_image, read_page, write_tables
 
 from analysis.equilibrium import nash_conv, nash_equilibria, solve_zero_sum
@@ -703,7 +704,7 @@ def test_bad_input_to_the_plots_is_refused(payoffs, call, error, message):
 
 
 def test_the_notebook_example_of_the_docs_runs(road, tmp_path, monkeypatch):
-    text = (Path(__file__).resolve().parents[1] / "docs" / "reports.md").read_text(encoding="utf-8")
+    text = (ROOT / "docs" / "reports.md").read_text(encoding="utf-8")
     (example,) = re.findall(r"```python\n(.*?)```", text, re.S)
     assert 'load_tournament("runs/t8x6")' in example
     monkeypatch.chdir(tmp_path)

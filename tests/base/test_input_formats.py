@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support import ROOT
 
 import scenarios
 from analysis.tournaments.spec import parse_entrant
@@ -30,7 +31,6 @@ from nature_game.base.matrix_game import (
 from nature_game.cli import main
 from nature_game.policies.tabular import PolicyFileError, StateSpace, TabularPolicy
 
-ROOT = Path(__file__).resolve().parents[1]
 BOM = b"\xef\xbb\xbf"
 
 

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
+from support import ROOT
 
 import agents
 import nature_game
@@ -18,7 +18,7 @@ from nature_game.learning.composition import compose, compose_road
 from nature_game.policies.metagame import estimate
 from nature_game.policies.tabular import StateSpace, TabularPolicy
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "nature_agents.md"
+DOC = ROOT / "docs" / "nature_agents.md"
 
 
 def code_blocks(language: str = "python") -> list[str]:
