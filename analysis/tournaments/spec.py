@@ -167,13 +167,8 @@ class Entrant:
         raise UnknownNameError(
             f"{side} entrant (a learner, or a {side} strategy of the game)",
             self.label,
-            [*_learner_names(), *strategies],
+            [*learner_names(), *strategies],
         )
-
-
-def _learner_names() -> list[str]:
-
-    return learner_names()
 
 
 def parse_entrant(text: str) -> Entrant:
