@@ -31,7 +31,12 @@ Where a region's games are played (:data:`CONTEXTS`):
   row sees the next region's rows, not its own first ones). ``games * steps``
   paid steps per primitive and iteration, as in isolation: ``games * ceil(steps
   / L)`` passes through the region (:func:`region_passes`). The first region is
-  entered from the road's start, on every lap alike.
+  entered from the road's start, on every lap alike. Where nature is Markov (the
+  built-in natures are), the road before a region is driven once per pass and the
+  ``N`` primitives' games start the region from where it left the driver
+  (:func:`_arrivals`: the same distribution, ``N`` times fewer steps before the region,
+  and common random numbers across the primitives); a nature with a memory of the game
+  drives the road before in each primitive's game.
 * ``"isolated"``: the region as a road of its own, which repeats
   (:func:`region_rules`), driven for ``steps`` steps in each game. A region whose
   top row does not join its bottom row (``MEANDER_L``, ``R7``...) then forces
@@ -78,6 +83,7 @@ from agents import Learner, learn_from
 from agents import learner as make_learner
 from nature_game import exact
 from nature_game.base.errors import ParameterError
+from nature_game.base.seeding import children
 from nature_game.game.road import Road
 from nature_game.game.rules import Rules
 from nature_game.policies.episodes import Episodes
@@ -243,8 +249,11 @@ def sample_payoffs(
     n, m = len(primitives), len(natures)
     total = iterations * n * m * games
     block = np.arange(total) // games  # (t * N + i) * M + j
+    which = (block // m) % n
+    lead = 0  # the steps before the region's rows: unpaid, uncounted
+    arrivals = None
     if context is None:
-        driver, lead = AssignedTables(tables, space, (block // m) % n), 0
+        driver = AssignedTables(tables, space, which)
     else:
         length = rules.road.region_length
         if steps != length:
@@ -252,10 +261,23 @@ def sample_payoffs(
                 f"in context a game is paid for the region's {length} rows: steps must be "
                 f"{length}, not {steps}"
             )
-        driver = _InContext(primitives, rules, context, (block // m) % n)
-        lead = context.region * length
+        if context.region and _forks(natures, rules):
+            arrival_seed, seed = children(seed, 2)
+            arrivals = _arrivals(
+                primitives, rules, context, natures, passes=iterations * games, seed=arrival_seed
+            )
+            driver = AssignedTables(tables, space, which)
+        else:
+            driver, lead = _InContext(primitives, rules, context, which), context.region * length
     opponent = natures[0] if m == 1 else Assigned(natures, block % m)
     episodes = Episodes(rules, opponent, driver, games=total, seed=seed)
+    if arrivals is not None:  # game ((t * N + i) * M + j) * games + q starts where game
+        # ((t * games + q) * M + j) of the road before ends
+        game = np.arange(total)
+        fork = (game // (n * m * games) * games + game % games) * m + block % m
+        episodes.engine.set_state(
+            row=context.region * length, lane=arrivals[0][fork], distance=arrivals[1][fork]
+        )
     low, high = reward_scale(rules)
     reward = np.zeros(total)
     if visits is None:
@@ -274,6 +296,46 @@ def sample_payoffs(
     scaled = (reward / steps - low) / (high - low)
     rewards = scaled.reshape(iterations, n, m, games).mean(axis=3)
     return Payoffs(rewards[:, :, 0] if single else rewards, visits)
+
+
+def _forks(natures: Sequence[Policy], rules: Rules) -> bool:
+    """Whether games may be forked where a region begins: the state is the engine's.
+
+    So when every nature policy is Markov (:attr:`Policy.markov`) and nature does not
+    control the terrain (the terrain would be state the fork does not copy).
+    """
+    return all(p.markov for p in natures) and not rules.terrain_control
+
+
+def _arrivals(
+    primitives: Sequence[TabularPolicy],
+    rules: Rules,
+    context: Context,
+    natures: Sequence[Policy],
+    *,
+    passes: int,
+    seed: np.random.SeedSequence,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the road before ``context``'s region leaves the driver, ``passes`` times per strategy.
+
+    Game ``p * M + j`` (pass ``p = t * games + q`` of iteration ``t``) drives the rows
+    before the region with the composite of the regions before, against nature's
+    policy ``j``. The ``N`` primitives' games of ``(t, j, q)`` all start the region from
+    its end state: common random numbers, and ``N`` times fewer steps before the
+    region than if each drove the road before on its own, with the same distribution
+    (every policy is Markov: :func:`_forks`).
+
+    Returns:
+        each game's lane, int ``(passes * M,)``, and car distances, int ``(passes * M, W)``.
+    """
+    m = len(natures)
+    weights, occupancy = _before(primitives, rules, context)
+    composite = CompositePolicy(primitives, weights, mode=context.mode, occupancy=occupancy)
+    opponent = natures[0] if m == 1 else Assigned(natures, np.arange(passes * m) % m)
+    episodes = Episodes(rules, opponent, composite, games=passes * m, seed=seed)
+    for _ in episodes.play_states(context.region * rules.road.region_length):
+        pass
+    return episodes.engine.lane, episodes.engine.distance
 
 
 @njit(cache=True, nogil=True)
@@ -576,6 +638,28 @@ class CompositePolicy(Policy):
         return self.tables, self._current
 
 
+def _before(
+    primitives: Sequence[TabularPolicy], rules: Rules, context: Context
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The weights (and mixture occupancy) of a composite of ``context``'s regions before.
+
+    The regions from ``context.region`` on are never driven by it: placeholders.
+    """
+    n, n_regions = len(primitives), rules.road.n_regions
+    if not 0 <= context.region < n_regions or len(context.weights) != context.region:
+        raise ParameterError(
+            f"a context of region {context.region} needs the weights of the "
+            f"{context.region} regions before it, not {len(context.weights)}"
+        )
+    weights = np.full((n_regions, n), 1.0 / n)
+    weights[: context.region] = context.weights
+    occupancy = None
+    if context.mode == "mixture":
+        occupancy = np.zeros((n_regions, n, primitives[0].space.n_states))
+        occupancy[: context.region] = context.occupancy
+    return weights, occupancy
+
+
 class _InContext(CompositePolicy):
     """The road up to a region driven by the composite of the regions before, then a primitive.
 
@@ -590,19 +674,7 @@ class _InContext(CompositePolicy):
         context: Context,
         which: np.ndarray,
     ) -> None:
-        n, n_regions = len(primitives), rules.road.n_regions
-        if not 0 <= context.region < n_regions or len(context.weights) != context.region:
-            raise ParameterError(
-                f"a context of region {context.region} needs the weights of the "
-                f"{context.region} regions before it, not {len(context.weights)}"
-            )
-        # the regions from this one on are never driven by the composite: placeholders
-        weights = np.full((n_regions, n), 1.0 / n)
-        weights[: context.region] = context.weights
-        occupancy = None
-        if context.mode == "mixture":
-            occupancy = np.zeros((n_regions, n, primitives[0].space.n_states))
-            occupancy[: context.region] = context.occupancy
+        weights, occupancy = _before(primitives, rules, context)
         super().__init__(primitives, weights, mode=context.mode, occupancy=occupancy)
         self.entry = context.region * rules.road.region_length
         self.which = np.asarray(which, dtype=np.int64)  # as AssignedTables's

@@ -534,6 +534,19 @@ class Nature(Policy):
         """
         return type(self.terrain) is FixedTerrain and _compiled(self.cars)
 
+    @property
+    def markov(self) -> bool:  # type: ignore[override]
+        """Whether this nature is Markov (:attr:`Policy.markov`).
+
+        It is with built-in car and terrain strategies of exactly the built-in classes
+        (a subclass, of this class or of a strategy, may keep a memory).
+        """
+        return (
+            type(self) is Nature
+            and _compiled(self.cars)
+            and type(self.terrain) in TERRAIN_STRATEGIES.values()
+        )
+
     def paved_at_spawn(self) -> np.ndarray:
         """Per road row, the bitmask of the lanes paved where a car spawned from it appears."""
         rules = self.rules

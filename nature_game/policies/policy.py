@@ -72,6 +72,12 @@ class Policy(abc.ABC):
 
     #: The agent this policy acts for, ``"nature_0"`` or ``"driver_0"``.
     agent: ClassVar[str]
+    #: Whether each action depends on the current observation alone (and fresh draws
+    #: from :attr:`rng`), not on the game's history: a game can then be played on by a
+    #: fresh copy of the policy from any state without changing its distribution (the
+    #: in-context composition forks games where a region begins). ``False`` unless a
+    #: policy says so.
+    markov: ClassVar[bool] = False
 
     def __init__(self, *, seed: SeedLike = None) -> None:
         self.seed = seed

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from support import z_bound
 
 import scenarios
 from nature_game import ParameterError, Rules, nature_policy
@@ -25,7 +26,7 @@ from nature_game.learning.composition import (
 )
 from nature_game.learning.pipeline import Settings
 from nature_game.policies.episodes import Episodes
-from nature_game.policies.nature import PAPER_STRATEGIES
+from nature_game.policies.nature import PAPER_STRATEGIES, Nature
 from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 #: A two-sided z at a false-alarm rate of 1e-4 per comparison (the seeds are fixed, so a
@@ -168,6 +169,59 @@ def test_in_context_games_count_only_the_regions_rows(fig5):
     )
     # 3 iterations x 10 passes x 5 rows per primitive, though each game drove 20 rows
     np.testing.assert_array_equal(payoffs.occupancy.sum(axis=1), 150)
+
+
+class _Unknown(Nature):
+    """The built-in nature under another class: not known to be Markov, so never forked."""
+
+
+def _forked_and_not(rules, primitives, region, weights, seed):
+    """The payoffs of ``region`` in context, forked at its entry and driven whole, per nature.
+
+    Nature's three strategies differ as much as they can (no cars, two cars every step,
+    the paper's random lane), so a game started from the state another strategy left
+    would show.
+    """
+    strategies = (("none", 0.5), ("two_cars", 1.0), ("random_lane", 0.5))
+    return [
+        sample_payoffs(
+            list(primitives.values()),
+            rules,
+            [kind(name, p=p) for name, p in strategies],
+            iterations=600,
+            games=4,
+            steps=rules.road.region_length,
+            seed=np.random.SeedSequence(seed),
+            context=Context(region, weights[:region]),
+        )
+        for kind in (Nature, _Unknown)
+    ]
+
+
+@pytest.mark.parametrize("region", [1, 3])
+def test_forking_the_games_at_a_regions_entry_keeps_their_distribution(fig5, region):
+    # the oracle: every primitive's game drives the road before the region itself
+    rules, primitives, composition = fig5
+    forked, whole = _forked_and_not(rules, primitives, region, composition.weights, 11)
+    (mean, se), (whole_mean, whole_se) = _replicates(forked.rewards), _replicates(whole.rewards)
+    z = np.abs(mean - whole_mean) / np.hypot(se, whole_se)  # (N, M): 9 comparisons
+    assert z.max() < z_bound(9 * 2), (mean, whole_mean)
+    # and the strategies are told apart: a swapped strategy would be seen
+    assert np.ptp(whole_mean, axis=1).min() > 10 * whole_se.max()
+
+
+def test_forked_games_start_a_region_where_one_drive_of_the_road_before_left_them(fig5):
+    # all N primitives of a pass start from one arrival (common random numbers): the
+    # visits of the region's first row are the same for each primitive, state by state;
+    # driven whole, each primitive's game arrives on its own
+    rules, primitives, composition = fig5
+    forked, whole = _forked_and_not(rules, primitives, 2, composition.weights, 12)
+    space = next(iter(primitives.values())).space
+    row = np.arange(space.n_states) // (space.horizon + 1) ** space.lanes % space.region_length
+    first = forked.occupancy[:, row == 0]
+    assert first.sum() == 3 * 600 * 4 * 3  # N x iterations x passes x M arrivals
+    np.testing.assert_array_equal(first, np.broadcast_to(first[0], first.shape))
+    assert (whole.occupancy[:, row == 0] != whole.occupancy[0, row == 0]).any()
 
 
 def test_the_paid_steps_in_context_are_those_of_the_isolated_games():
