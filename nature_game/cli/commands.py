@@ -154,6 +154,9 @@ def _settings(args: argparse.Namespace):
                 f"--regions must be one of {', '.join(CONTEXTS)}, not {args.regions!r}"
             )
         changes["regions"] = args.regions
+    for option, field in (("nature_terrain", "terrain"), ("nature_cars", "nature_cars")):
+        if getattr(args, option, None) is not None:
+            changes[field] = ",".join(getattr(args, option))
     for option, field in (
         ("iterations", "compose_iterations"),
         ("steps", "assess_steps"),
@@ -193,14 +196,13 @@ def _check_memory(
     composition kept to the end.
     """
     from nature_game.cli import memory
-    from nature_game.policies.nature import PAPER_STRATEGIES
 
     learns = settings.nature_learner is not None
-    natures = len(PAPER_STRATEGIES) if learns else 1
+    natures = len(settings.strategies()) if learns else 1
     workers = min(jobs, tasks) if jobs > 1 else 0
     compositions = [
         memory.composition_bytes(
-            Rules(scenarios.resolve(road)),
+            settings.game_rules(road),
             iterations=settings.compose_iterations,
             primitives=primitives,
             natures=natures,
@@ -210,9 +212,7 @@ def _check_memory(
         for road in compose
     ]
     assessments = [  # the primitives and the composite in both modes
-        memory.engine_bytes(
-            Rules(scenarios.resolve(road)), settings.assess_seeds * (primitives + 2)
-        )
+        memory.engine_bytes(settings.game_rules(road), settings.assess_seeds * (primitives + 2))
         for road in assess
     ]
     largest = max([*compositions, *assessments], default=0)
@@ -622,6 +622,15 @@ def build_parser() -> argparse.ArgumentParser:
             "state-weighted mixture); the assessment drives the other one beside it",
         )
         sub.add_argument(
+            "--nature-terrain",
+            type=_names,
+            metavar="T,...",
+            help=f"nature's terrain strategies in the game against nature (composition and "
+            f"assessment): {', '.join(TERRAIN_STRATEGIES)}; default fixed (the paper's); "
+            "with several, nature picks one at random at each region the driver enters, and "
+            "a nature learner mixes every car strategy with every one",
+        )
+        sub.add_argument(
             "--regions",
             metavar="WHERE",
             help="where composition plays a region's games: in-context (the default; where "
@@ -644,8 +653,15 @@ def build_parser() -> argparse.ArgumentParser:
         sub.add_argument(
             "--nature-learner",
             metavar="LEARNER",
-            help="let nature learn too, over the paper's three car strategies "
+            help="let nature learn too, over --nature-cars with each --nature-terrain "
             "(default: none, nature plays --nature at every step)",
+        )
+        sub.add_argument(
+            "--nature-cars",
+            type=_names,
+            metavar="C,...",
+            help=f"a nature learner's car strategies: {', '.join(CAR_STRATEGIES)} (default: "
+            "the paper's three, random_lane,random_paved_lane,two_cars)",
         )
 
     reproduce = commands.add_parser("reproduce", help="run the paper's whole procedure")

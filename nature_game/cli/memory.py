@@ -16,7 +16,9 @@ measured at two sizes (``docs/command_line.md``, "Memory"):
   the step's outputs (``W + 5``), the players' draws, groups and accumulators:
   about ``3 W + 22`` eight-byte words, and nature's action mask, a byte per lane
   set ``S``, twice (the mask and its share per policy), or ten bytes when the road
-  has too many lanes for the mask's table and it is computed in int64. Measured on
+  has too many lanes for the mask's table and it is computed in int64; under terrain
+  control also each game's terrain (``L x W`` floats) and up to two copies of it (the
+  composition's fork at a region's entry). Measured on
   the meta-game estimate: 210, 305, 486 and 1,797 bytes a game for roads of 2, 5,
   10 and 16 lanes; the estimate is 232, 328, 528 and 1,930;
 * **logged rows**: a composition's log, a row per region, iteration and primitive
@@ -87,7 +89,9 @@ def engine_bytes(rules: Rules, games: int) -> int:
     """The peak bytes of ``games`` games played at once on the engine (see the module docstring)."""
     lanes, sets = rules.lanes, rules.n_lane_sets
     mask = 2 * sets if (1 << lanes) * sets <= _MASK_TABLE else 10 * sets
-    return games * (8 * (3 * lanes + 22) + mask)
+    # under terrain control each game's terrain, and up to two copies of it (a fork's)
+    terrain = 3 * 8 * rules.road.length * lanes if rules.terrain_control else 0
+    return games * (8 * (3 * lanes + 22) + mask + terrain)
 
 
 def composition_bytes(

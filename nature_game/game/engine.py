@@ -237,6 +237,7 @@ class Engine:
         row: int | np.ndarray,
         lane: int | np.ndarray,
         distance: np.ndarray,
+        navigability: np.ndarray | None = None,
     ) -> None:
         """Put every game in a given state (for scripted episodes and exact models).
 
@@ -245,6 +246,8 @@ class Engine:
             lane: the driver's lane, one value or one per game.
             distance: int ``(W,)`` or ``(B, W)``: the car distance per lane,
                 ``1..H``, or ``H + 1`` for no car.
+            navigability: with terrain control, each game's terrain, float ``(B, L, W)``
+                (as :attr:`navigability` gives it); ``None`` leaves the terrain as it is.
         """
         dist = np.array(distance, dtype=np.int64)
         if dist.ndim == 1:
@@ -260,10 +263,21 @@ class Engine:
             )
         if not self._started:
             self.reset(row=row, lane=lane)
+        terrain = None
+        if navigability is not None:
+            shape = (self.batch_size, self._length, self._lanes)
+            terrain = np.array(navigability, dtype=np.float64)
+            if self._terrain_table is None or terrain.shape != shape:
+                raise ParameterError(
+                    f"navigability is each game's terrain, shape {shape}, under terrain "
+                    "control only"
+                )
         self._row = self._per_game("row", row, self._length)
         self._lane = self._per_game("lane", lane, self._lanes)
         self._distance = dist
         self._occupied = None
+        if terrain is not None:
+            self._navigability = terrain
 
     def _per_game(self, name: str, value: int | np.ndarray, bound: int) -> np.ndarray:
         arr = np.array(value)

@@ -134,10 +134,14 @@ def reward_scale(rules: Rules) -> tuple[float, float]:
 
 
 def region_rules(rules: Rules, index: int) -> Rules:
-    """The game on region ``index`` of ``rules.road``, as a road of its own (which repeats)."""
+    """The game on region ``index`` of ``rules.road``, as a road of its own (which repeats).
+
+    The same rules otherwise, nature's terrain control included.
+    """
     region = rules.road.region(index)
     return Rules(
         Road(region.navigability, rules.road.region_length),
+        terrain_control=rules.terrain_control,
         horizon=rules.horizon,
         max_spawn=rules.max_spawn,
         paved_reward=rules.paved_reward,
@@ -261,7 +265,7 @@ def sample_payoffs(
                 f"in context a game is paid for the region's {length} rows: steps must be "
                 f"{length}, not {steps}"
             )
-        if context.region and _forks(natures, rules):
+        if context.region and _forks(natures):
             arrival_seed, seed = children(seed, 2)
             arrivals = _arrivals(
                 primitives, rules, context, natures, passes=iterations * games, seed=arrival_seed
@@ -276,7 +280,7 @@ def sample_payoffs(
         game = np.arange(total)
         fork = (game // (n * m * games) * games + game % games) * m + block % m
         episodes.engine.set_state(
-            row=context.region * length, lane=arrivals[0][fork], distance=arrivals[1][fork]
+            row=context.region * length, **{key: at[fork] for key, at in arrivals.items()}
         )
     low, high = reward_scale(rules)
     reward = np.zeros(total)
@@ -298,13 +302,13 @@ def sample_payoffs(
     return Payoffs(rewards[:, :, 0] if single else rewards, visits)
 
 
-def _forks(natures: Sequence[Policy], rules: Rules) -> bool:
-    """Whether games may be forked where a region begins: the state is the engine's.
+def _forks(natures: Sequence[Policy]) -> bool:
+    """Whether games may be forked where a region begins: when the state is the engine's.
 
-    So when every nature policy is Markov (:attr:`Policy.markov`) and nature does not
-    control the terrain (the terrain would be state the fork does not copy).
+    So when every nature policy is Markov (:attr:`Policy.markov`); the fork copies the
+    engine's state, the terrain included under terrain control.
     """
-    return all(p.markov for p in natures) and not rules.terrain_control
+    return all(p.markov for p in natures)
 
 
 def _arrivals(
@@ -315,7 +319,7 @@ def _arrivals(
     *,
     passes: int,
     seed: np.random.SeedSequence,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> dict[str, np.ndarray]:
     """Where the road before ``context``'s region leaves the driver, ``passes`` times per strategy.
 
     Game ``p * M + j`` (pass ``p = t * games + q`` of iteration ``t``) drives the rows
@@ -326,7 +330,9 @@ def _arrivals(
     (every policy is Markov: :func:`_forks`).
 
     Returns:
-        each game's lane, int ``(passes * M,)``, and car distances, int ``(passes * M, W)``.
+        each game's state as :meth:`Engine.set_state` takes it: ``lane``, int
+        ``(passes * M,)``, ``distance``, int ``(passes * M, W)``, and with terrain control
+        ``navigability``, float ``(passes * M, L, W)``.
     """
     m = len(natures)
     weights, occupancy = _before(primitives, rules, context)
@@ -335,7 +341,11 @@ def _arrivals(
     episodes = Episodes(rules, opponent, composite, games=passes * m, seed=seed)
     for _ in episodes.play_states(context.region * rules.road.region_length):
         pass
-    return episodes.engine.lane, episodes.engine.distance
+    engine = episodes.engine
+    state = {"lane": engine.lane, "distance": engine.distance}
+    if rules.terrain_control:
+        state["navigability"] = engine.navigability
+    return state
 
 
 @njit(cache=True, nogil=True)

@@ -26,7 +26,6 @@ import os
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +55,8 @@ from nature_game.learning.primitives import (
 )
 from nature_game.policies.expert import Expert
 from nature_game.policies.feature_rollouts import feature_expectations
-from nature_game.policies.nature import PAPER_STRATEGIES, nature_policy
+from nature_game.policies.nature import PAPER_STRATEGIES, nature_policy, strategy_set, terrain_of
+from nature_game.policies.policy import Policy
 from nature_game.policies.rollout import rollout
 
 __all__ = [
@@ -87,6 +87,11 @@ Progress = Callable[[str, int, int], None]
 #: An output directory the run must not write
 #: (:class:`nature_game.base.rundir.ResultsDirectoryError`).
 RunDirectoryError = ResultsDirectoryError
+
+
+def _names(text: str) -> list[str]:
+    """The names of a comma-separated list."""
+    return [name.strip() for name in text.split(",")] if text.strip() else []
 
 
 @dataclass(frozen=True)
@@ -137,6 +142,8 @@ class Settings:
     compose_steps: int = 25
     driver_learner: str = "mw"
     nature_learner: str | None = None
+    nature_cars: str = ",".join(PAPER_STRATEGIES)
+    terrain: str = "fixed"
     mode: str = "switch"
     regions: str = "in-context"
     assess_steps: int = 4500
@@ -152,6 +159,7 @@ class Settings:
         learner_class(self.driver_learner)
         if self.nature_learner is not None:
             learner_class(self.nature_learner)
+        self.strategies()  # checks nature_cars and terrain
         if self.mode not in MODES:
             raise ParameterError(f"mode must be one of {', '.join(MODES)}, not {self.mode!r}")
         if self.regions not in CONTEXTS:
@@ -164,6 +172,26 @@ class Settings:
     def replace(self, **changes: Any) -> Settings:
         """A copy with ``changes``."""
         return dataclasses.replace(self, **changes)
+
+    def strategies(self) -> dict[str, Callable[[], Policy]]:
+        """Nature's pure strategies in the game against nature (:func:`strategy_set`).
+
+        Every car strategy of ``nature_cars`` with every terrain strategy of ``terrain``
+        (comma-separated names); what a nature learner mixes.
+        """
+        return strategy_set(_names(self.nature_cars), _names(self.terrain))
+
+    def game_nature(self) -> Policy:
+        """Nature's policy in the game against nature when it does not learn.
+
+        ``nature``'s cars at every step; the terrain of ``terrain`` (one strategy, or a
+        uniformly random one of several at each region the driver enters).
+        """
+        return nature_policy(self.nature, terrain=terrain_of(_names(self.terrain)))
+
+    def game_rules(self, road: str | Any) -> Rules:
+        """The game against nature on ``road``: terrain control on when nature may change it."""
+        return Rules(scenarios.resolve(road), terrain_control=_names(self.terrain) != ["fixed"])
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as a plain dict (for ``run.json`` and the library manifest)."""
@@ -418,13 +446,13 @@ def train(
 def _compose_one(shared: dict[str, Any], index: int, road: str) -> Composition:
     settings: Settings = shared["settings"]
     library: Library = shared["library"]
-    rules = _rules(road)
+    rules = settings.game_rules(road)
     library.check_fits(rules, str(road))
     isolated = settings.regions == "isolated"
     return compose_road(
         library.primitives,
         rules,
-        lambda: nature_policy(settings.nature),
+        settings.game_nature,
         road=str(road),
         iterations=settings.compose_iterations,
         games=settings.compose_games,
@@ -432,7 +460,7 @@ def _compose_one(shared: dict[str, Any], index: int, road: str) -> Composition:
         seed=_seed(settings, "compose", index),
         driver_learner=settings.driver_learner,
         nature_learner=settings.nature_learner,
-        nature_strategies={name: partial(nature_policy, name) for name in PAPER_STRATEGIES},
+        nature_strategies=settings.strategies(),
         occupancy="exact" if settings.solver == "exact" and isolated else "sampled",
         context=settings.regions,
         mode=settings.mode,
@@ -470,8 +498,8 @@ def _assess_one(
     policies[f"composite ({other})"] = composition.policy(library.primitives, mode=other)
     return assess(
         policies,
-        _rules(road),
-        lambda: nature_policy(settings.nature),
+        settings.game_rules(road),
+        settings.game_nature,
         road=road,
         steps=settings.assess_steps,
         seeds=settings.assess_seeds,

@@ -38,7 +38,7 @@ from __future__ import annotations
 import abc
 import functools
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -64,10 +64,13 @@ __all__ = [
     "Pothole",
     "RandomLane",
     "RandomPavedLane",
+    "TerrainMixture",
     "TerrainStrategy",
     "TwoCars",
     "nature_policy",
     "spawn_sets",
+    "strategy_set",
+    "terrain_of",
 ]
 
 
@@ -443,6 +446,40 @@ class Narrowing(TerrainStrategy):
         return np.where(entering, catalogue.narrowing, AS_GIVEN)
 
 
+class TerrainMixture(TerrainStrategy):
+    """``mixture``: at each region the driver enters, one of ``components`` chosen uniformly.
+
+    Args:
+        components: the terrain strategies to mix; by default every other built-in one
+            (``fixed``, ``pothole``, ``narrowing``).
+    """
+
+    name = "mixture"
+
+    def __init__(self, components: Sequence[TerrainStrategy] | None = None) -> None:
+        if components is None:
+            components = (FixedTerrain(), Pothole(), Narrowing())
+        self.components = tuple(components)
+        if not self.components:
+            raise ParameterError("a terrain mixture needs at least one component strategy")
+        for c in self.components:
+            if not isinstance(c, TerrainStrategy):
+                raise ParameterError(
+                    f"a terrain mixture's components must be terrain strategies, not {c!r}"
+                )
+
+    def choose(
+        self, entering: np.ndarray, catalogue: TerrainCatalogue, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Every component chooses, in order; then each game keeps the one picked for it."""
+        options = np.stack([c.choose(entering, catalogue, rng) for c in self.components])
+        pick = rng.integers(0, len(self.components), size=len(entering))
+        return options[pick, np.arange(len(entering))]
+
+    def __repr__(self) -> str:
+        return f"TerrainMixture({list(self.components)!r})"
+
+
 #: The strategies a mixture's kernel plays (exactly these classes: a subclass may change the rule).
 _KERNEL_STRATEGIES = (RandomLane, RandomPavedLane, TwoCars, NoCars)
 
@@ -461,7 +498,7 @@ CAR_STRATEGIES: dict[str, type[CarStrategy]] = {
 PAPER_STRATEGIES = ("random_lane", "random_paved_lane", "two_cars")
 #: The built-in terrain strategies by name.
 TERRAIN_STRATEGIES: dict[str, type[TerrainStrategy]] = {
-    cls.name: cls for cls in (FixedTerrain, Pothole, Narrowing)
+    cls.name: cls for cls in (FixedTerrain, Pothole, Narrowing, TerrainMixture)
 }
 
 
@@ -541,10 +578,12 @@ class Nature(Policy):
         It is with built-in car and terrain strategies of exactly the built-in classes
         (a subclass, of this class or of a strategy, may keep a memory).
         """
+        terrain = self.terrain
+        parts = terrain.components if type(terrain) is TerrainMixture else (terrain,)
         return (
             type(self) is Nature
             and _compiled(self.cars)
-            and type(self.terrain) in TERRAIN_STRATEGIES.values()
+            and all(type(t) in (FixedTerrain, Pothole, Narrowing) for t in parts)
         )
 
     def paved_at_spawn(self) -> np.ndarray:
@@ -628,3 +667,47 @@ def nature_policy(
                 )
             return user
     return Nature(name, terrain, p=p, seed=seed)
+
+
+def terrain_of(names: Sequence[str]) -> TerrainStrategy:
+    """The terrain strategy of a set of built-in ones: the one, or their :class:`TerrainMixture`.
+
+    Raises:
+        ParameterError: for an empty set, or a name not in :data:`TERRAIN_STRATEGIES`.
+    """
+    if not names:
+        raise ParameterError("the terrain strategies are empty: name at least one (fixed)")
+    parts = [_terrain_strategy(name) for name in names]
+    return parts[0] if len(parts) == 1 else TerrainMixture(parts)
+
+
+def strategy_set(
+    cars: Sequence[str] = PAPER_STRATEGIES, terrain: Sequence[str] = ("fixed",)
+) -> dict[str, Callable[[], Nature]]:
+    """Nature's pure strategies in the game against nature: every car strategy with every terrain.
+
+    The product of ``cars`` and ``terrain`` (built-in names), in that order, each named
+    ``"CARS+TERRAIN"``, or ``"CARS"`` alone when the terrain is only ``fixed`` (the
+    paper's car-only set, :data:`PAPER_STRATEGIES` by default). Each value makes the
+    strategy's :class:`Nature` (with ``p = 0.5``, the paper's).
+
+    Raises:
+        ParameterError: for an empty set, a repeated name or an unknown one.
+    """
+    for what, names, known in (
+        ("car", cars, CAR_STRATEGIES),
+        ("terrain", terrain, TERRAIN_STRATEGIES),
+    ):
+        if not names:
+            raise ParameterError(f"nature's {what} strategies are empty: name at least one")
+        if len(set(names)) != len(names):
+            raise ParameterError(f"nature's {what} strategies repeat a name: {', '.join(names)}")
+        for name in names:
+            if name not in known:
+                raise UnknownNameError(f"{what} strategy", name, known)
+    car_only = tuple(terrain) == ("fixed",)
+    return {
+        (car if car_only else f"{car}+{ground}"): functools.partial(Nature, car, ground)
+        for car in cars
+        for ground in terrain
+    }

@@ -175,19 +175,24 @@ class _Unknown(Nature):
     """The built-in nature under another class: not known to be Markov, so never forked."""
 
 
-def _forked_and_not(rules, primitives, region, weights, seed):
+def _forked_and_not(rules, primitives, region, weights, seed, terrain=("fixed",) * 3):
     """The payoffs of ``region`` in context, forked at its entry and driven whole, per nature.
 
     Nature's three strategies differ as much as they can (no cars, two cars every step,
-    the paper's random lane), so a game started from the state another strategy left
-    would show.
+    the paper's random lane; with ``terrain``, each its terrain strategy), so a game
+    started from the state another strategy left would show.
     """
-    strategies = (("none", 0.5), ("two_cars", 1.0), ("random_lane", 0.5))
+    strategies = [
+        (name, ground, p)
+        for (name, p), ground in zip(
+            (("none", 0.5), ("two_cars", 1.0), ("random_lane", 0.5)), terrain, strict=True
+        )
+    ]
     return [
         sample_payoffs(
             list(primitives.values()),
             rules,
-            [kind(name, p=p) for name, p in strategies],
+            [kind(name, ground, p=p) for name, ground, p in strategies],
             iterations=600,
             games=4,
             steps=rules.road.region_length,
@@ -208,6 +213,20 @@ def test_forking_the_games_at_a_regions_entry_keeps_their_distribution(fig5, reg
     assert z.max() < z_bound(9 * 2), (mean, whole_mean)
     # and the strategies are told apart: a swapped strategy would be seen
     assert np.ptp(whole_mean, axis=1).min() > 10 * whole_se.max()
+
+
+def test_forking_under_terrain_control_carries_the_terrain_over(fig5):
+    # nature narrows or holes the regions it enters: the fork copies each game's terrain
+    rules = Rules(scenarios.get("fig5"), terrain_control=True)
+    _, primitives, composition = fig5
+    forked, whole = _forked_and_not(
+        rules, primitives, 2, composition.weights, 13, ("fixed", "narrowing", "pothole")
+    )
+    (mean, se), (whole_mean, whole_se) = _replicates(forked.rewards), _replicates(whole.rewards)
+    assert (np.abs(mean - whole_mean) / np.hypot(se, whole_se)).max() < z_bound(9)
+    plain, _ = _forked_and_not(Rules(scenarios.get("fig5")), primitives, 2, composition.weights, 13)
+    narrowed, plain_mean = mean[:, 1], _replicates(plain.rewards)[0][:, 1]
+    assert (plain_mean - narrowed > 10 * se[:, 1]).all()  # narrowing costs every primitive
 
 
 def test_forked_games_start_a_region_where_one_drive_of_the_road_before_left_them(fig5):

@@ -10,9 +10,10 @@ import pandas as pd
 import pytest
 
 import scenarios
+from nature_game.base.errors import NatureGameError
 from nature_game.cli import main
 from nature_game.learning import demonstrations as demos
-from nature_game.learning.pipeline import QUICK, reproduce
+from nature_game.learning.pipeline import QUICK, Settings, reproduce
 from nature_game.learning.primitives import LibraryError, load_library
 
 TABLES = {
@@ -308,6 +309,43 @@ def test_compose_and_assess_commands(quick_run, tmp_path, capsys):
     )
     assessment = pd.read_parquet(assessed / "assessment.parquet")
     assert sorted(assessment["road"].unique()) == ["a", "b"] and (assessment["steps"] == 200).all()
+
+
+def test_terrain_enters_the_game_against_nature(quick_run, tmp_path):
+    # a nature learner over every car strategy named with every terrain strategy named
+    out = tmp_path / "terrain"
+    command = ["compose", "fig4", "--primitives", str(quick_run / "primitives"), "--quick"]
+    options = ["--iterations", "40", "--no-progress", "--nature-learner", "mw"]
+    terrain = ["--nature-cars", "random_lane,two_cars", "--nature-terrain", "fixed,narrowing"]
+    assert main([*command, *options, *terrain, "--out", str(out)]) == 0
+    nature = pd.read_parquet(out / "composition_nature.parquet")
+    assert list(dict.fromkeys(nature["strategy"])) == [
+        "random_lane+fixed",
+        "random_lane+narrowing",
+        "two_cars+fixed",
+        "two_cars+narrowing",
+    ]
+    # nature learns that narrowing the road costs the driver: its weight moves there
+    last = nature[nature["iteration"] == nature["iteration"].max()]
+    narrowing = last[last["strategy"].str.endswith("+narrowing")].groupby("region")["weight"]
+    assert (narrowing.sum() > 0.5).all()
+    assert main([*command, "--nature-terrain", "fixed,flood"]) == 2
+
+
+def test_the_settings_of_a_game_with_terrain():
+    paper = Settings()
+    assert not paper.game_rules("fig4").terrain_control
+    assert list(paper.strategies()) == ["random_lane", "random_paved_lane", "two_cars"]
+    terrain = Settings(terrain="fixed,pothole")
+    assert terrain.game_rules("fig4").terrain_control
+    nature = terrain.game_nature()
+    assert nature.cars.name == "mixture" and [t.name for t in nature.terrain.components] == [
+        "fixed",
+        "pothole",
+    ]
+    assert len(terrain.strategies()) == 6
+    with pytest.raises(NatureGameError, match="unknown terrain strategy 'flood'"):
+        Settings(terrain="flood")
 
 
 def test_compose_with_other_learners(quick_run, tmp_path, capsys):
