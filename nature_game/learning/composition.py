@@ -330,9 +330,9 @@ def _arrivals(
     (every policy is Markov: :func:`_forks`).
 
     Returns:
-        each game's state as :meth:`Engine.set_state` takes it: ``lane``, int
-        ``(passes * M,)``, ``distance``, int ``(passes * M, W)``, and with terrain control
-        ``navigability``, float ``(passes * M, L, W)``.
+        each game's state as :meth:`~nature_game.game.engine.Engine.set_state` takes it:
+        ``lane``, int ``(passes * M,)``, ``distance``, int ``(passes * M, W)``, and with
+        terrain control ``navigability``, float ``(passes * M, L, W)``.
     """
     m = len(natures)
     weights, occupancy = _before(primitives, rules, context)
