@@ -193,7 +193,7 @@ def _check_memory(
 
     The command's process and its workers (``--jobs``, at most one per task), the
     largest road's composition or assessment in each worker at once, and every road's
-    composition kept to the end.
+    composition's log kept to the end.
     """
     from nature_game.cli import memory
 
@@ -215,8 +215,10 @@ def _check_memory(
         memory.engine_bytes(settings.game_rules(road), settings.assess_seeds * (primitives + 2))
         for road in assess
     ]
-    largest = max([*compositions, *assessments], default=0)
-    need = memory.PROCESS_BYTES * (1 + workers) + largest * max(1, workers) + sum(compositions)
+    peaks = [peak for peak, _ in compositions]
+    largest = max([*peaks, *assessments], default=0)
+    kept = sum(log for _, log in compositions)
+    need = memory.PROCESS_BYTES * (1 + workers) + largest * max(1, workers) + kept
     memory.check(need, what)
 
 

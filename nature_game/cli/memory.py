@@ -96,16 +96,18 @@ def engine_bytes(rules: Rules, games: int) -> int:
 
 def composition_bytes(
     rules: Rules, *, iterations: int, primitives: int, natures: int, games: int, learns: bool
-) -> int:
-    """The peak bytes of Algorithm 2 on the road of ``rules`` (``composition.compose_road``).
+) -> tuple[int, int]:
+    """The bytes of Algorithm 2 on the road of ``rules`` (``composition.compose_road``).
 
-    A region at a time, all ``iterations * primitives * natures * games`` payoff games of
-    the region at once, and a log row per region, iteration and primitive (and nature
-    strategy, when nature ``learns``) kept for the whole road.
+    Returns:
+        ``(peak, kept)``: while it runs, a region at a time, all ``iterations * primitives
+        * natures * games`` payoff games of the region at once, and its log; what is kept
+        once it is done, the log: a row per region, iteration and primitive (and nature
+        strategy, when nature ``learns``).
     """
     batch = engine_bytes(rules, iterations * primitives * natures * games)
     rows = rules.road.n_regions * iterations * (primitives + (natures if learns else 0))
-    return batch + rows * COMPOSITION_ROW_BYTES
+    return batch + rows * COMPOSITION_ROW_BYTES, rows * COMPOSITION_ROW_BYTES
 
 
 def frames_bytes(rules: Rules, frames: int, *, cell: int = 24) -> int:
