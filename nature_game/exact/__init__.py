@@ -1,9 +1,14 @@
 """The exact model: the game against a stationary nature as a finite MDP (``docs/exact.md``).
 
 :mod:`~nature_game.exact.model` enumerates a road's states and transitions and solves them
-(value iteration, backward induction, exact feature expectations and meta-games); its public
-names are here too.
+(value iteration, backward induction, exact feature expectations and meta-games);
+:mod:`~nature_game.exact.best_response` solves nature's side: its exact best response to a
+known driver, and the driver's exploitability. Their public names are here too.
 """
 
+from nature_game.exact.best_response import *  # noqa: F403 (its __all__)
+from nature_game.exact.best_response import __all__ as _best_response_all
 from nature_game.exact.model import *  # noqa: F403 (its __all__)
-from nature_game.exact.model import __all__ as __all__
+from nature_game.exact.model import __all__ as _model_all
+
+__all__ = [*_model_all, *_best_response_all]

@@ -384,6 +384,18 @@ class ExactModel:
         out[:, 2:] = self.distance
         return out
 
+    def successors(self) -> np.ndarray:
+        """The configuration after a step from each configuration and spawn, int ``(n_configs, K)``.
+
+        Column ``k`` is the lane set ``spawn_sets(W, cap)[k]`` (the first ``K`` of
+        ``rules.lane_sets``): the rank of the car configuration the engine's step leaves
+        when nature spawns it, or -1 where the set touches a lane that holds a car (the
+        engine's action mask). Cheap: one engine step per configuration and set.
+        """
+        lanes, horizon = self.rules.lanes, self.rules.horizon
+        distance = _digits(self.codes, lanes, horizon)
+        return _successors(self.rules, self.codes, distance, len(spawn_sets(lanes, self.cap)))
+
     def start(self, row: int = 0) -> np.ndarray:
         """The start distribution (docs/game.md): ``row``, a uniform lane, no cars, ``(S,)``."""
         rules = self.rules
