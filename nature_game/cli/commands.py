@@ -15,6 +15,9 @@ Subcommands:
   judges the paper's claims (:mod:`nature_game.cli.claims`);
 * ``nature-game equilibrium --payoffs FILE`` and ``nature-game metagame ROAD`` solve and
   estimate meta-games;
+* ``nature-game exploit ROAD --driver D [--budget P] [--gamma G]`` prints, as JSON, a
+  driver's exact value against the paper's nature and against nature's exact best response
+  (:mod:`nature_game.exact.best_response`);
 * ``nature-game tournament``, ``nature-game selfplay`` and ``nature-game report DIR``
   (:mod:`nature_game.cli.learning`) play learners against each other and report.
 
@@ -528,6 +531,18 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_exploit(args: argparse.Namespace) -> int:
+    import json
+
+    from nature_game.exact import exploitability
+
+    rules = Rules(scenarios.resolve(args.road))
+    driver = driver_policy(args.driver, seed=0)
+    found = exploitability(rules, driver, budget=args.budget, gamma=args.gamma)
+    print(json.dumps({"road": args.road, "driver": args.driver, **found.as_dict()}, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nature-game``."""
     parser = OneLineParser(
@@ -758,6 +773,33 @@ def build_parser() -> argparse.ArgumentParser:
         "--nature", dest="nature_strategy", default="mixture", help=argparse.SUPPRESS
     )
     metagame.set_defaults(run=_cmd_metagame)
+    exploit = commands.add_parser(
+        "exploit", help="a driver's exploitability: nature's exact best response against it"
+    )
+    exploit.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
+    exploit.add_argument(
+        "--driver",
+        required=True,
+        metavar="POLICY",
+        help=f"the driver: {', '.join(DRIVERS)}, or a learned policy's .npz file",
+    )
+    exploit.add_argument(
+        "--budget",
+        type=_probability,
+        default=1.0,
+        metavar="P",
+        help="nature's class: cars with probability at most P a step, placed where it likes "
+        "(default: 1, any legal spawn set at every step); the reference is the paper's "
+        "mixture with p = P",
+    )
+    exploit.add_argument(
+        "--gamma",
+        type=_probability,
+        default=0.9,
+        metavar="G",
+        help="the discount of the value (1 - G) E[sum_t G^t r_t] (default: 0.9)",
+    )
+    exploit.set_defaults(run=_cmd_exploit)
     claims = commands.add_parser("claims", help="judge the paper's claims over seeds and roads")
     claims_command.add_arguments(claims)
     composite(claims)
