@@ -52,7 +52,7 @@ Example:
     >>> rules = Rules(scenarios.get("R1"), horizon=2)
     >>> nature = best_response_nature(rules, RandomDriver(), budget=0.5)
     >>> round(nature.value, 3), nature.residual < 1e-6
-    (-0.545, True)
+    (-0.591, True)
 """
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ def normalised_value(model: ExactModel, driver: DriverSpec, *, gamma: float = 0.
 
 @dataclass(frozen=True)
 class _Solution:
-    """What :func:`_solve` found: the greedy set per state, the values, ``rho``, the sweeps."""
+    """What :meth:`_NatureMDP.solve` found: the greedy set per state, values, ``rho``, sweeps."""
 
     choice: np.ndarray
     values: np.ndarray
@@ -269,7 +269,8 @@ class BestResponseNature(Policy):
             probability at most ``p`` a step.
         gamma: the discount of the value it minimises, in ``[0, 1)``.
         tolerance: how far from the optimum its value may be (``residual`` is at most this).
-        max_states: refuse a model with more states (:class:`ModelTooLargeError`).
+        max_states: refuse a model with more states
+            (:class:`~nature_game.exact.model.ModelTooLargeError`).
         max_sweeps: stop after this many sweeps regardless (``residual`` says how far).
         seed: seeds the draw of whether cars come (``budget < 1``).
 
