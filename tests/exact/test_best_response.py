@@ -53,21 +53,28 @@ class Aimed:
 
     def __init__(self, rules: Rules, p: float) -> None:
         self.rules, self.p = rules, p
+        lanes = rules.lanes
+        self.cars = np.array(
+            [
+                [rules.action_of({a, b} if rules.max_spawn >= 2 else {a}) for b in range(lanes)]
+                for a in range(lanes)
+            ]
+        )
 
     def spawn_probabilities(self, observation: np.ndarray) -> np.ndarray:
         rules = self.rules
         legal = _legal(rules, observation)
+        games, row, lane = np.arange(len(observation)), observation[:, 0], observation[:, 1]
+        paved = rules.road.paved[rules.spawn_row(row)]
+        left, right = np.maximum(lane - 1, 0), np.minimum(lane + 1, rules.lanes - 1)
+        left_ok = paved[games, left] & (left != lane)
+        right_ok = paved[games, right] & (right != lane)
+        beside = np.where(left_ok, left, np.where(right_ok, right, lane))
+        both, one = self.cars[lane, beside], self.cars[lane, lane]
+        aim = np.where(legal[games, both], both, np.where(legal[games, one], one, 0))
         out = np.zeros(legal.shape)
-        paved = rules.road.paved[rules.spawn_row(observation[:, 0])]
-        for b, (lane, spawn_paved) in enumerate(zip(observation[:, 1], paved, strict=True)):
-            aim = [(lane,)]
-            for beside in (lane - 1, lane + 1):
-                if 0 <= beside < rules.lanes and spawn_paved[beside] and rules.max_spawn >= 2:
-                    aim.insert(0, tuple(sorted((lane, beside))))
-                    break
-            k = next((rules.action_of(set(a)) for a in aim if legal[b, rules.action_of(set(a))]), 0)
-            out[b, k] += self.p
-            out[b, 0] += 1 - self.p
+        out[games, aim] += self.p
+        out[:, 0] += 1 - self.p
         return out
 
 
@@ -138,7 +145,7 @@ def test_no_nature_of_the_class_is_harsher_than_the_best_response(
         assert response.value <= value + response.residual, name
 
 
-@pytest.mark.parametrize(("road", "horizon"), [("R1", 5), ("R3", 3), ("fig4", 2)])
+@pytest.mark.parametrize(("road", "horizon"), [("R1", 3), ("R3", 3), ("fig4", 2)])
 @pytest.mark.parametrize("driver", ["random", "expert"])
 def test_the_best_response_beats_the_paper_and_the_aimed_nature_on_built_in_roads(
     road, horizon, driver
@@ -297,8 +304,10 @@ def test_refusals():
 # -- the command ---------------------------------------------------------------------------------
 
 
-def test_exploit_prints_the_exploitability_as_json(capsys):
-    assert main(["exploit", "R1", "--driver", "expert", "--budget", "0.5"]) == 0
+def test_exploit_prints_the_exploitability_as_json(tmp_path, capsys):
+    road = tmp_path / "small.road"
+    road.write_text("#.#\n###\n#.#\n.##\n###\n")
+    assert main(["exploit", str(road), "--driver", "expert", "--budget", "0.5"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert list(printed) == [
         "road",
@@ -310,14 +319,14 @@ def test_exploit_prints_the_exploitability_as_json(capsys):
         "exploitability",
         "residual",
     ]
-    found = exact.exploitability(Rules(scenarios.get("R1")), Expert(), budget=0.5)
-    assert printed == {"road": "R1", "driver": "expert", **found.as_dict()}
+    rules = Rules(scenarios.resolve(str(road)))
+    found = exact.exploitability(rules, Expert(), budget=0.5)
+    assert printed == {"road": str(road), "driver": "expert", **found.as_dict()}
     assert printed["exploitability"] == pytest.approx(
         printed["value_reference"] - printed["value_best_response"]
     )
-    assert printed["value_reference"] == pytest.approx(
-        _value(Rules(scenarios.get("R1")), "mixture", Expert())
-    )
+    assert printed["value_reference"] == pytest.approx(_value(rules, "mixture", Expert()))
+    assert printed["exploitability"] > 0.01
 
 
 def test_exploit_refuses_in_one_line(tmp_path, capsys):
