@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from support import roads, z_bound
+from support import ROOT, roads, z_bound
 
 import scenarios
 from nature_game import Engine, Road, Rules, exact, nature_policy
@@ -342,3 +343,18 @@ def test_exploit_refuses_in_one_line(tmp_path, capsys):
         assert main(["exploit", *argv]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
+
+
+def test_the_docs_example_and_its_numbers():
+    """docs/exact.md's example runs, gives the numbers it shows, and its JSON is the command's."""
+    doc = (ROOT / "docs" / "exact.md").read_text()
+    block = next(b for b in re.findall(r"```python\n(.*?)```", doc, re.S) if "exploitability(" in b)
+    scope: dict[str, object] = {}
+    exec(block, scope)
+    nature, found = scope["nature"], scope["found"]
+    assert round(nature.value, 4) == -0.1733 and nature.residual < 1e-6
+    assert (round(found.value_reference, 4), round(found.exploitability, 4)) == (-0.1424, 0.0309)
+    shown = re.search(
+        r"\$ nature-game exploit R3 --driver expert --budget 0.5\n(\{.*?\n\})", doc, re.S
+    )
+    assert json.loads(shown.group(1)) == {"road": "R3", "driver": "expert", **found.as_dict()}
