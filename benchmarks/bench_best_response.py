@@ -17,10 +17,11 @@ against nature's best response. Side by side:
   ``--games`` games and scaled by ``(half-width / h) ** 2`` (the rollouts' time is linear
   in ``G``); ``h`` is 1e-3, 1e-4 and the exact residual.
 
-Each time is the best of ``--repeat`` runs (the first run of the process also compiles the
-sweep; numba caches it on disk). Peak memory is measured apart, with :mod:`tracemalloc` (numpy
-reports its arrays to it), so that its overhead does not enter the times. The exact value is
-checked to lie within 4 standard errors of the rollouts' estimate.
+Each time is the best of ``--repeat`` runs (``bench_exact.best``; the first run of the
+process also compiles the sweep, which numba caches on disk). Peak memory is measured apart,
+above the start, with :mod:`tracemalloc` (``bench_growth._traced``; numpy reports its arrays
+to it), so that its overhead does not enter the times. The exact value is checked to lie
+within 4 standard errors of the rollouts' estimate.
 """
 
 from __future__ import annotations
@@ -28,10 +29,10 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import time
-import tracemalloc
 
 import numpy as np
+from bench_exact import best
+from bench_growth import _traced
 
 import scenarios
 from nature_game import exact
@@ -40,26 +41,6 @@ from nature_game.policies.episodes import Episodes
 from nature_game.policies.rollout import driver_policy
 
 GAMMA = 0.9
-
-
-def best(run, repeat: int) -> tuple[object, float]:
-    """``run()``'s result and its shortest time of ``repeat``."""
-    times, result = [], None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = run()
-        times.append(time.perf_counter() - start)
-    return result, min(times)
-
-
-def peak_bytes(run) -> int:
-    """The peak of traced allocations while ``run()`` runs."""
-    tracemalloc.start()
-    try:
-        run()
-        return tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
 
 
 def solve(rules: Rules, driver: str, budget: float) -> exact.BestResponseNature:
@@ -96,12 +77,12 @@ def main() -> None:
         rules = Rules(scenarios.get(road))
         nature, solve_s = best(lambda r=rules: solve(r, args.driver, args.budget), args.repeat)
         value, value_s = best(lambda r=rules, n=nature: value_of(r, n), args.repeat)
-        solve_peak = peak_bytes(lambda r=rules: solve(r, args.driver, args.budget))
-        value_peak = peak_bytes(lambda r=rules, n=nature: value_of(r, n))
+        _, solve_peak = _traced(lambda r=rules: solve(r, args.driver, args.budget))
+        _, value_peak = _traced(lambda r=rules, n=nature: value_of(r, n))
         (mean, se), mc_s = best(
             lambda r=rules, n=nature: sampled(r, n, args.driver, args.games, 1), args.repeat
         )
-        mc_peak = peak_bytes(lambda r=rules, n=nature: sampled(r, n, args.driver, args.games, 1))
+        _, mc_peak = _traced(lambda r=rules, n=nature: sampled(r, n, args.driver, args.games, 1))
         assert abs(mean - value) < 4 * se, (road, mean, value, se)
         print(
             f"\n{road}: {nature.model.n_states:,} states, {args.driver} against the best "
@@ -109,11 +90,11 @@ def main() -> None:
             f"{nature.residual:.1e}, {nature.sweeps} sweeps"
         )
         print(
-            f"exact: solve {solve_s:.2f} s ({solve_peak / 2**20:.0f} MiB peak), value "
-            f"{value_s:.2f} s ({value_peak / 2**20:.0f} MiB), {solve_s + value_s:.2f} s in all"
+            f"exact: solve {solve_s:.2f} s ({solve_peak:.0f} MiB peak), value "
+            f"{value_s:.2f} s ({value_peak:.0f} MiB), {solve_s + value_s:.2f} s in all"
         )
         print(
-            f"sampled, {args.games:,} games: {mc_s:.2f} s ({mc_peak / 2**20:.1f} MiB), "
+            f"sampled, {args.games:,} games: {mc_s:.2f} s ({mc_peak:.1f} MiB), "
             f"{mean:.6f} +- {1.96 * se:.1e} (95% half-width)"
         )
         print(f"{'half-width':>11s} {'games':>16s} {'sampled (s)':>14s} {'vs exact':>10s}")

@@ -778,12 +778,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     exploit.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
     exploit.add_argument(
-        "--driver",
-        required=True,
-        metavar="POLICY",
-        help=f"the driver: {', '.join(DRIVERS)}, or a learned policy's .npz file",
-    )
-    exploit.add_argument(
         "--budget",
         type=_probability,
         default=1.0,
@@ -798,6 +792,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.9,
         metavar="G",
         help="the discount of the value (1 - G) E[sum_t G^t r_t] (default: 0.9)",
+    )
+    exploit.add_argument(
+        "--driver",
+        required=True,
+        metavar="POLICY",
+        help=f"the driver: {', '.join(DRIVERS)}, or a learned policy's .npz file",
     )
     exploit.set_defaults(run=_cmd_exploit)
     claims = commands.add_parser("claims", help="judge the paper's claims over seeds and roads")

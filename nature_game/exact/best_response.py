@@ -429,19 +429,15 @@ class Exploitability:
 
 
 def exploitability(
-    rules: Rules,
-    driver: DriverSpec | str,
-    *,
-    budget: float = 1.0,
-    gamma: float = 0.9,
-    tolerance: float = DEFAULT_TOLERANCE,
-    max_states: int = DEFAULT_MAX_STATES,
+    rules: Rules, driver: DriverSpec | str, *, budget: float = 1.0, **options: Any
 ) -> Exploitability:
     """The driver's value against the paper's nature and against the best response.
 
     The reference is the ``mixture`` with ``p = budget`` (its components'
     probabilities), the response :func:`best_response_nature` in the class of
     ``budget``; both values are exact normalised discounted values from the start.
+    ``options`` are :func:`best_response_nature`'s (``gamma``, ``tolerance``,
+    ``max_states``), the discount and the state limit holding for the reference too.
 
     Raises:
         ParameterError: as :func:`best_response_nature`; and where the game allows fewer
@@ -449,10 +445,10 @@ def exploitability(
         ModelTooLargeError: where either model has more than ``max_states`` states.
     """
     driver = _driver(driver)
-    response = best_response_nature(
-        rules, driver, budget=budget, gamma=gamma, tolerance=tolerance, max_states=max_states
+    response = best_response_nature(rules, driver, budget=budget, **options)
+    reference_model = build_model(
+        rules, "mixture", p=response.budget, max_states=response.max_states
     )
-    reference_model = build_model(rules, "mixture", p=response.budget, max_states=max_states)
     reference = normalised_value(reference_model, driver, gamma=response.gamma)
     value = response.value
     return Exploitability(
