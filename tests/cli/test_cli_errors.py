@@ -33,6 +33,7 @@ MINIMAL = {
     "compose": ["compose", "R1", "--primitives", "{tmp}/lib"],
     "assess": ["assess", "--primitives", "{tmp}/lib"],
     "metagame": ["metagame", "R1"],
+    "exploit": ["exploit", "R1", "--driver", "random"],
     "equilibrium": ["equilibrium", "--payoffs", "{tmp}/game.csv"],
     "tournament": ["tournament", "--out", "{tmp}/out", "--payoffs", "{tmp}/game.csv"],
     "selfplay": [

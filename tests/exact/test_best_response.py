@@ -339,8 +339,13 @@ def test_exploit_refuses_in_one_line(tmp_path, capsys):
         ([str(wide), "--driver", "random"], "states (at most about"),
         (["R1", "--driver", str(not_a_policy)], "not a nature-game policy file"),
         (["R1", "--driver", "expert", "--gamma", "1"], "gamma in [0, 1)"),
+        (["R1", "--driver", "expert", "--budget", "1.5"], "argument --budget: must be"),
     ]:
-        assert main(["exploit", *argv]) == 2
+        try:
+            status = main(["exploit", *argv])
+        except SystemExit as exit_:  # argparse's refusals
+            status = exit_.code
+        assert status == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
 
