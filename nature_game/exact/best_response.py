@@ -254,8 +254,8 @@ class _NatureMDP:
 class BestResponseNature(Policy):
     """Nature's exact best response to ``driver``, a per-step nature (``best_response``).
 
-    Computed when bound to a game (once per game): nature's MDP against the driver's
-    action probabilities, solved as the module docstring says. Nothing in the engine
+    Computed when bound to a game (once per game and driver): nature's MDP against the
+    driver's action probabilities, solved as the module docstring says. Nothing in the engine
     or the environments tells a nature which driver it faces, so the driver is given
     here, explicitly.
 
@@ -305,7 +305,8 @@ class BestResponseNature(Policy):
         self.model: ExactModel | None = None
 
     def _bind(self, rules: Rules) -> None:
-        if self.model is not None and self.model.rules == rules:
+        solved = self.model is not None and self._solved_for[1] is self.driver
+        if solved and self._solved_for[0] == rules:
             return
         if self.driver is None:
             raise ParameterError(
@@ -318,7 +319,7 @@ class BestResponseNature(Policy):
         solution = _NatureMDP(model, table, self.budget, self.gamma).solve(
             self.tolerance, self.max_sweeps
         )
-        self.model = model
+        self.model, self._solved_for = model, (rules, self.driver)
         self.choice = solution.choice
         self.values = solution.values
         self.residual = 2 * solution.rho

@@ -363,3 +363,19 @@ def test_the_docs_example_and_its_numbers():
         r"\$ nature-game exploit R3 --driver expert --budget 0.5\n(\{.*?\n\})", doc, re.S
     )
     assert json.loads(shown.group(1)) == {"road": "R3", "driver": "expert", **found.as_dict()}
+
+
+def test_a_new_driver_is_answered_afresh_when_bound_again():
+    """Guards the cache of the response: it is kept for the same game and driver only."""
+    rules = Rules(scenarios.get("R1"), horizon=2)
+    nature = exact.BestResponseNature("random", budget=0.5)
+    choice = nature.bind(rules).choice
+    assert nature.bind(rules).choice is choice  # the same game and driver: kept
+    nature.driver = "expert"
+    nature.bind(rules)
+    assert nature.value == pytest.approx(
+        exact.best_response_nature(rules, "expert", budget=0.5).value
+    )
+    assert nature.value != pytest.approx(
+        exact.best_response_nature(rules, "random", budget=0.5).value
+    )
