@@ -102,7 +102,7 @@ def main() -> None:
             needed = math.ceil(args.games * (1.96 * se / target) ** 2)
             seconds = mc_s * needed / args.games
             ratio = seconds / (solve_s + value_s)
-            print(f"{target:>11.1e} {needed:>16,} {seconds:>14,.1f} {ratio:>9,.0f}x")
+            print(f"{target:>11.1e} {needed:>16,} {seconds:>14,.1f} {ratio:>9,.1f}x")
 
 
 if __name__ == "__main__":
