@@ -21,6 +21,9 @@ from nature_game.policies.policy import RandomDriver
 from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 GAMMA = 0.9
+#: How far an exact value may be from the truth by policy_values' stopping rule (a change
+#: below 1e-10: within gamma / (1 - gamma) 1e-10 in V, 0.9e-10 normalised), with room.
+EVALUATED = 1e-9
 
 
 # -- adversaries of the classes, written by hand ----------------------------------------
@@ -134,7 +137,7 @@ def test_no_nature_of_the_class_is_harsher_than_the_best_response(
     assert 0 <= response.residual <= 1e-6
     # the iteration's own values are those of the policy it returns, within the residual
     iterated = (1 - GAMMA) * response.model.start() @ response.values
-    assert abs(iterated - response.value) <= response.residual
+    assert abs(iterated - response.value) <= response.residual + EVALUATED
     others = {
         name: _value(rules, name, player, p)
         for name in ("random_lane", "random_paved_lane", "two_cars", "mixture", "none")
@@ -143,7 +146,7 @@ def test_no_nature_of_the_class_is_harsher_than_the_best_response(
     others["random choices"] = _value(rules, RandomChoices(rules, budget, seed), player)
     others["aimed"] = _value(rules, Aimed(rules, budget), player)
     for name, value in others.items():
-        assert response.value <= value + response.residual, name
+        assert response.value <= value + response.residual + EVALUATED, name
 
 
 @pytest.mark.parametrize(("road", "horizon"), [("R1", 3), ("R3", 3), ("fig4", 2)])
@@ -161,7 +164,8 @@ def test_the_best_response_beats_the_paper_and_the_aimed_nature_on_built_in_road
     for budget in (0.5, 1.0):
         response = exact.best_response_nature(rules, player, budget=budget, gamma=GAMMA)
         for nature in ("mixture", "two_cars", Aimed(rules, budget)):
-            assert response.value <= _value(rules, nature, player, budget) + response.residual
+            slack = response.residual + EVALUATED
+            assert response.value <= _value(rules, nature, player, budget) + slack
     found = exact.exploitability(rules, player, budget=0.5, gamma=GAMMA)
     assert found.exploitability > (0.01 if driver == "expert" else 0.005)
 
@@ -180,7 +184,7 @@ def test_a_larger_budget_is_at_least_as_harsh(road, horizon, budgets, seed):
     player = _drivers(rules, seed)["table"]
     weak = exact.best_response_nature(rules, player, budget=low, gamma=GAMMA)
     strong = exact.best_response_nature(rules, player, budget=high, gamma=GAMMA)
-    assert strong.value <= weak.value + strong.residual
+    assert strong.value <= weak.value + strong.residual + EVALUATED
 
 
 def test_budget_zero_is_no_car():
