@@ -609,6 +609,31 @@ class CompositePolicy(Policy):
         tables, which = self._tables(np.asarray(info["row"], dtype=np.int64))
         return sample_table(tables, state, self.rng, which)
 
+    def probabilities(self, observation: np.ndarray, info: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The mixture composite's action distribution per observation, float ``(B, 3)``.
+
+        The :class:`~nature_game.policies.policy.DriverModel` protocol, so that the exact
+        model evaluates the composite and answers it (``nature_game.exact``): in the
+        ``mixture`` mode the action depends on the state and the region alone (the
+        region from ``info["row"]``).
+
+        Raises:
+            ParameterError: in the ``switch`` mode, which has no such distribution: it
+                draws a primitive as it enters a region and follows it, so what it does
+                depends on that draw, not on the state alone.
+        """
+        if self.mode != "mixture":
+            raise ParameterError(
+                "the switch composite follows the primitive it drew on entering a region: "
+                "its actions have no distribution per state (a best response to it would "
+                "have to guess the draw); take the mixture composite (mode 'mixture')"
+            )
+        if "row" not in info:
+            raise ParameterError("the composite policy needs the driver's info, with the row")
+        state = self.space.index(np.atleast_2d(observation))
+        region = np.asarray(info["row"], dtype=np.int64) // self.space.region_length
+        return self._mixtures[region, state]
+
     def kernel_space(self) -> StateSpace:
         """The space the step kernel plays the composite in."""
         return self.space
