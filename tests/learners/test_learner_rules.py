@@ -99,3 +99,85 @@ def _strategies_played(player, payoffs) -> list[np.ndarray]:
         played.append(player.strategy().copy())
         learn_from(player, np.asarray(u, dtype=float))
     return played
+
+
+def _softmax(x) -> np.ndarray:
+    weights = np.exp(np.asarray(x, dtype=float) - np.max(x))
+    return weights / weights.sum()
+
+
+G1, G2 = [1.0, 0.25, 0.5], [0.0, 1.0, 1.0]  # the sums differ, for n = 2 too
+
+
+def test_hedge_with_a_fixed_eta_plays_the_softmax_of_eta_times_the_gains_so_far():
+    player = learner("hedge", eta=0.5).reset(3)
+    _strategies_played(player, [G1, G2])
+    np.testing.assert_allclose(player.strategy(), _softmax(0.5 * (np.add(G1, G2))), atol=1e-12)
+
+
+@pytest.mark.parametrize("n", [2, 3])
+def test_anytime_hedge_plays_with_eta_t_the_root_of_8_ln_n_over_t(n):
+    """After two rounds, ``eta_3 = sqrt(8 ln n / 3)`` (Cesa-Bianchi & Lugosi, theorem 2.3)."""
+    player = learner("hedge").reset(n)
+    first = _strategies_played(player, [G1[:n], G2[:n]])[0]
+    np.testing.assert_allclose(first, np.full(n, 1 / n), atol=1e-12)
+    eta = math.sqrt(8 * math.log(n) / 3)
+    expected = _softmax(eta * np.add(G1[:n], G2[:n]))
+    np.testing.assert_allclose(player.strategy(), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("eta", [0.5, "anytime"])
+def test_optimistic_hedge_counts_the_last_gains_twice(eta):
+    player = learner("optimistic_hedge", eta=eta).reset(3)
+    _strategies_played(player, [G1, G2])
+    rate = 0.5 if eta == 0.5 else math.sqrt(8 * math.log(3) / 3)
+    expected = _softmax(rate * (np.add(G1, G2) + G2))
+    np.testing.assert_allclose(player.strategy(), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("name", "expected"),
+    [
+        # regrets (2/3, -1/3, -1/3), then + (0, 1, 1/2): (2/3, 2/3, 1/6)
+        ("regret_matching", [4 / 9, 4 / 9, 1 / 9]),
+        # floored after round 1 to (2/3, 0, 0), then (2/3, 1, 1/2)
+        ("regret_matching_plus", [4 / 13, 6 / 13, 3 / 13]),
+    ],
+)
+def test_regret_matching_plays_the_positive_regrets_normalised(name, expected):
+    """Gains (1, 0, 0) against the uniform strategy, then (0, 1, 1/2) against (1, 0, 0)."""
+    player = learner(name).reset(3)
+    played = _strategies_played(player, [[1, 0, 0], [0, 1, 0.5]])
+    np.testing.assert_allclose(played, [[1 / 3] * 3, [1, 0, 0]], atol=1e-12)
+    np.testing.assert_allclose(player.strategy(), expected, atol=1e-12)
+
+
+def test_exp3_weighs_the_gain_of_the_action_played_by_its_probability():
+    """``w(a) <- w(a) exp(gamma x / (n p(a)))`` and ``p = (1 - gamma) w / sum w + gamma / n``."""
+    gamma, n = 0.3, 3
+    player = learner("exp3", gamma=gamma).reset(n)
+    log_w = np.zeros(n)
+    for action, reward in [(0, 1.0), (1, 0.5), (1, 0.25)]:
+        p = (1 - gamma) * _softmax(log_w) + gamma / n
+        np.testing.assert_allclose(player.strategy(), p, atol=1e-12)
+        log_w[action] += gamma * reward / (n * p[action])
+        player.update(action=action, reward=reward)
+    np.testing.assert_allclose(player.strategy(), (1 - gamma) * _softmax(log_w) + gamma / n)
+
+
+def test_the_anytime_and_the_bandit_regret_bounds_are_their_theorems():
+    """Hedge's and optimistic Hedge's anytime bounds, and EXP3's, at ``t = 100``, ``n = 4``."""
+    log_n = math.log(4)
+    hedge = learner("hedge").reset(4)
+    assert hedge.regret_bound(100) == pytest.approx(
+        2 * math.sqrt(100 * log_n / 2) + math.sqrt(log_n / 8)
+    )
+    optimistic = learner("optimistic_hedge", eta="anytime").reset(4)
+    assert optimistic.regret_bound(100) == pytest.approx(
+        math.sqrt(100 * log_n / 8) + math.sqrt(2 * log_n) * (2 * 10 - 1)
+    )
+    exp3 = learner("exp3", gamma=0.2).reset(4)
+    assert exp3.regret_bound(100) == pytest.approx((math.e - 1) * 0.2 * 100 + 4 * log_n / 0.2)
+    assert learner("exp3", gamma=0.2).reset(1).regret_bound(100) == pytest.approx(
+        (math.e - 1) * 0.2 * 100 + 2 * math.log(2) / 0.2
+    )
