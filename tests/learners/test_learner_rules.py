@@ -181,3 +181,14 @@ def test_the_anytime_and_the_bandit_regret_bounds_are_their_theorems():
     assert learner("exp3", gamma=0.2).reset(1).regret_bound(100) == pytest.approx(
         (math.e - 1) * 0.2 * 100 + 2 * math.log(2) / 0.2
     )
+
+
+def test_exp3_names_gamma_when_it_refuses_it_and_takes_gamma_one():
+    with pytest.raises(ParameterError, match=r"^gamma must be positive, not 0$"):
+        learner("exp3", gamma=0).reset(2)
+    np.testing.assert_allclose(learner("exp3", gamma=1.0).reset(2).strategy(), [0.5, 0.5])
+
+
+def test_uniform_is_uniform_on_each_copys_own_strategies():
+    batch = Batch(learner("uniform"), [2, 3])
+    np.testing.assert_allclose(batch.current, [[1 / 2, 1 / 2, 0], [1 / 3, 1 / 3, 1 / 3]])
