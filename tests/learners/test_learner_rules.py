@@ -176,6 +176,13 @@ def test_the_anytime_and_the_bandit_regret_bounds_are_their_theorems():
     assert optimistic.regret_bound(100) == pytest.approx(
         math.sqrt(100 * log_n / 8) + math.sqrt(2 * log_n) * (2 * 10 - 1)
     )
+    # one strategy: the bounds take n = 2 (ln 1 = 0 would make them vanish)
+    assert learner("hedge").reset(1).regret_bound(100) == pytest.approx(
+        2 * math.sqrt(100 * math.log(2) / 2) + math.sqrt(math.log(2) / 8)
+    )
+    assert learner("optimistic_hedge", eta=0.5).reset(1).regret_bound(10) == pytest.approx(
+        math.log(2) / 0.5 + 0.5 * 10 / 2
+    )
     exp3 = learner("exp3", gamma=0.2).reset(4)
     assert exp3.regret_bound(100) == pytest.approx((math.e - 1) * 0.2 * 100 + 4 * log_n / 0.2)
     assert learner("exp3", gamma=0.2).reset(1).regret_bound(100) == pytest.approx(
