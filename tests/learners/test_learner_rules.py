@@ -126,11 +126,12 @@ def test_anytime_hedge_plays_with_eta_t_the_root_of_8_ln_n_over_t(n):
     np.testing.assert_allclose(player.strategy(), expected, atol=1e-12)
 
 
-@pytest.mark.parametrize("eta", [0.5, "anytime"])
+@pytest.mark.parametrize("eta", [0.5, "anytime", None])
 def test_optimistic_hedge_counts_the_last_gains_twice(eta):
-    player = learner("optimistic_hedge", eta=eta).reset(3)
+    """``p ∝ exp(eta (G + g_last))``; by default ``eta = 1`` (fixed)."""
+    player = learner("optimistic_hedge", **({} if eta is None else {"eta": eta})).reset(3)
     _strategies_played(player, [G1, G2])
-    rate = 0.5 if eta == 0.5 else math.sqrt(8 * math.log(3) / 3)
+    rate = {0.5: 0.5, None: 1.0}.get(eta) or math.sqrt(8 * math.log(3) / 3)
     expected = _softmax(rate * (np.add(G1, G2) + G2))
     np.testing.assert_allclose(player.strategy(), expected, atol=1e-12)
 
