@@ -26,6 +26,12 @@ def test_paper_beta_is_one_over_one_plus_the_root_of_two_ln_n_over_t():
     assert learner("mw", rounds=50).reset(3).beta_ == pytest.approx(paper_beta(3, 50), rel=1e-12)
 
 
+def test_paper_beta_takes_one_strategy_and_one_round():
+    """The bounds of the refusal are 1: ``n = 1`` gives ``beta = 1``, ``T = 1`` is a horizon."""
+    assert paper_beta(1, 1) == 1.0
+    assert paper_beta(2, 1) == pytest.approx(1 / (1 + math.sqrt(2 * math.log(2))))
+
+
 @pytest.mark.parametrize(("n", "rounds"), [(0, 10), (2, 0)])
 def test_paper_beta_refuses_no_strategies_or_no_rounds(n, rounds):
     words = f"beta needs n >= 1 strategies and T >= 1 rounds, not {n}, {rounds}"
@@ -107,6 +113,14 @@ def _softmax(x) -> np.ndarray:
 
 
 G1, G2 = [1.0, 0.25, 0.5], [0.0, 1.0, 1.0]  # the sums differ, for n = 2 too
+
+
+def test_mw_multiplies_each_weight_by_beta_to_the_loss():
+    """``W(i) <- W(i) beta^(1 - g(i))``: after two rounds, ``beta^(2 - G(i))`` normalised."""
+    player = learner("mw", beta=0.5).reset(3)
+    _strategies_played(player, [G1, G2])
+    weights = 0.5 ** (2 - np.add(G1, G2))
+    np.testing.assert_allclose(player.strategy(), weights / weights.sum(), atol=1e-12)
 
 
 def test_hedge_with_a_fixed_eta_plays_the_softmax_of_eta_times_the_gains_so_far():
