@@ -60,3 +60,8 @@ def test_backward_induction_sums_200_rewards_by_default(model):
     """A reward of -1 for every state and action: ``V*_steps = -steps`` exactly."""
     values, _ = exact.backward_induction(model, -np.ones((model.n_states, 3)))
     np.testing.assert_array_equal(values, np.full(model.n_states, -200.0))
+
+
+def test_backward_induction_names_the_steps_it_refuses(model):
+    with pytest.raises(ParameterError, match=r"^steps must be a positive integer, not 0$"):
+        exact.backward_induction(model, steps=0)
