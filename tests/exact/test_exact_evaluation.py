@@ -65,3 +65,10 @@ def test_backward_induction_sums_200_rewards_by_default(model):
 def test_backward_induction_names_the_steps_it_refuses(model):
     with pytest.raises(ParameterError, match=r"^steps must be a positive integer, not 0$"):
         exact.backward_induction(model, steps=0)
+
+
+def test_backward_induction_steps_onto_the_paved_lane_first(model):
+    """On ``.#.`` the paved lane is the middle one: right from lane 0, stay, left from lane 2."""
+    _, first = exact.backward_induction(model)
+    assert model.n_states == 3  # one state a lane
+    np.testing.assert_array_equal(first, [2, 1, 0])
