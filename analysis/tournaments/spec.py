@@ -52,11 +52,9 @@ processes or on a Dask cluster (:mod:`analysis.tournaments.run`).
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import json
 import math
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -71,7 +69,7 @@ from agents import names as learner_names
 from agents.registry import learner_class, make
 from analysis.selfplay import PAYOFFS, Match, Played, play_matches
 from nature_game import exact
-from nature_game.base import checks
+from nature_game.base import checks, plugins
 from nature_game.base.errors import NatureGameError, ParameterError, UnknownNameError
 from nature_game.base.matrix_game import MatrixGame, check_payoff_file, read_payoffs
 from nature_game.base.seeding import child
@@ -122,7 +120,6 @@ DEFAULT_LEARNERS = (
 #: 1,024 matches of 1,000 rounds on an 8x6 game) and what ``--jobs`` and a cluster share.
 DEFAULT_BATCH = 1024
 _SEED_MATCHES, _SEED_SCENARIOS = 0, 1
-_ENTRANT = re.compile(r"^\s*(?P<name>[A-Za-z_][\w.:]*)\s*(?:\((?P<params>.*)\))?\s*$", re.S)
 
 
 class TournamentError(NatureGameError, ValueError):
@@ -172,49 +169,22 @@ class Entrant:
 
 
 def parse_entrant(text: str) -> Entrant:
-    """``name`` or ``name(key=value, ...)`` (Python literals) as an :class:`Entrant`."""
-    found = _ENTRANT.match(text)
-    if not found:
-        raise ParameterError(
-            f"entrant {text!r}: write a learner as name or name(key=value, ...), "
-            "e.g. hedge(eta=0.1)"
-        )
-    params: dict[str, Any] = {}
-    if found["params"] is not None and found["params"].strip():
-        try:
-            call = ast.parse(f"f({found['params']})", mode="eval").body
-        except SyntaxError as err:
-            raise ParameterError(
-                f"entrant {text!r}: cannot read its parameters ({err.msg})"
-            ) from err
-        if not isinstance(call, ast.Call) or call.args:
-            raise ParameterError(f"entrant {text!r}: give parameters as key=value")
-        for keyword in call.keywords:
-            if keyword.arg is None:
-                raise ParameterError(f"entrant {text!r}: give parameters as key=value")
-            if keyword.arg in params:
-                raise ParameterError(f"entrant {text!r}: {keyword.arg} is given twice")
-            try:
-                params[keyword.arg] = ast.literal_eval(keyword.value)
-            except (ValueError, TypeError, RecursionError) as err:  # TypeError: {[1]: 2}
-                raise ParameterError(
-                    f"entrant {text!r}: {keyword.arg} must be a Python literal "
-                    "(a number, a string in quotes, a list ...)"
-                ) from err
-    return Entrant(text.strip(), found["name"], params)
+    """``name`` or ``name(key=value, ...)`` (Python literals) as an :class:`Entrant`.
+
+    The grammar is :func:`nature_game.base.plugins.parse_spec`'s, shared with nature specs.
+    """
+    name, params = plugins.parse_spec(text)
+    return Entrant(text.strip(), name, params)
 
 
 def parse_entrants(text: str) -> list[str]:
-    """Split a comma-separated list of entrants, keeping commas inside parentheses."""
-    items, depth, start = [], 0, 0
-    for at, char in enumerate(text):
-        depth += {"(": 1, ")": -1}.get(char, 0)
-        if char == "," and depth == 0:
-            items.append(text[start:at])
-            start = at + 1
-    items.append(text[start:])
-    entrants = [item.strip() for item in items if item.strip()]
-    if depth != 0 or not entrants:
+    """Split a comma-separated list of entrants, keeping commas inside parentheses.
+
+    :func:`nature_game.base.plugins.split_specs`, empty items dropped.
+    """
+    items = plugins.split_specs(text)
+    entrants = [item for item in items or () if item]
+    if not entrants:
         raise ParameterError(f"cannot read the entrants {text!r}: give name,name(key=value),...")
     return entrants
 

@@ -36,7 +36,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
-from nature_game.base import checks
+from nature_game.base import checks, plugins
 from nature_game.base.errors import ParameterError
 
 __all__ = [
@@ -136,8 +136,14 @@ def seconds(text: str) -> float:
 
 
 def names(text: str) -> list[str]:
-    """A comma-separated list of names (roads, policies, strategies): at least one, none empty."""
-    items = [item.strip() for item in text.split(",")]
+    """A comma-separated list of names (roads, policies, strategies): at least one, none empty.
+
+    A comma inside parentheses belongs to a name's keyword arguments
+    (``mymod:Blocker(p=0.5, q=1)``, :func:`nature_game.base.plugins.split_specs`).
+    """
+    items = plugins.split_specs(text)
+    if items is None:
+        raise argparse.ArgumentTypeError(f"has unbalanced parentheses: {text!r}")
     if not any(items):
         raise argparse.ArgumentTypeError(f"names nothing: {text!r}; give NAME,NAME,...")
     if not all(items):

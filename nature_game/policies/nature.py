@@ -43,7 +43,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from nature_game.base import checks
+from nature_game.base import checks, plugins
 from nature_game.base.errors import ParameterError, UnknownNameError
 from nature_game.game import kernels
 from nature_game.game.rules import LANE_BITS, Rules
@@ -51,6 +51,7 @@ from nature_game.game.terrain import AS_GIVEN, TerrainCatalogue
 from nature_game.policies.policy import NATURE, Policy, SeedLike, load_policy
 
 __all__ = [
+    "BUILT_IN_PARAMS",
     "CAR_STRATEGIES",
     "NATURE_ENTRY_POINTS",
     "PAPER_STRATEGIES",
@@ -67,6 +68,7 @@ __all__ = [
     "TerrainStrategy",
     "TwoCars",
     "nature_policy",
+    "parse_nature",
     "spawn_sets",
 ]
 
@@ -592,26 +594,84 @@ def _terrain_strategy(terrain: TerrainStrategy | str) -> TerrainStrategy:
 NATURE_ENTRY_POINTS = "nature_game.natures"
 
 
+#: The keyword arguments a built-in nature's spec takes (``"random_lane(p=0.8)"``).
+BUILT_IN_PARAMS = {"p": 0.5, "terrain": "fixed"}
+
+
+def parse_nature(spec: str) -> tuple[str, dict[str, Any]]:
+    """A nature spec's name and keyword arguments: ``"mod:Blocker(p=0.5)"``, ``"two_cars"``.
+
+    The grammar of :func:`nature_game.base.plugins.parse_spec`, the learners' own; a
+    spec without parentheses is a name as it stands (an entry point's name may hold
+    any character).
+
+    Raises:
+        ParameterError: for malformed keyword arguments, in one line naming the spec.
+    """
+    if "(" not in spec:
+        return spec, {}
+    return plugins.parse_spec(
+        spec, "nature", kind="a nature", example="random_lane(p=0.8) or mymod:Blocker(p=0.5)"
+    )
+
+
 def nature_policy(
-    name: str = "mixture", *, terrain: str = "fixed", p: float = 0.5, seed: SeedLike = None
+    name: str = "mixture",
+    *,
+    terrain: str | None = None,
+    p: float | None = None,
+    seed: SeedLike = None,
 ) -> Policy:
-    """Nature's policy by name: ``nature_policy("mixture", seed=0)``, or a user's.
+    """Nature's policy by its spec: ``nature_policy("mixture", seed=0)``, or a user's.
+
+    The one reading of a nature spec, wherever one is asked for (the environments,
+    rollouts, ``play``, ``metagame``, tournaments, the pipeline).
 
     Args:
-        name: a car strategy, one of :data:`CAR_STRATEGIES`; or a user's nature
-            policy, ``"package.module:Name"`` (see :func:`nature_game.policies.policy.load_policy`
-            and ``docs/nature_agents.md``), or an installed plugin's name
-            (entry-point group ``"nature_game.natures"``).
-        terrain: a terrain strategy, one of :data:`TERRAIN_STRATEGIES` (built-in natures).
-        p: the spawn probability per step (built-in natures).
+        name: a nature spec (:func:`parse_nature`): a car strategy, one of
+            :data:`CAR_STRATEGIES`; a user's nature policy, ``"package.module:Name"``
+            (see :func:`nature_game.policies.policy.load_policy` and
+            ``docs/nature_agents.md``); or an installed plugin's name (entry-point group
+            ``"nature_game.natures"``); any of them with keyword arguments,
+            ``"two_cars(p=0.8)"``, ``"mymod:Blocker(p=0.5)"``. A built-in one takes
+            :data:`BUILT_IN_PARAMS`; a user's, what its class or function takes.
+        terrain: a terrain strategy, one of :data:`TERRAIN_STRATEGIES` (built-in
+            natures; default ``fixed``).
+        p: the spawn probability per step (built-in natures; default 0.5).
         seed: seeds the policy's generator.
+
+    Raises:
+        UnknownNameError: for a name that is none of these, listing the built-in ones.
+        ParameterError: for a keyword argument the nature does not take, or one given
+            both in the spec and as an argument, differently.
+        nature_game.base.plugins.PluginError: for a user's nature that cannot be
+            imported or made, or is not a nature policy.
     """
+    spec = name
+    name, params = parse_nature(spec)
     if name not in CAR_STRATEGIES:
-        user = load_policy(name, NATURE, seed=seed, group=NATURE_ENTRY_POINTS)
+        user = load_policy(
+            name, NATURE, seed=seed, group=NATURE_ENTRY_POINTS, params=params, label=spec
+        )
         if user is not None:
-            if terrain != "fixed" or p != 0.5:
+            if terrain not in (None, "fixed") or p not in (None, 0.5):
                 raise ParameterError(
                     f"terrain and p set the built-in natures; {name} is a user's nature policy"
                 )
             return user
-    return Nature(name, terrain, p=p, seed=seed)
+    unknown = sorted(set(params) - set(BUILT_IN_PARAMS))
+    if unknown and name in CAR_STRATEGIES:
+        raise ParameterError(
+            f"nature {spec!r}: the built-in natures take {', '.join(BUILT_IN_PARAMS)}; "
+            f"not {', '.join(unknown)}"
+        )
+    given = {"p": p, "terrain": terrain}
+    for key, default in BUILT_IN_PARAMS.items():
+        if key in params and given[key] not in (None, default, params[key]):
+            raise ParameterError(
+                f"nature {spec!r} sets {key}={params[key]!r}, and {key}={given[key]!r} is "
+                "given beside it: give it once"
+            )
+        if given[key] is None or key in params:
+            given[key] = params.get(key, default)
+    return Nature(name, given["terrain"], p=given["p"], seed=seed)

@@ -41,7 +41,7 @@ from typing import Any, ClassVar, Protocol, Self, runtime_checkable
 import numpy as np
 
 from nature_game.base import plugins
-from nature_game.base.errors import ParameterError
+from nature_game.base.errors import NatureGameError, ParameterError
 from nature_game.game.rules import Rules
 
 __all__ = [
@@ -211,18 +211,37 @@ class RandomDriver(Policy):
 
 
 def load_policy(
-    spec: str, agent: str, *, seed: SeedLike = None, group: str | None = None
+    spec: str,
+    agent: str,
+    *,
+    seed: SeedLike = None,
+    group: str | None = None,
+    params: Mapping[str, Any] | None = None,
+    label: str | None = None,
 ) -> Policy | None:
     """A user's policy named ``"package.module:Name"``, or an installed plugin's; else ``None``.
 
     ``Name`` may be a :class:`Policy` subclass (made with ``seed=`` if it takes
-    one, else with no arguments), a ready policy, or a function that returns
-    one. An installed package offers policies under the entry-point ``group``.
+    one, and ``params``), a ready policy (with no ``params``), or a function that
+    returns one (called with ``params``). An installed package offers policies under
+    the entry-point ``group``.
+
+    Args:
+        spec: the policy's ``"package.module:Name"`` or entry-point name.
+        agent: the agent it must act for.
+        seed: seeds the policy, when its class takes ``seed``.
+        group: the entry-point group to look ``spec`` up in.
+        params: keyword arguments for the class or the function (a spec's, see
+            :func:`nature_game.base.plugins.parse_spec`).
+        label: the policy as the user wrote it (its spec with the arguments), in errors.
 
     Raises:
-        nature_game.base.plugins.PluginError: if it cannot be imported, or is not a
-            policy for ``agent``.
+        nature_game.base.plugins.PluginError: if it cannot be imported, is not a
+            policy for ``agent``, or cannot be made (its constructor raised).
+        ParameterError: for keyword arguments it does not take.
     """
+    label = spec if label is None else label
+    params = dict(params or {})
     if plugins.is_import_path(spec):
         found = plugins.load(spec, f"{agent} policy")
     elif group is not None:
@@ -232,12 +251,27 @@ def load_policy(
     else:
         return None
     if isinstance(found, Policy):
+        if params:
+            raise ParameterError(f"{label}: {spec} is a ready policy; give it no parameters")
         policy = found
-    elif inspect.isclass(found) and issubclass(found, Policy):
-        takes_seed = "seed" in inspect.signature(found).parameters
-        policy = found(seed=seed) if takes_seed else found()
-    elif callable(found) and not inspect.isclass(found):
-        policy = found()
+    elif callable(found) and (not inspect.isclass(found) or issubclass(found, Policy)):
+        accepted = plugins.keywords(found)
+        if inspect.isclass(found) and "seed" in inspect.signature(found).parameters:
+            params.setdefault("seed", seed)
+        unknown = [] if accepted is None else sorted(set(params) - set(accepted))
+        if unknown:
+            raise ParameterError(
+                f"the {agent} policy {label!r}: {spec} takes "
+                f"{', '.join(accepted) or 'no parameters'}; not {', '.join(unknown)}"
+            )
+        try:
+            policy = found(**params)
+        except NatureGameError:
+            raise
+        except Exception as err:  # a user's constructor can fail in any way it likes
+            raise plugins.PluginError(
+                f"{label} cannot be made: {type(err).__name__}: {err}"
+            ) from None
     else:
         raise plugins.PluginError(
             f"{spec} is not a policy: give a nature_game.Policy subclass, a policy, or a "
