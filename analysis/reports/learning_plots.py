@@ -481,9 +481,13 @@ def strategy_plot(
 def _heatmap(table: pd.DataFrame, title: str, xlabel: str, ylabel: str, label: str) -> Axes:
     m, n = table.shape
     annotate = m * n <= _ANNOTATE_CELLS
+    # room for column names stood upright (_fit_column_labels): about 0.085 in a character,
+    # of which the figure's height holds 1.5 in already (an entrant's label can be long)
+    upright = max(0.0, 0.085 * max((len(str(c)) for c in table.columns), default=0) - 1.5)
     with sns.axes_style("white"):
         fig, ax = plt.subplots(
-            figsize=(min(14.0, 2.5 + 0.95 * n), min(12.0, 1.6 + 0.5 * m)), layout="constrained"
+            figsize=(min(14.0, 2.5 + 0.95 * n), min(12.0, 1.6 + 0.5 * m) + upright),
+            layout="constrained",
         )
         sns.heatmap(
             table,

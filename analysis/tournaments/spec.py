@@ -53,8 +53,10 @@ processes or on a Dask cluster (:mod:`analysis.tournaments.run`).
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -76,7 +78,7 @@ from nature_game.base.seeding import child
 from nature_game.game.rules import Rules
 from nature_game.learning.primitives import load_library
 from nature_game.policies.metagame import estimate, sample_rounds
-from nature_game.policies.nature import CAR_STRATEGIES, nature_policy
+from nature_game.policies.nature import CAR_STRATEGIES, NATURE_ENTRY_POINTS, nature_policy
 from nature_game.policies.policy import Policy
 from nature_game.policies.rollout import driver_policy
 
@@ -145,27 +147,92 @@ class Entrant:
 
     @property
     def is_learner(self) -> bool:
-        """Whether the name is a learner (a learner's name wins over a strategy's)."""
+        """Whether the entrant is a learner: a learner's name, or ``module:Class`` of a learner.
+
+        A ``module:Class`` that cannot be imported counts as one (making it says what is
+        wrong); one that names a nature policy does not.
+        """
+        if ":" not in self.name:
+            return self._learner_name()
+        try:
+            found = plugins.load(self.name, "learner")
+        except plugins.PluginError:
+            return True
+        return inspect.isclass(found) and issubclass(found, Learner)
+
+    def _learner_name(self) -> bool:
+        """Whether the name is a registered or installed learner's (it wins over a strategy's)."""
         if ":" in self.name:
-            return True  # module:Class; making it says clearly if it cannot be imported
+            return False
         try:
             learner_class(self.name)
         except UnknownNameError:
             return False
         return True
 
+    @property
+    def is_nature_policy(self) -> bool:
+        """Whether the entrant is a per-step nature, not a learner or a built-in column.
+
+        A user's nature policy (``module:Class``, an installed nature's name) or a built-in
+        car strategy with keyword arguments (``two_cars(p=1.0)``), with or without
+        arguments: on a road scenario it is a column of the meta-game of its own
+        (:meth:`GameSource.prepare`). Only a spec that names a nature is one; whether it
+        can be made is for :func:`~nature_game.policies.nature.nature_policy` to say.
+        """
+        if self._learner_name() or self.label in CAR_STRATEGIES:
+            return False
+        if self.name in CAR_STRATEGIES:
+            return True
+        if plugins.is_import_path(self.name):
+            return not self.is_learner
+        return plugins.entry_point(NATURE_ENTRY_POINTS, self.name, "nature policy") is not None
+
     def make(self, strategies: Sequence[str], side: str) -> Learner:
-        """A fresh learner for a game whose strategies on this side are ``strategies``."""
-        if self.is_learner:
+        """A fresh learner for a game whose strategies on this side are ``strategies``.
+
+        A learner's name wins over a strategy's; a strategy's label (as written, with
+        its arguments) wins over ``module:Class``, so the labels of a payoff file that
+        ``metagame --out`` wrote name its strategies back (``docs/tournaments.md``).
+        """
+        if self._learner_name():
             return make(self.name, self.params, entrant=self.label)
-        if self.name in strategies and not self.params:
-            pure = [float(s == self.name) for s in strategies]
+        if self.label in strategies or (self.name in strategies and not self.params):
+            name = self.label if self.label in strategies else self.name
+            pure = [float(s == name) for s in strategies]
             return make("fixed", {"strategy": pure}, entrant=self.label)
+        _refuse_a_position(self.label, strategies, side)
+        if ":" in self.name and not (side == "nature" and self.is_nature_policy):
+            return make(self.name, self.params, entrant=self.label)
+        if self.is_nature_policy and side == "nature":
+            raise TournamentError(
+                f"nature entrant {self.label!r} is a per-step nature, which plays as a column "
+                "of a road's meta-game (--road); this game's columns are "
+                f"{', '.join(strategies)}"
+            )
         raise UnknownNameError(
             f"{side} entrant (a learner, or a {side} strategy of the game)",
             self.label,
             [*learner_names(), *strategies],
         )
+
+
+def _refuse_a_position(label: str, strategies: Sequence[str], side: str) -> None:
+    """Refuse ``row_K`` / ``col_K`` for a game whose strategies on ``side`` are labelled.
+
+    ``row_K`` and ``col_K`` are the names a game without labels gives its strategies
+    (:class:`~nature_game.base.matrix_game.MatrixGame`); a labelled game's strategies are
+    named by their labels only, so the line says what they are.
+    """
+    prefix = "row_" if side == "driver" else "col_"
+    found = re.fullmatch(rf"{prefix}(\d+)", label)
+    if found is None or list(strategies) == [f"{prefix}{k}" for k in range(len(strategies))]:
+        return
+    what = "rows" if side == "driver" else "columns"
+    raise TournamentError(
+        f"{side} entrant {label!r}: {prefix}K names the {what} of a game without labels; "
+        f"this game labels its {what} {', '.join(strategies)}: name one by its label"
+    )
 
 
 def parse_entrant(text: str) -> Entrant:
@@ -248,14 +315,20 @@ class GameSource:
             method = "exact" if exact_refusal(self.rules()) is None else "estimate"
         object.__setattr__(self, "metagame", method)
 
-    def check(self) -> None:
-        """Refuse, before anything is computed, an exact meta-game whose model is too big.
+    def check(self, natures: Sequence[str] = ()) -> None:
+        """Refuse, before anything is computed, an exact meta-game that cannot be built.
+
+        Args:
+            natures: the per-step nature entrants that join nature's car strategies as
+                columns (:meth:`prepare`).
 
         Raises:
             ModelTooLargeError: the model's own error (the strategy, states, memory, limit).
+            TournamentError: for a per-step nature entrant the exact model cannot take
+                (one without ``spawn_probabilities``, say), naming it.
         """
         if self.metagame == "exact":
-            refusal = exact_refusal(self.rules())
+            refusal = exact_refusal(self.rules(), natures)
             if refusal is not None:
                 raise refusal
 
@@ -292,11 +365,20 @@ class GameSource:
                     sha.update(_read_bytes(path, "primitive library file"))
         return sha.hexdigest()
 
-    def prepare(self, seed: np.random.SeedSequence) -> Prepared:
-        """Read or estimate the scenario's game (``seed``: its branch of the spawn tree)."""
+    def prepare(self, seed: np.random.SeedSequence, natures: Sequence[str] = ()) -> Prepared:
+        """Read, estimate or compute the scenario's game (``seed``: its branch of the spawn tree).
+
+        Args:
+            seed: the scenario's branch of the tournament's spawn tree.
+            natures: roads: per-step nature entrants (``mymod:Blocker(p=0.5)``,
+                ``two_cars(p=1.0)``; :attr:`Entrant.is_nature_policy`), each a column of the
+                road's meta-game after nature's car strategies, named by the entrant's
+                label: estimated by rollouts, exact on an exact scenario, and played in
+                the environment in ``env``. A payoff file's game is read as it is.
+        """
         if self.kind == "payoffs":
             return Prepared(self.name, read_payoffs(self.source))
-        self.check()
+        self.check(natures)
 
         rules = self.rules()
         drivers: dict[str, Policy] = {
@@ -306,30 +388,38 @@ class GameSource:
             library = load_library(self.primitives)
             library.check_fits(rules, self.name)
             drivers.update(library.primitives)
-        natures = {name: nature_policy(name) for name in CAR_STRATEGIES}
+        columns = {name: nature_policy(name) for name in (*CAR_STRATEGIES, *natures)}
         if self.metagame == "exact":
-            game = exact_game(drivers, natures, rules, steps=self.steps)
+            game = exact_game(drivers, columns, rules, steps=self.steps)
         else:
             game = estimate(
-                drivers, natures, rules, games=self.games, steps=self.steps, seed=child(seed, 0)
+                drivers, columns, rules, games=self.games, steps=self.steps, seed=child(seed, 0)
             )
         if self.kind == "metagame":
             return Prepared(self.name, game)
-        return Prepared(self.name, game, rules, drivers, natures, self.steps, child(seed, 1))
+        return Prepared(self.name, game, rules, drivers, columns, self.steps, child(seed, 1))
 
 
-def exact_refusal(rules: Any) -> NatureGameError | None:
+def exact_refusal(rules: Any, natures: Sequence[str] = ()) -> NatureGameError | None:
     """Why the exact meta-game of ``rules`` cannot be built, or None when every model fits.
 
     :func:`nature_game.exact.check_model`'s own error for the first of nature's car
     strategies whose model it refuses (over :data:`~nature_game.exact.DEFAULT_MAX_STATES`
-    states, say); nothing is built.
+    states, say); then, for the per-step nature entrants ``natures``, its error naming the
+    entrant (a nature without ``spawn_probabilities`` has no exact model). Nothing is built.
     """
-    for name in CAR_STRATEGIES:
+    for name in (*CAR_STRATEGIES, *natures):
         try:
             exact.check_model(rules, nature_policy(name))
-        except NatureGameError as err:
+        except exact.ModelTooLargeError as err:
             return err
+        except NatureGameError as err:
+            if name in CAR_STRATEGIES:
+                return err
+            return TournamentError(
+                f"nature entrant {name!r} cannot play on an exact meta-game: {err}; "
+                "estimate the meta-game instead (--metagame estimate)"
+            )
     return None
 
 
@@ -537,11 +627,20 @@ class Tournament:
         """The game source ``index``'s branch: child ``(1, index)`` of ``SeedSequence(seed)``."""
         return np.random.SeedSequence(self.seed, spawn_key=(_SEED_SCENARIOS, index))
 
+    def nature_policies(self) -> tuple[str, ...]:
+        """The nature entrants that are per-step natures (:attr:`Entrant.is_nature_policy`).
+
+        On a road scenario each is a column of the meta-game; on a payoff file it must be
+        the label of one of the file's columns.
+        """
+        return tuple(text for text in self.natures if parse_entrant(text).is_nature_policy)
+
     def prepare(self) -> list[Prepared]:
         """Every scenario made ready (games read, estimated or exact); entrants checked."""
+        natures = self.nature_policies()
         for scenario in self.scenarios:
-            scenario.check()  # a game too big to enumerate is refused before any is computed
-        prepared = [s.prepare(self.scenario_seed(i)) for i, s in enumerate(self.scenarios)]
+            scenario.check(natures)  # an exact game that cannot be built, before any is computed
+        prepared = [s.prepare(self.scenario_seed(i), natures) for i, s in enumerate(self.scenarios)]
         for ready in prepared:
             for side, entrants, names in (
                 ("driver", self.drivers, ready.game.row_names),
