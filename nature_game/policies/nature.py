@@ -659,8 +659,9 @@ def nature_policy(
                     f"terrain and p set the built-in natures; {name} is a user's nature policy"
                 )
             return user
+        return Nature(name)  # refuses the unknown name, listing the built-in ones
     unknown = sorted(set(params) - set(BUILT_IN_PARAMS))
-    if unknown and name in CAR_STRATEGIES:
+    if unknown:
         raise ParameterError(
             f"nature {spec!r}: the built-in natures take {', '.join(BUILT_IN_PARAMS)}; "
             f"not {', '.join(unknown)}"

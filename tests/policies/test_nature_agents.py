@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import re
+import shlex
 
 import numpy as np
+import pandas as pd
 import pytest
 from support import ROOT
 
 import agents
 import nature_game
 import scenarios
-from nature_game import Rules, nature_policy, rollout
+from nature_game import ParameterError, Rules, UnknownNameError, nature_policy, rollout
 from nature_game.base.plugins import PluginError
 from nature_game.cli import main
 from nature_game.learning.composition import compose, compose_road
@@ -25,14 +27,23 @@ def code_blocks(language: str = "python") -> list[str]:
     return re.findall(rf"```{language}\n(.*?)```", DOC.read_text(), re.S)
 
 
+def marked_block(name: str, language: str) -> str:
+    """The code block the doc marks ``<!-- tested: NAME -->``."""
+    found = re.search(rf"<!-- tested: {name} -->\n```{language}\n(.*?)```", DOC.read_text(), re.S)
+    assert found, f"docs/nature_agents.md has no block marked 'tested: {name}'"
+    return found[1]
+
+
 @pytest.fixture
 def modules(tmp_path, monkeypatch):
     """The doc's two modules, saved as the doc says, importable."""
     blocks = code_blocks()
     aimed = next(b for b in blocks if "class AimedNature" in b)
     spiteful = next(b for b in blocks if "class Spiteful" in b)
+    terrain = next(b for b in blocks if "class PotholeAhead" in b)
     (tmp_path / "aimed_nature.py").write_text(aimed)
     (tmp_path / "my_learners.py").write_text(spiteful)
+    (tmp_path / "terrain_nature.py").write_text(terrain)
     monkeypatch.syspath_prepend(str(tmp_path))
     return tmp_path
 
@@ -180,3 +191,107 @@ def test_a_bad_learner_plugin_is_refused(modules, capsys):
         == 2
     )
     assert "cannot import module 'no_module'" in capsys.readouterr().err
+
+
+# -- keyword arguments, tournaments, terrain control (issue 15) -------------------------------
+
+
+def test_a_nature_spec_takes_keyword_arguments(modules):
+    aimed = nature_policy("aimed_nature:AimedNature(p=0.25)", seed=3)
+    assert type(aimed).__name__ == "AimedNature" and aimed.p == 0.25 and aimed.seed == 3
+    assert nature_policy("two_cars(p=1.0)").cars.p == 1.0
+    assert nature_policy("mixture(terrain='pothole')").terrain.name == "pothole"
+    assert nature_policy("two_cars(p=1.0)", p=0.5).cars.p == 1.0  # 0.5 is the default
+    assert main(["play", "R3", "--nature", "aimed_nature:AimedNature(p=0.5)", "--steps", "5"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("spec", "error", "words"),
+    [
+        ("aimed_nature:AimedNature(q=1)", ParameterError, "AimedNature takes p, seed; not q"),
+        ("random_lane(x=1)", ParameterError, "the built-in natures take p, terrain; not x"),
+        ("aimed_nature:AimedNature(p=", ParameterError, "write a nature as name or name(key"),
+        ("aimed_nature:AimedNature(p=x)", ParameterError, "p must be a Python literal"),
+        ("aimed_nature:np(p=1)", PluginError, "is not a policy"),
+        ("storm(p=1)", UnknownNameError, "unknown nature strategy 'storm'"),
+        ("two_cars(p=1.0)", ParameterError, "sets p=1.0, and p=0.8 is given beside it"),
+    ],
+)
+def test_a_bad_nature_spec_is_refused_in_one_line(modules, capsys, spec, error, words):
+    with pytest.raises(error, match=re.escape(words)) as caught:
+        nature_policy(spec, p=0.8 if spec == "two_cars(p=1.0)" else None)
+    assert "\n" not in str(caught.value)
+    assert main(["play", "R3", "--nature", spec, "--p", "0.8", "--steps", "5"]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1
+
+
+def test_a_user_nature_whose_constructor_raises_is_refused_naming_it(modules, tmp_path):
+    (tmp_path / "fragile.py").write_text(
+        "from nature_game import NATURE, Policy\n\n\n"
+        "class Fragile(Policy):\n    agent = NATURE\n\n"
+        "    def __init__(self, *, k=1, seed=None):\n        raise ZeroDivisionError('k')\n\n"
+        "    def act_batch(self, observation, info):\n        return 0\n"
+    )
+    with pytest.raises(PluginError, match=r"^fragile:Fragile\(k=2\) cannot be made: ZeroDiv"):
+        nature_policy("fragile:Fragile(k=2)")
+
+
+def test_the_documented_tournament_runs_with_a_user_nature_beside_learners(modules, tmp_path):
+    words = shlex.split(marked_block("tournament", "sh").replace("\\\n", " "))
+    assert words[:2] == ["nature-game", "tournament"]
+    assert "hedge,aimed_nature:AimedNature(p=0.5)" in words
+    out = tmp_path / "aimed"
+    words[words.index("--out") + 1] = str(out)
+    assert main([*words[1:], "--no-progress"]) == 0
+    summary = pd.read_parquet(out / "summary.parquet")
+    assert set(summary["nature"]) == {"hedge", "aimed_nature:AimedNature(p=0.5)"}
+    games = pd.read_parquet(out / "games.parquet")
+    assert "aimed_nature:AimedNature(p=0.5)" in set(games["col"])
+
+
+def test_the_terrain_examples_run_as_documented(modules):
+    from aimed_nature import AimedNature
+    from terrain_nature import PotholeAhead
+
+    names = {}
+    exec(marked_block("terrain", "python"), names)  # the doc's block, as it stands
+    per_step = {k: names[k]["reward"].sum() / names[k]["steps"].sum() for k in ("dug", "flat")}
+    assert per_step["dug"] == pytest.approx(-0.235, abs=5e-4)
+    assert per_step["flat"] == pytest.approx(-0.064, abs=5e-4)
+    aimed = names["aimed"]
+    assert aimed["reward"].sum() / aimed["steps"].sum() == pytest.approx(-0.205, abs=5e-4)
+    assert names["dug"]["collisions"].sum() == 0
+    # the aimed nature plays a game with terrain control (its mask a pair) and one without
+    for terrain_control in (True, False):
+        env = nature_game.env(road="R3", terrain_control=terrain_control, max_steps=50)
+        env.reset(seed=0)
+        nature = AimedNature(seed=1).bind(env.unwrapped.rules)
+        for agent in env.agent_iter():
+            observation, _, term, trunc, info = env.last()
+            if term or trunc:
+                env.step(None)
+            else:
+                env.step(nature.act(observation) if agent == "nature_0" else 1)
+    # the pothole nature digs where the driver is about to enter a region, and only there
+    env = nature_game.env(road="R3", terrain_control=True, max_steps=60)
+    env.reset(seed=0)
+    nature = PotholeAhead(row=1, seed=1).bind(env.unwrapped.rules)
+    dug = 0
+    for agent in env.agent_iter():
+        observation, _, term, trunc, info = env.last()
+        if term or trunc:
+            env.step(None)
+        elif agent == "nature_0":
+            spawn, terrain = nature.act(observation)
+            entering = observation["action_mask"][1][1:].any()
+            lane = int(observation["observation"][1])
+            rules = env.unwrapped.rules
+            assert spawn == 0 and terrain == (rules.terrain.pothole(1, lane) if entering else 0)
+            dug += entering
+            env.step((spawn, terrain))
+        else:
+            env.step(1)
+    assert dug > 0
+    with pytest.raises(ParameterError, match="needs terrain_control=True"):
+        nature_policy("terrain_nature:PotholeAhead(row=1)").bind(Rules(scenarios.get("R3")))
