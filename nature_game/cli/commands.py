@@ -82,7 +82,7 @@ def _cmd_roads(args: argparse.Namespace) -> int:
 def _cmd_play(args: argparse.Namespace) -> int:
     env = make_env(
         road=args.road,
-        terrain_control=args.terrain != "fixed",
+        terrain_control=args.terrain != "fixed" or args.terrain_control,
         max_steps=args.steps,
         render_mode="ansi",
     )
@@ -549,7 +549,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--nature",
         required=True,
         metavar="STRATEGY",
-        help=f"nature's car strategy: {', '.join(CAR_STRATEGIES)}",
+        help=f"nature: a car strategy ({', '.join(CAR_STRATEGIES)}), module:Name or an "
+        "installed nature, with keyword arguments as in two_cars(p=1.0)",
     )
     play.add_argument(
         "--terrain",
@@ -557,6 +558,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="STRATEGY",
         help=f"nature's terrain strategy: {', '.join(TERRAIN_STRATEGIES)} (default: fixed; "
         "any other turns terrain control on)",
+    )
+    play.add_argument(
+        "--terrain-control",
+        action="store_true",
+        help="turn terrain control on for a nature of your own that changes the terrain",
     )
     play.add_argument(
         "--driver",
@@ -734,8 +740,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--natures",
         type=_names,
         metavar="N,...",
-        help=f"nature strategies: {', '.join(CAR_STRATEGIES)} or module:Name "
-        "(default: the built-in ones)",
+        help=f"nature strategies: {', '.join(CAR_STRATEGIES)} or module:Name, with keyword "
+        "arguments as in two_cars(p=1.0) (default: the built-in ones)",
     )
     metagame.add_argument("--primitives", type=Path, metavar="DIR", help="a primitive library")
     metagame.add_argument("--region", type=_integer, metavar="K", help="only region K of the road")

@@ -295,3 +295,6 @@ def test_the_terrain_examples_run_as_documented(modules):
     assert dug > 0
     with pytest.raises(ParameterError, match="needs terrain_control=True"):
         nature_policy("terrain_nature:PotholeAhead(row=1)").bind(Rules(scenarios.get("R3")))
+    play = ["play", "R3", "--nature", "terrain_nature:PotholeAhead(row=1)", "--steps", "5"]
+    assert main(play) == 2
+    assert main([*play, "--terrain-control"]) == 0
