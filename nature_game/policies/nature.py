@@ -675,4 +675,5 @@ def nature_policy(
             )
         if given[key] is None or key in params:
             given[key] = params.get(key, default)
-    return Nature(name, given["terrain"], p=given["p"], seed=seed)
+    terrain, p = given["terrain"], given["p"]
+    return Nature(name, terrain, p=p, seed=seed)
