@@ -294,7 +294,7 @@ def _check_memory(tournament, jobs: int) -> None:
         else:
             rules = scenario.rules()
             m = 2 + (len(_library_names(scenario.primitives)) if scenario.primitives else 0)
-            n = len(CAR_STRATEGIES)
+            n = len(CAR_STRATEGIES) + len(tournament.nature_policies())  # and per-step entrants
             if scenario.metagame != "exact":
                 prepare = max(prepare, memory.engine_bytes(rules, m * n * scenario.games))
                 games.append(scenario.games)
