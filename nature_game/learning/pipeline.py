@@ -187,7 +187,10 @@ class Settings:
         ``nature``'s cars at every step; the terrain of ``terrain`` (one strategy, or a
         uniformly random one of several at each region the driver enters).
         """
-        return nature_policy(self.nature, terrain=terrain_of(_names(self.terrain)))
+        terrain = _names(self.terrain)
+        return nature_policy(
+            self.nature, terrain=None if terrain == ["fixed"] else terrain_of(terrain)
+        )
 
     def game_rules(self, road: str | Any) -> Rules:
         """The game against nature on ``road``: terrain control on when nature may change it."""

@@ -332,6 +332,36 @@ def test_terrain_enters_the_game_against_nature(quick_run, tmp_path):
     assert main([*command, "--nature-terrain", "fixed,flood"]) == 2
 
 
+def test_a_users_nature_enters_the_game_against_nature(quick_run, tmp_path, monkeypatch):
+    # a per-step nature of the user's own, with keyword arguments, composes a road; not
+    # known to be Markov, each game drives the road before a region itself
+    (tmp_path / "stubborn.py").write_text(
+        "import numpy as np\n"
+        "from nature_game import NATURE, Policy\n"
+        "class Stubborn(Policy):\n"
+        "    agent = NATURE\n"
+        "    def __init__(self, *, lane=0, seed=None):\n"
+        "        super().__init__(seed=seed)\n"
+        "        self.lane = lane\n"
+        "    def act_batch(self, observation, info):\n"
+        "        mask = observation['action_mask']\n"
+        "        one = self.rules.action_of({self.lane})\n"
+        "        return np.where(mask[:, one] > 0, one, 0)\n",
+        encoding="utf-8",
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = {}
+    for lane in (0, 2):
+        out[lane] = tmp_path / f"lane{lane}"
+        command = ["compose", "fig4", "--primitives", str(quick_run / "primitives"), "--quick"]
+        nature = ["--nature", f"stubborn:Stubborn(lane={lane})", "--iterations", "20"]
+        assert main([*command, *nature, "--out", str(out[lane]), "--no-progress"]) == 0
+    weights = {lane: pd.read_parquet(path / "composites.parquet") for lane, path in out.items()}
+    assert not np.allclose(weights[0]["weight"], weights[2]["weight"])  # the lane mattered
+    command = ["compose", "fig4", "--primitives", str(quick_run / "primitives"), "--quick"]
+    assert main([*command, "--nature", "stubborn:Stubborn(side=1)"]) == 2
+
+
 def test_the_settings_of_a_game_with_terrain():
     paper = Settings()
     assert not paper.game_rules("fig4").terrain_control
