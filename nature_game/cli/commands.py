@@ -28,6 +28,7 @@ command with a one-line error and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import traceback
 from collections.abc import Sequence
@@ -481,24 +482,39 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     from analysis.equilibrium import solve_zero_sum
     from nature_game.learning.composition import region_rules
     from nature_game.policies.metagame import estimate
+    from nature_game.policies.nature import strategy_set
 
     road = scenarios.resolve(args.road)
-    rules = Rules(road)
+    natures = args.natures or [*CAR_STRATEGIES]
+    if args.nature_terrain:
+        users = [name for name in natures if name not in CAR_STRATEGIES]
+        if users:
+            raise NatureGameError(
+                f"--nature-terrain pairs the built-in car strategies with terrain strategies; "
+                f"{', '.join(users)} is not one (give a nature of your own its terrain itself)"
+            )
+        makers = strategy_set(natures, args.nature_terrain)
+    else:
+        makers = {name: functools.partial(nature_policy, name) for name in natures}
+    made = {name: make() for name, make in makers.items()}
+    changes = any(
+        getattr(p, "terrain", None) is not None and p.terrain.name != "fixed" for p in made.values()
+    )
+    rules = Rules(road, terrain_control=changes)
     if args.region is not None:
         if not 0 <= args.region < road.n_regions:
             raise NatureGameError(f"--region must be in 0..{road.n_regions - 1} for this road")
         rules = region_rules(rules, args.region)
-    natures = args.natures or [*CAR_STRATEGIES]
     drivers = _metagame_drivers(args, road)
     from nature_game.cli import memory
 
     memory.check(
-        memory.PROCESS_BYTES + memory.engine_bytes(rules, len(drivers) * len(natures) * args.games),
-        f"metagame with {len(drivers)} drivers x {len(natures)} natures x {args.games} games",
+        memory.PROCESS_BYTES + memory.engine_bytes(rules, len(drivers) * len(made) * args.games),
+        f"metagame with {len(drivers)} drivers x {len(made)} natures x {args.games} games",
     )
     game = estimate(
         drivers,
-        {name: nature_policy(name) for name in natures},
+        made,
         rules,
         games=args.games,
         steps=args.steps,
@@ -775,6 +791,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N,...",
         help=f"nature strategies: {', '.join(CAR_STRATEGIES)} or module:Name, with keyword "
         "arguments as in two_cars(p=1.0) (default: the built-in ones)",
+    )
+    metagame.add_argument(
+        "--nature-terrain",
+        type=_names,
+        metavar="T,...",
+        help=f"pair every nature strategy with every terrain strategy named "
+        f"({', '.join(TERRAIN_STRATEGIES)}), each a column CARS+TERRAIN, terrain control on",
     )
     metagame.add_argument("--primitives", type=Path, metavar="DIR", help="a primitive library")
     metagame.add_argument("--region", type=_integer, metavar="K", help="only region K of the road")

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from support import z_bound
 
 import scenarios
 from nature_game import Engine, ParameterError, Rules, UnknownNameError
+from nature_game.cli import main
 from nature_game.policies.nature import (
     PAPER_STRATEGIES,
     FixedTerrain,
@@ -113,3 +115,22 @@ def test_a_terrain_mixture_refuses_what_is_not_a_terrain_strategy():
 def test_only_natures_known_to_be_markov_say_so(nature, markov):
     # the in-context composition forks games at a region's entry for Markov natures only
     assert nature.markov is markov
+
+
+def test_the_meta_game_with_terrain_has_a_column_per_pair(tmp_path, capsys):
+    out = tmp_path / "game.csv"
+    command = ["metagame", "R3", "--natures", "random_lane,two_cars", "--games", "64"]
+    terrain = ["--nature-terrain", "fixed,narrowing", "--steps", "40", "--out", str(out)]
+    assert main([*command, *terrain]) == 0
+    game = pd.read_csv(out, index_col=0)
+    assert list(game.columns) == [
+        "random_lane+fixed",
+        "random_lane+narrowing",
+        "two_cars+fixed",
+        "two_cars+narrowing",
+    ]
+    # narrowing the road costs the expert: the terrain really is in the game
+    assert game.loc["expert", "random_lane+narrowing"] < game.loc["expert", "random_lane+fixed"]
+    capsys.readouterr()
+    assert main(["metagame", "R3", "--natures", "mymod:X", "--nature-terrain", "fixed"]) == 2
+    assert "--nature-terrain pairs the built-in car strategies" in capsys.readouterr().err
