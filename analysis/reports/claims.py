@@ -30,13 +30,16 @@ The statistics, per place (the docs state them before the table, in the same wor
   lane alike, less the apprentice's ("a very similar distribution", measured against a
   reference that knows nothing of the road); its collisions per step less the expert's;
 * figures 4 and 5, per region: the mean game value over the last tenth of the iterations less
-  the first tenth's (iteration ``i`` of the one paired with iteration ``i`` of the other);
+  the first tenth's (iteration ``i`` of the one paired with iteration ``i`` of the other;
+  Algorithm 2's log, ``composition.parquet``);
   per pair of regions of the same shape (the same template, :func:`scenarios.composition`):
-  the mean total variation between the final mixtures of the road's pairs of regions of
-  different shapes, less this pair's; on ``fig5``, per region, the final weight on the
-  primitives that swing as the region does less the weight on those that swing the other way
-  (``R4`` and ``R7`` swing left, like ``MEANDER_L``; ``R5`` and ``R8`` right, like
-  ``MEANDER_R``);
+  the mean total variation between the composite's mixtures of the road's pairs of regions
+  of different shapes, less this pair's; on ``fig5``, per region, the composite's weight on
+  the primitives that swing as the region does less its weight on those that swing the other
+  way (``R4`` and ``R7`` swing left, like ``MEANDER_L``; ``R5`` and ``R8`` right, like
+  ``MEANDER_R``). The composite's mixtures are the weights it plays (``composites.parquet``:
+  ``w(T+1)`` against a fixed nature, the time average when nature learns), not the log's
+  last iteration;
 * figure 7, per road: the primitives' average deviations per step less the composite's (the
   ``composite`` policy; another composite driven beside it, ``composite (MODE)``, is neither
   judged nor counted among the primitives); on
@@ -47,7 +50,8 @@ The statistics, per place (the docs state them before the table, in the same wor
   and the narrow band's less the composite's (both must hold).
 
 A claim the tables cannot speak to (a road with fewer regions, a library without the
-primitives a claim is about, an assessment without the composite) is left out, not guessed.
+primitives a claim is about, an assessment without the composite, a run without the
+composite's weights) is left out, not guessed.
 Nothing here is tuned: no threshold is set from the results.
 """
 
@@ -233,10 +237,10 @@ def _rises(composition: pd.DataFrame, road: str, figure: str) -> list[_Evidence]
     return evidence
 
 
-def _final_weights(composition: pd.DataFrame, road: str) -> pd.DataFrame:
-    frame = composition[composition["road"] == road]
-    last = frame[frame["iteration"] == frame["iteration"].max()]
-    return last.pivot(index="region", columns="primitive", values="weight")
+def _composite_weights(composites: pd.DataFrame, road: str) -> pd.DataFrame:
+    """The weights the composite plays on ``road`` (``composites.parquet``): region x primitive."""
+    frame = composites[composites["road"] == road]
+    return frame.pivot(index="region", columns="primitive", values="weight")
 
 
 def _shapes(road: str) -> tuple[str, ...]:
@@ -385,16 +389,17 @@ def _evidence(tables: Mapping[str, pd.DataFrame | None]) -> list[_Evidence]:
     found: list[_Evidence] = []
     if tables.get("primitives") is not None:
         found += _figure3(tables["primitives"])
-    composition = tables.get("composition")
-    if composition is not None:
-        roads = set(composition["road"])
-        for road, figure in (("fig4", "4"), ("fig5", "5")):
-            if road in roads:
-                weights = _final_weights(composition, road)
-                found += _rises(composition, road, figure)
-                found += _similar(weights, road, figure)
-                if road == "fig5":
-                    found += _swings(weights, road)
+    composition, composites = tables.get("composition"), tables.get("composites")
+    logged = set() if composition is None else set(composition["road"])
+    played = set() if composites is None else set(composites["road"])
+    for road, figure in (("fig4", "4"), ("fig5", "5")):
+        if road in logged:
+            found += _rises(composition, road, figure)
+        if road in played:
+            weights = _composite_weights(composites, road)
+            found += _similar(weights, road, figure)
+            if road == "fig5":
+                found += _swings(weights, road)
     assessment = tables.get("assessment")
     generated = tables.get("generated")
     figure7 = [frame for frame in (assessment, generated) if frame is not None]
@@ -437,9 +442,11 @@ def check_claims(
     ``undecided`` (:func:`judge_claims` decides it over seeds).
 
     Args:
-        tables: ``"primitives"``, ``"composition"`` and ``"assessment"`` (the tidy tables of
-            ``docs/interface.md``), and ``"generated"`` (an assessment of more roads, judged
-            by figure 7's claims); a missing one skips its claims.
+        tables: ``"primitives"``, ``"composition"``, ``"composites"`` and ``"assessment"``
+            (the tidy tables of ``docs/interface.md`` and ``composites.parquet``, the weights
+            the composite plays, which "similar mixtures" and the swings judge), and
+            ``"generated"`` (an assessment of more roads, judged by figure 7's claims); a
+            missing one skips its claims.
         alpha: the level of each one-sided test.
 
     Returns:

@@ -245,6 +245,7 @@ def _tables(directory: Path, seed: int) -> dict[str, pd.DataFrame | None]:
     return {
         "primitives": run.primitives,
         "composition": run.composition,
+        "composites": run.composites,
         "assessment": run.assessment,
         "generated": generated.assessment,
     }

@@ -11,8 +11,9 @@ and closes it (``plt.close(ax.figure)``, ``plt.close(grid.figure)`` or ``plt.clo
 * :func:`game_value_plot` follows figures 4(b) and 5(b): the composite's game value per region
   over the iterations of the game against nature, as a running mean (:func:`running_window`
   iterations) with its 95% confidence band;
-* :func:`weights_plot` follows figures 4(d) and 5(d): the final weights of the primitives in
-  each region;
+* :func:`weights_plot` follows figures 4(d) and 5(d): the weights the composite plays in each
+  region (``composites.parquet``: ``w(T+1)`` against a fixed nature, the time average when
+  nature learns);
 * :func:`assessment_plot` follows figures 7 (deviations from the paved road per step) and 8
   (collisions per step) on the assessment roads sorted by length, one panel per primitive,
   each beside the composite(s) and the primitive average;
@@ -156,16 +157,23 @@ def _half_widths(std: np.ndarray, count: np.ndarray, level: float) -> np.ndarray
     return q * std / np.sqrt(count)
 
 
-def _one_road(composition: pd.DataFrame, road: str) -> pd.DataFrame:
-    _require(
-        composition,
-        ("road", "region", "iteration", "primitive", "weight", "game_value"),
-        "the composition table",
-    )
-    rows = composition[composition["road"].astype(str) == str(road)]
+#: The columns of the composition table (Algorithm 2's log) and of the composites' table.
+_COMPOSITION_COLUMNS = ("road", "region", "iteration", "primitive", "weight", "game_value")
+_COMPOSITES_COLUMNS = ("road", "region", "primitive", "weight")
+
+
+def _one_road(
+    table: pd.DataFrame,
+    road: str,
+    columns: Sequence[str] = _COMPOSITION_COLUMNS,
+    what: str = "the composition table",
+) -> pd.DataFrame:
+    """The rows of ``road`` in ``table`` (``what``, with ``columns``); a missing road refused."""
+    _require(table, columns, what)
+    rows = table[table["road"].astype(str) == str(road)]
     if rows.empty:
-        roads = ", ".join(_natural_order(composition["road"]))
-        raise ValueError(f"road {road!r} is not in the composition table (it has: {roads})")
+        roads = ", ".join(_natural_order(table["road"]))
+        raise ValueError(f"road {road!r} is not in {what} (it has: {roads})")
     return rows
 
 
@@ -422,17 +430,18 @@ def game_value_plot(
     return ax
 
 
-def weights_plot(composition: pd.DataFrame, road: str) -> Axes:
-    """The final weights of the primitives per region, after figures 4(d) and 5(d).
+def weights_plot(composites: pd.DataFrame, road: str) -> Axes:
+    """The weights the composite plays per region, after figures 4(d) and 5(d).
 
     Figures 4(d) and 5(d) of Rosman & Ramamoorthy (ICRA 2010) show the weight of each basis
-    primitive in the composite policy of each region at the last iteration. Grouped bars: x =
-    primitive (R1 .. R8), hue = region, the legend to the right of the axes. The last
-    iteration is taken per region.
+    primitive in the composite policy of each region. The weights drawn are the composite's
+    own (``composites.parquet``, :attr:`nature_game.learning.composition.Run.composite`):
+    Algorithm 2's ``return`` ``w(T+1)`` against a fixed nature, the time average
+    ``(1/T) sum_t w(t)`` when nature learns, not the last logged iteration's ``w(T)``.
+    Grouped bars: x = primitive (R1 .. R8), hue = region, the legend to the right of the axes.
 
     Args:
-        composition: the composition table: ``road``, ``region``, ``iteration``, ``primitive``,
-            ``weight``, ``game_value``.
+        composites: the composites' table: ``road``, ``region``, ``primitive``, ``weight``.
         road: the road to draw, e.g. ``"fig5"``.
 
     Returns:
@@ -441,17 +450,14 @@ def weights_plot(composition: pd.DataFrame, road: str) -> Axes:
     Raises:
         ValueError: when a column is missing or ``road`` is not in the table.
     """
-    rows = _one_road(composition, road)
-    last = rows.groupby("region")["iteration"].transform("max")
-    final = rows[rows["iteration"] == last]
-    labels, order = _region_labels(final["region"])
-    final = final.assign(region=labels, primitive=final["primitive"].astype(str))
-    primitives = _natural_order(final["primitive"])
-    iterations = sorted(set(final["iteration"].astype(int)))
+    rows = _one_road(composites, road, _COMPOSITES_COLUMNS, "the composites' table")
+    labels, order = _region_labels(rows["region"])
+    rows = rows.assign(region=labels, primitive=rows["primitive"].astype(str))
+    primitives = _natural_order(rows["primitive"])
     with sns.axes_style(_STYLE):
         fig, ax = plt.subplots(figsize=(7.0, 4.0), layout="constrained")
         sns.barplot(
-            data=final,
+            data=rows,
             x="primitive",
             y="weight",
             hue="region",
@@ -464,8 +470,7 @@ def weights_plot(composition: pd.DataFrame, road: str) -> Axes:
     ax.set_ylim(0.0, 1.0)
     ax.set_xlabel("primitive")
     ax.set_ylabel("weight")
-    when = ", ".join(map(str, iterations))
-    ax.set_title(f"Road {road}: weights at the final iteration ({when}) (after figures 4d/5d)")
+    ax.set_title(f"Road {road}: the composite's weights (after figures 4d/5d)")
     _legend_outside(ax, "region")
     return ax
 

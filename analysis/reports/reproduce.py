@@ -17,6 +17,12 @@ The tables (a partial run may lack some; its section then says "not in this run"
                           ``collisions_per_step``
 ``composition.parquet``   one row per (road, region, iteration, primitive): ``road``,
                           ``region``, ``iteration``, ``primitive``, ``weight``, ``game_value``
+                          (Algorithm 2's log: ``w(1) .. w(T)`` and each iteration's value)
+``composites.parquet``    one row per (road, region, primitive): ``road``, ``region``,
+                          ``primitive``, ``weight``, the weights the composite plays
+                          (``nature_game.learning.composition.Run.composite``: ``w(T+1)``
+                          against a fixed nature, the time average of ``w(1) .. w(T)`` when
+                          nature learns)
 ``assessment.parquet``    one row per (road, policy, seed): ``road``, ``policy``, ``seed``,
                           ``steps``, ``deviations_per_step``, ``collisions_per_step``
 ``mwal.parquet``          one row per (primitive, iteration, feature): ``primitive``,
@@ -134,6 +140,11 @@ TABLES: dict[str, tuple[str, dict[str, str], tuple[str, ...]]] = {
         },
         ("road", "region", "iteration", "primitive"),
     ),
+    "composites": (
+        "composites.parquet",
+        {"road": TEXT, "region": INTEGER, "primitive": TEXT, "weight": NUMBER},
+        ("road", "region", "primitive"),
+    ),
     "assessment": (
         "assessment.parquet",
         {
@@ -214,6 +225,7 @@ class Results:
         run: the metadata of ``run.json``.
         primitives: ``primitives.parquet``.
         composition: ``composition.parquet``.
+        composites: ``composites.parquet``.
         assessment: ``assessment.parquet``.
         mwal: ``mwal.parquet``.
     """
@@ -222,6 +234,7 @@ class Results:
     run: dict[str, Any] | None = None
     primitives: pd.DataFrame | None = field(default=None, repr=False)
     composition: pd.DataFrame | None = field(default=None, repr=False)
+    composites: pd.DataFrame | None = field(default=None, repr=False)
     assessment: pd.DataFrame | None = field(default=None, repr=False)
     mwal: pd.DataFrame | None = field(default=None, repr=False)
 
@@ -287,7 +300,39 @@ def load_results(results_dir: str | PathLike[str]) -> Results:
     if not directory.is_dir():
         raise ReportError(f"results directory {directory} is not a directory")
     tables = {name: read_table(directory / spec[0], *spec[1:]) for name, spec in TABLES.items()}
+    _check_composites(directory, tables["composition"], tables["composites"])
     return Results(directory=directory, run=_read_run(directory / _RUN_FILE), **tables)
+
+
+def _check_composites(
+    directory: Path, composition: pd.DataFrame | None, composites: pd.DataFrame | None
+) -> None:
+    """Refuse composites whose roads and regions are not those of the composition's log.
+
+    The report shows each region's iterations and game values (the log) beside the weights
+    its composite plays (``composites.parquet``); a region in one table only is a mismatch.
+    """
+    if composition is None or composites is None:
+        return
+    places = {
+        name: set(map(tuple, table[["road", "region"]].drop_duplicates().to_numpy().tolist()))
+        for name, table in (("composition", composition), ("composites", composites))
+    }
+    odd = [
+        f"{road} region {region} only in {name}.parquet"
+        for name, other in (("composites", "composition"), ("composition", "composites"))
+        for road, region in sorted(places[name] - places[other], key=_place_key)
+    ]
+    if odd:
+        shown = "; ".join(odd[:3]) + (f"; and {len(odd) - 3} more" if len(odd) > 3 else "")
+        raise ReportError(
+            f"{directory / TABLES['composites'][0]}: its roads and regions are not those of "
+            f"composition.parquet ({shown})"
+        )
+
+
+def _place_key(place: tuple[str, int]) -> tuple[tuple[object, ...], int]:
+    return natural_key(place[0]), int(place[1])
 
 
 def _read_run(path: Path) -> dict[str, Any] | None:
@@ -422,12 +467,15 @@ def _composition_blocks(results: Results) -> list[Block]:
         return [*blocks, Paragraph(f"Composition (`composition.parquet`): {_NOT_IN_RUN}.")]
     if table.empty:
         return [*blocks, Paragraph("`composition.parquet` has no rows.")]
-    roads = set(table["road"])
+    composites = results.composites
     blocks.append(Paragraph(_weights_modes(results)))
+    if composites is None:
+        blocks.append(Paragraph(f"The composite's weights (`composites.parquet`): {_NOT_IN_RUN}."))
     whose = _weights_whose(results)
+    played = _played_weights(results)
     for road, number in _FIGURE_ROADS.items():
         blocks.append(Heading(3, f"Road {road} (figure {number})", f"road-{road}"))
-        if road not in roads:
+        if road not in set(table["road"]):
             blocks.append(Paragraph(f"Road {road}: {_NOT_IN_RUN}."))
             continue
         blocks.append(
@@ -439,24 +487,43 @@ def _composition_blocks(results: Results) -> list[Block]:
                 lambda road=road: game_value_plot(table, road),
             )
         )
+        if composites is None:
+            continue
         blocks.append(
             draw_figure(
                 f"fig{number}d_weights_{road}",
                 f"After the paper's figure {number}(d): the weight of each primitive in "
-                f"{whose} in each region of road {road}, at the final iteration.",
-                lambda road=road: weights_plot(table, road),
+                f"{whose} in each region of road {road}, the weights it plays "
+                f"(`composites.parquet`): {played}.",
+                lambda road=road: weights_plot(composites, road),
             )
         )
     blocks.append(Heading(3, "Final weights on every composed road", "final-weights"))
-    blocks.append(
-        Table(
-            format_floats(_final_weights(table), 3),
-            "Per road and region: the number of iterations, the game value at the first and at "
-            "the final iteration, the final weight of each primitive, and the primitive of "
-            "largest weight.",
-        )
+    caption = (
+        "Per road and region: the number of iterations and the game value at the first and at "
+        "the final iteration (`composition.parquet`)"
     )
+    if composites is not None:
+        caption += (
+            f", the weight of each primitive in the composite ({played}; `composites.parquet`) "
+            "and the primitive of largest weight"
+        )
+    blocks.append(Table(format_floats(_final_weights(table, composites), 3), caption + "."))
     return blocks
+
+
+def _played_weights(results: Results) -> str:
+    """Which weights the composite plays (``Run.composite``), by the run's nature when known."""
+    settings = results.settings()
+    if "nature_learner" not in settings:
+        return (
+            "Algorithm 2's return w(T+1) against a fixed nature, the time average "
+            "(1/T) sum_t w(t) when nature learns"
+        )
+    learner = settings["nature_learner"]
+    if learner is None:
+        return "Algorithm 2's return w(T+1), nature fixed"
+    return f"the time average (1/T) sum_t w(t), nature learning with `{learner}`"
 
 
 def _weights_modes(results: Results) -> str:
@@ -505,29 +572,36 @@ def _running_mean_text(window: int) -> str:
     )
 
 
-def _final_weights(table: pd.DataFrame) -> pd.DataFrame:
-    last = table.groupby(["road", "region"])["iteration"].transform("max")
-    first = table.groupby(["road", "region"])["iteration"].transform("min")
+def _final_weights(table: pd.DataFrame, composites: pd.DataFrame | None) -> pd.DataFrame:
+    """The final-weights table: one row per road and region of the log ``table``.
+
+    Its iterations and its first and final game values come from Algorithm 2's log; the
+    weight of each primitive, and the primitive of largest weight, from ``composites`` (the
+    weights the composite plays), left out when ``None``.
+    """
+    by = ["road", "region"]
+    last = table.groupby(by)["iteration"].transform("max")
+    first = table.groupby(by)["iteration"].transform("min")
     final = table[table["iteration"] == last]
-    weights = final.pivot_table(
-        index=["road", "region"], columns="primitive", values="weight", aggfunc="first"
-    )
-    primitives = sorted(weights.columns, key=natural_key)
-    weights = weights[primitives]
     summary = pd.DataFrame(
         {
-            "iterations": final.groupby(["road", "region"])["iteration"].first(),
+            "iterations": final.groupby(by)["iteration"].first(),
             "game value (first)": table[table["iteration"] == first]
-            .groupby(["road", "region"])["game_value"]
+            .groupby(by)["game_value"]
             .first(),
-            "game value (final)": final.groupby(["road", "region"])["game_value"].first(),
+            "game value (final)": final.groupby(by)["game_value"].first(),
         }
     )
-    summary = summary.join(weights)
-    summary["largest weight"] = weights.idxmax(axis=1)
+    if composites is not None:
+        weights = composites.pivot_table(
+            index=by, columns="primitive", values="weight", aggfunc="first"
+        )
+        weights = weights[sorted(weights.columns, key=natural_key)]
+        summary = summary.join(weights)
+        summary["largest weight"] = weights.idxmax(axis=1)
     summary = summary.reset_index()
     return summary.sort_values(
-        ["road", "region"],
+        by,
         key=lambda column: column.map(natural_key) if column.name == "road" else column,
     ).reset_index(drop=True)
 
@@ -722,6 +796,7 @@ def _claims_blocks(results: Results) -> list[Block]:
         {
             "primitives": results.primitives,
             "composition": results.composition,
+            "composites": results.composites,
             "assessment": results.assessment,
         }
     )
