@@ -48,8 +48,13 @@ SECTIONS = [
     "MWAL convergence",
     "The paper's claims",
 ]
-#: How many figures each table gives in the report.
+#: How many figures each table gives in the report (the composition's four: its two game-value
+#: figures, and the weights figures it draws with the composites').
 FIGURES = {"primitives": 1, "composition": 4, "assessment": 2, "mwal": 1}
+#: The figures lost without a table: the composites' are the two weights figures.
+LOST = {**FIGURES, "composites": 2}
+#: The composed roads of the synthetic tables, and their regions.
+COMPOSED = {"fig4": 3, "fig5": 4, "a": 2, "j": 6}
 
 
 # --- synthetic tables, with the exact schemas of the report's contract -------------------------
@@ -69,8 +74,7 @@ def primitives_table(rng: np.random.Generator) -> pd.DataFrame:
 
 def composition_table(rng: np.random.Generator, iterations: int = 20) -> pd.DataFrame:
     rows = []
-    regions = {"fig4": 3, "fig5": 4, "a": 2, "j": 6}
-    for road, count in regions.items():
+    for road, count in COMPOSED.items():
         for region in range(count):
             for iteration in range(1, iterations + 1):
                 weights = rng.dirichlet(np.ones(8))
@@ -82,6 +86,18 @@ def composition_table(rng: np.random.Generator, iterations: int = 20) -> pd.Data
     return pd.DataFrame(
         rows, columns=["road", "region", "iteration", "primitive", "weight", "game_value"]
     )
+
+
+def composites_table(rng: np.random.Generator) -> pd.DataFrame:
+    """The weights the composite plays on the composed roads, as ``composites.parquet`` holds
+    them: drawn afresh, as ``w(T+1)`` is a step past the log's last iteration ``w(T)``."""
+    rows = [
+        (road, region, primitive, float(weight))
+        for road, count in COMPOSED.items()
+        for region in range(count)
+        for primitive, weight in zip(PRIMITIVES, rng.dirichlet(np.ones(8)), strict=True)
+    ]
+    return pd.DataFrame(rows, columns=["road", "region", "primitive", "weight"])
 
 
 def assessment_table(rng: np.random.Generator, seeds: int = 3) -> pd.DataFrame:
@@ -142,6 +158,7 @@ def write_tables(directory: Path, seed: int = 2010, skip: tuple[str, ...] = ()) 
         "composition": composition_table,
         "assessment": assessment_table,
         "mwal": mwal_table,
+        "composites": composites_table,  # last, so that the other tables draw as before
     }
     directory.mkdir(parents=True, exist_ok=True)
     for name, make in makers.items():
@@ -340,15 +357,26 @@ def test_no_figure_is_left_open(tmp_path):
 
 
 def test_final_weights_table_matches_the_data(full_run):
+    """The table showed the log's last iteration, w(T), as the final weights: its weights are
+    the composite's (composites.parquet), its iterations and game values the log's."""
     directory, _ = full_run
     markdown = (directory / "report.md").read_text(encoding="utf-8")
     composition = pd.read_parquet(directory / "composition.parquet")
+    composites = pd.read_parquet(directory / "composites.parquet")
     last = composition[(composition["road"] == "fig5") & (composition["iteration"] == 20)]
-    region = last[last["region"] == 3].set_index("primitive")["weight"]
+    logged = last[last["region"] == 3].set_index("primitive")
+    played = composites[(composites["road"] == "fig5") & (composites["region"] == 3)]
+    played = played.set_index("primitive")["weight"]
     row = next(line for line in markdown.splitlines() if line.startswith("| fig5 | 3 | 20 |"))
     cells = [cell.strip() for cell in row.strip("|").split("|")]
-    assert cells[5:13] == [f"{region[name]:.3f}" for name in PRIMITIVES]
-    assert cells[13] == region.idxmax()
+    first = composition.query("road == 'fig5' and region == 3 and iteration == 1")
+    assert cells[3:5] == [
+        f"{first['game_value'].iloc[0]:.3f}",
+        f"{logged['game_value'].iloc[0]:.3f}",
+    ]
+    assert cells[5:13] == [f"{played[name]:.3f}" for name in PRIMITIVES]
+    assert cells[5:13] != [f"{logged['weight'][name]:.3f}" for name in PRIMITIVES]
+    assert cells[13] == played.idxmax()
 
 
 # --- partial runs ----------------------------------------------------------------------------
@@ -359,6 +387,7 @@ def test_final_weights_table_matches_the_data(full_run):
     [
         ("primitives", "Primitives (primitives.parquet): not in this run."),
         ("composition", "Composition (composition.parquet): not in this run."),
+        ("composites", "The composite's weights (composites.parquet): not in this run."),
         ("assessment", "Assessment (assessment.parquet): not in this run."),
         ("mwal", "MWAL's log (mwal.parquet): not in this run."),
         ("run", "Run metadata (run.json): not in this run."),
@@ -371,7 +400,7 @@ def test_a_missing_table_is_said_in_one_line(tmp_path, missing, line):
     assert page.heading_texts("h2") == SECTIONS
     assert line in page.all_text()
     assert page.all_text().count("not in this run") == 1
-    assert len(page.images) == 8 - FIGURES.get(missing, 0)
+    assert len(page.images) == 8 - LOST.get(missing, 0)
     for image in page.images:
         assert_real_image(decode_image(image["src"]))
     assert line.replace("(", "(`").replace(")", "`)") in (directory / "report.md").read_text()
@@ -380,8 +409,9 @@ def test_a_missing_table_is_said_in_one_line(tmp_path, missing, line):
 
 def test_a_missing_figure_road_is_said(tmp_path):
     directory = write_tables(tmp_path / "results")
-    composition = pd.read_parquet(directory / "composition.parquet")
-    composition[composition["road"] != "fig5"].to_parquet(directory / "composition.parquet")
+    for name in ("composition", "composites"):
+        table = pd.read_parquet(directory / f"{name}.parquet")
+        table[table["road"] != "fig5"].to_parquet(directory / f"{name}.parquet")
     page = read_page(write_report(directory))
     assert "Road fig5: not in this run." in page.all_text()
     assert len(page.images) == 6
@@ -554,7 +584,7 @@ def test_a_directory_that_does_not_exist(tmp_path):
     assert not missing.exists()
 
 
-@pytest.mark.parametrize("name", ["primitives", "composition", "assessment", "mwal"])
+@pytest.mark.parametrize("name", ["primitives", "composition", "composites", "assessment", "mwal"])
 def test_a_corrupt_parquet_file_names_the_file(tmp_path, name):
     directory = write_tables(tmp_path / "results")
     garbage = np.random.default_rng(3).bytes(300)
@@ -572,6 +602,7 @@ def test_a_corrupt_parquet_file_names_the_file(tmp_path, name):
         ("primitives", "collisions_per_step"),
         ("composition", "game_value"),
         ("composition", "region"),
+        ("composites", "weight"),
         ("assessment", "deviations_per_step"),
         ("assessment", "seed"),
         ("mwal", "value"),
@@ -592,6 +623,23 @@ def test_a_column_of_the_wrong_kind_is_refused(tmp_path):
     table = pd.read_parquet(path)
     table.assign(lane=table["lane"].map(lambda lane: f"lane {lane}")).to_parquet(path)
     with pytest.raises(ReportError, match=r"primitives\.parquet: column 'lane' should hold int"):
+        write_report(directory)
+
+
+def test_composites_of_other_regions_than_the_log_are_refused(tmp_path):
+    """The final-weights table joins each region's log to the weights its composite plays; a
+    region in one table only is refused, naming composites.parquet and the region."""
+    directory = write_tables(tmp_path / "results")
+    path = directory / "composites.parquet"
+    table = pd.read_parquet(path)
+    table.assign(
+        region=table["region"].where(table["road"] != "fig4", table["region"] + 1)
+    ).to_parquet(path)
+    with pytest.raises(
+        ReportError,
+        match=r"composites\.parquet: its roads and regions are not those of composition\.parquet "
+        r"\(fig4 region 3 only in composites\.parquet; fig4 region 0 only in composition\.parquet\)",
+    ):
         write_report(directory)
 
 
@@ -661,9 +709,10 @@ def test_an_interrupted_write_leaves_no_temporary_file(tmp_path):
 
 def test_the_html_escapes_the_data(tmp_path):
     directory = write_tables(tmp_path / "results", skip=("primitives", "assessment", "mwal"))
-    path = directory / "composition.parquet"
-    table = pd.read_parquet(path)
-    table.assign(road=table["road"].replace({"a": "<b>bold</b>"})).to_parquet(path)
+    for name in ("composition", "composites"):
+        path = directory / f"{name}.parquet"
+        table = pd.read_parquet(path)
+        table.assign(road=table["road"].replace({"a": "<b>bold</b>"})).to_parquet(path)
     text = write_report(directory).read_text(encoding="utf-8")
     assert "<b>bold</b>" not in text
     assert "&lt;b&gt;bold&lt;/b&gt;" in text
@@ -740,7 +789,7 @@ def window_boxes(figure) -> tuple[list, list]:
     "draw",
     [
         lambda rng: game_value_plot(composition_table(rng), "fig5").figure,
-        lambda rng: weights_plot(composition_table(rng), "fig5").figure,
+        lambda rng: weights_plot(composites_table(rng), "fig5").figure,
         lambda rng: assessment_plot(assessment_table(rng), "deviations_per_step", LENGTHS),
         lambda rng: mwal_plot(mwal_table(rng)),
     ],
@@ -858,17 +907,25 @@ def test_game_value_plot_refuses_an_unknown_road(rng):
         game_value_plot(composition_table(rng), "fig9")
 
 
-def test_weights_plot_shows_the_final_weights(rng):
-    table = composition_table(rng)
+def bar_heights(ax) -> list[float]:
+    heights = sorted(patch.get_height() for patch in ax.patches if patch.get_width() > 0)
+    return [height for height in heights if height > 0]
+
+
+def test_weights_plot_draws_the_composites_weights(rng):
+    table = composites_table(rng)
     ax = weights_plot(table, "fig4")
     try:
-        final = table[(table["road"] == "fig4") & (table["iteration"] == 20)]
-        heights = sorted(patch.get_height() for patch in ax.patches if patch.get_width() > 0)
-        heights = [height for height in heights if height > 0]
-        assert np.allclose(heights, sorted(final["weight"]))
+        assert np.allclose(bar_heights(ax), sorted(table.loc[table["road"] == "fig4", "weight"]))
         assert [label.get_text() for label in ax.get_xticklabels()] == PRIMITIVES
+        assert ax.get_title() == "Road fig4: the composite's weights (after figures 4d/5d)"
     finally:
         plt.close(ax.figure)
+
+
+def test_weights_plot_refuses_a_road_it_lacks(rng):
+    with pytest.raises(ValueError, match=r"road 'fig9' is not in the composites' table"):
+        weights_plot(composites_table(rng), "fig9")
 
 
 def test_mwal_plot_draws_one_line_per_primitive(rng):
@@ -1030,6 +1087,7 @@ def test_claims_on_tables_built_to_hold_or_fail(tmp_path):
         {
             "primitives": results.primitives,
             "composition": results.composition,
+            "composites": results.composites,
             "assessment": results.assessment,
         }
     )
@@ -1076,7 +1134,12 @@ def test_claims_leave_out_what_partial_tables_cannot_speak_to():
         ],
         columns=["road", "policy", "seed", "deviations_per_step", "collisions_per_step"],
     )
-    claims = check_claims({"composition": composition, "assessment": assessment})
+    composites = composition[composition["iteration"] == 2].drop(
+        columns=["iteration", "game_value"]
+    )
+    claims = check_claims(
+        {"composition": composition, "composites": composites, "assessment": assessment}
+    )
     where = set(claims["where"])
     # fig4: only regions 0 and 1, so its similarity claim (regions 0 and 2) is left out
     assert "fig4 region 1" in where and not any(w.startswith("fig4 regions") for w in where)
