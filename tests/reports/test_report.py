@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from analysis.reports import document, plots
+from analysis.reports import document, plots, reproduce
 from analysis.reports.plots import (
     assessment_plot,
     assessment_summary,
@@ -540,6 +540,61 @@ def test_the_composites_are_named_by_their_mode(tmp_path):
         assert lines["primitive average"].get_ydata()[ROADS.index("a")] == pytest.approx(expected)
     finally:
         plt.close(figure)
+
+
+def test_with_a_learning_nature_the_report_shows_the_weights_the_composite_plays(
+    tmp_path, monkeypatch
+):
+    """The defect: figures 4(d)/5(d), the final-weights table and the swing and similar claims
+    read the log's last iteration, w(T); with a learning nature the composite plays the time
+    average of w(1) .. w(T) (composites.parquet), far from it. Each now follows the composites:
+    the log's last iteration here leans the other way on every region of fig5."""
+    directory = write_tables(tmp_path / "results", skip=("primitives", "assessment", "mwal"))
+    composition = pd.read_parquet(directory / "composition.parquet")
+    toward_left = np.array([0.05, 0.05, 0.05, 0.3, 0.05, 0.05, 0.4, 0.05])  # R4, R7
+    average = composition.groupby(["road", "region", "primitive"], as_index=False)["weight"].mean()
+    on_fig5 = average["road"] == "fig5"
+    swing = {0: toward_left, 1: toward_left[::-1], 2: toward_left, 3: toward_left[::-1]}
+    average.loc[on_fig5, "weight"] = np.concatenate([swing[r] for r in range(4)])
+    average.to_parquet(directory / "composites.parquet")
+    last = composition["iteration"] == composition["iteration"].max()
+    wrong = {region: weights[::-1] for region, weights in swing.items()}
+    for region, weights in wrong.items():
+        rows = last & (composition["road"] == "fig5") & (composition["region"] == region)
+        composition.loc[rows, "weight"] = weights
+    composition.to_parquet(directory / "composition.parquet")
+    with_settings(directory, nature_learner="mw")
+    drawn = {}
+
+    def weights_plot_seen(table, road):
+        ax = weights_plot(table, road)
+        drawn[road] = bar_heights(ax)
+        return ax
+
+    monkeypatch.setattr(reproduce, "weights_plot", weights_plot_seen)
+    page = read_page(write_report(directory))
+    for road in ("fig4", "fig5"):
+        assert np.allclose(drawn[road], sorted(average.loc[average["road"] == road, "weight"]))
+    text = page.all_text()
+    assert (
+        "the weights it plays (composites.parquet): the time average (1/T) sum_t w(t), nature "
+        "learning with mw." in text
+    )
+    assert "at the final iteration." not in text
+    table = table_named(directory, "Per road and region:").set_index(["road", "region"])
+    for region, weights in swing.items():
+        assert table.loc[("fig5", str(region)), PRIMITIVES].tolist() == [
+            f"{w:.3f}" for w in weights
+        ]
+        assert table.loc[("fig5", str(region)), "largest weight"] == PRIMITIVES[np.argmax(weights)]
+    claims = table_named(directory, "Every check:").set_index("where")
+    swings = claims[claims["claim"].str.contains("leans on")]
+    assert len(swings) == 4 and (swings["estimate"].astype(float) > 0).all()
+    assert swings.loc["fig5 region 0", "measured"] == "weight on R4, R7 0.700, on R5, R8 0.100"
+    similar = claims[claims["claim"].str.startswith("regions of the same shape")]
+    # the composites' same-shape regions are equal (0), their different-shape ones 0.6 apart
+    assert similar.loc["fig5 regions 0 and 2", "measured"].startswith("total variation 0.000 ")
+    assert similar.loc["fig5 regions 0 and 2", "estimate"] == "0.6000"
 
 
 def test_a_run_with_one_composite_says_only_its_mode(tmp_path):
