@@ -58,6 +58,26 @@ def composition_table(values: dict, weights: dict) -> pd.DataFrame:
     )
 
 
+def composites_table(weights: dict) -> pd.DataFrame:
+    """Per road: ``weights[road]`` the weights the composite plays, (regions, primitives)."""
+    rows = [
+        (road, region, name, float(w))
+        for road, mixtures in weights.items()
+        for region, mixture in enumerate(mixtures)
+        for name, w in zip(BASIS, mixture, strict=True)
+    ]
+    return pd.DataFrame(rows, columns=["road", "region", "primitive", "weight"])
+
+
+def composed(values: dict, weights: dict, logged: dict | None = None) -> dict:
+    """A run's composition: its log (``logged`` its weights, else ``weights``) and the weights
+    its composite plays, ``weights``."""
+    return {
+        "composition": composition_table(values, logged or weights),
+        "composites": composites_table(weights),
+    }
+
+
 def assessment_table(deviations: dict, collisions: dict | None = None) -> pd.DataFrame:
     """``deviations[road][policy]`` (and ``collisions``): one value per assessment game."""
     rows = []
@@ -99,9 +119,7 @@ def test_judge_claims_has_the_columns_of_claims_parquet(rng):
             "primitives": primitives_table(
                 [0.05, 0.4, 0.1, 0.4, 0.05], [0.05, 0.42, 0.06, 0.42, 0.05]
             ),
-            "composition": composition_table(
-                {"fig4": 0.5 + noise(rng, (3, 20))}, {"fig4": rng.dirichlet(np.ones(8), 3)}
-            ),
+            **composed({"fig4": 0.5 + noise(rng, (3, 20))}, {"fig4": rng.dirichlet(np.ones(8), 3)}),
         }
         for _ in range(3)
     ]
@@ -265,7 +283,7 @@ def _mixtures(rng, shapes, spread, seeds=8):
         weights = np.clip(weights, 0, None)
         weights /= weights.sum(axis=1, keepdims=True)
         values = 0.7 + noise(rng, (4, 10))
-        runs.append({"composition": composition_table({"fig5": values}, {"fig5": weights})})
+        runs.append(composed({"fig5": values}, {"fig5": weights}))
     return runs
 
 
@@ -294,13 +312,7 @@ def test_mixtures_nearer_across_shapes_fail(rng):
         a, b = (left + rng.normal(0, 0.01, 8) for _ in range(2))
         weights = np.clip(np.stack([a, a, b, b]), 0, None)  # 0 = 1, 2 = 3
         weights /= weights.sum(axis=1, keepdims=True)
-        runs.append(
-            {
-                "composition": composition_table(
-                    {"fig5": 0.7 + noise(rng, (4, 10))}, {"fig5": weights}
-                )
-            }
-        )
+        runs.append(composed({"fig5": 0.7 + noise(rng, (4, 10))}, {"fig5": weights}))
     similar = only(judge_claims(runs), "similar")
     assert set(similar["verdict"]) == {"fails"}
 
@@ -312,6 +324,32 @@ def test_the_swings_lean_the_way_their_region_swings(rng):
     assert holds["region"].tolist() == ["0", "2"] and set(holds["verdict"]) == {"holds"}
     wrong = judge_claims(_mixtures(rng, (toward_right, toward_left), 0.01))
     assert set(only(wrong, "swing MEANDER_R")["verdict"]) == {"fails"}
+
+
+def test_the_mixtures_judged_are_the_composites_not_the_logs_last_iteration(rng):
+    """The defect: "similar mixtures" and the swings judged the log's last iteration w(T), not
+    the weights the composite plays (w(T+1), or the time average when nature learns). Here
+    the log's last iteration leans the other way everywhere: the verdicts follow the
+    composites; without them those claims are left out, and "rises" is judged on the log."""
+    toward_left = np.array([0.05, 0.05, 0.05, 0.3, 0.05, 0.05, 0.4, 0.05])  # R4, R7
+    toward_right = toward_left[::-1]
+    runs = []
+    for _ in range(8):
+        played = np.stack([toward_left, toward_right] * 2) + rng.normal(0, 0.005, (4, 8))
+        played /= played.sum(axis=1, keepdims=True)
+        runs.append(
+            composed(
+                {"fig5": 0.7 + noise(rng, (4, 10))},
+                {"fig5": played},
+                logged={"fig5": np.stack([toward_right, toward_right, toward_left, toward_left])},
+            )
+        )
+    judged = judge_claims(runs)
+    for key in ("swing MEANDER_L", "swing MEANDER_R", "similar"):
+        assert set(only(judged, key)["verdict"]) == {"holds"}, key
+    without = judge_claims([{"composition": run["composition"]} for run in runs])
+    assert set(without["claim"]) == {STATEMENTS["rises"]}
+    assert only(without, "rises")["region"].tolist() == ["0", "1", "2", "3"]
 
 
 # -- figure 3 -------------------------------------------------------------------------------------
