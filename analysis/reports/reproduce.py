@@ -855,10 +855,11 @@ def write_report(results_dir: str | PathLike[str], *, name: str | None = None) -
     draws every figure it can (after the paper's figures 3, 4, 5, 7 and 8, and MWAL's
     convergence) and writes one self-contained HTML page, every figure embedded as a base64
     PNG, with sections: run metadata and settings; primitives; composition on ``fig4`` and
-    ``fig5`` with a table of the final weights on every composed road; assessment; MWAL
-    convergence. The composites are named by their mode (``composite (switch)``, ``composite
-    (mixture)``; :func:`analysis.reports.plots.composite_label`) wherever the run records its
-    mode. A section
+    ``fig5`` (the game value from Algorithm 2's log, ``composition.parquet``; the weights the
+    composite plays, ``composites.parquet``) with a table of the final weights on every
+    composed road; assessment; MWAL convergence; the paper's claims. The composites are
+    named by their mode (``composite (switch)``, ``composite (mixture)``;
+    :func:`analysis.reports.plots.composite_label`) wherever the run records its mode. A section
     whose table is missing says so in one line. The same content goes to ``report.md``, with
     the figures in ``figures/``. Every figure is closed once encoded. Each file is written to a
     temporary file in its directory and renamed into place, ``report.html`` last.

@@ -692,8 +692,9 @@ def test_composites_of_other_regions_than_the_log_are_refused(tmp_path):
     ).to_parquet(path)
     with pytest.raises(
         ReportError,
-        match=r"composites\.parquet: its roads and regions are not those of composition\.parquet "
-        r"\(fig4 region 3 only in composites\.parquet; fig4 region 0 only in composition\.parquet\)",
+        match=r"composites\.parquet: its roads and regions are not those of "
+        r"composition\.parquet \(fig4 region 3 only in composites\.parquet; fig4 region 0 only "
+        r"in composition\.parquet\)",
     ):
         write_report(directory)
 
