@@ -75,6 +75,7 @@ __all__ = [
     "mwal_plot",
     "mwal_spread",
     "natural_key",
+    "nature_weights_plot",
     "running_window",
     "series_order",
     "t_quantile",
@@ -160,6 +161,7 @@ def _half_widths(std: np.ndarray, count: np.ndarray, level: float) -> np.ndarray
 #: The columns of the composition table (Algorithm 2's log) and of the composites' table.
 _COMPOSITION_COLUMNS = ("road", "region", "iteration", "primitive", "weight", "game_value")
 _COMPOSITES_COLUMNS = ("road", "region", "primitive", "weight")
+_NATURE_COLUMNS = ("road", "region", "iteration", "strategy", "weight")
 
 
 def _one_road(
@@ -451,26 +453,57 @@ def weights_plot(composites: pd.DataFrame, road: str) -> Axes:
         ValueError: when a column is missing or ``road`` is not in the table.
     """
     rows = _one_road(composites, road, _COMPOSITES_COLUMNS, "the composites' table")
+    rows = rows.assign(primitive=rows["primitive"].astype(str))
+    title = f"Road {road}: the composite's weights (after figures 4d/5d)"
+    return _weight_bars(rows, "primitive", title)
+
+
+def nature_weights_plot(nature_log: pd.DataFrame, road: str) -> Axes:
+    """Nature's weights per region when it learns: the time average of its strategies.
+
+    With a nature learner (``--nature-learner``) nature mixes its strategies
+    (``composition_nature.parquet``, the log of ``w_nature(t)``, ``t = 1..T``); what it
+    plays against the composite is their time average ``(1/T) sum_t w_nature(t)``
+    (:attr:`nature_game.learning.composition.Run.nature_composite`), drawn as grouped bars:
+    x = nature's strategy (car strategy, ``+`` terrain strategy), hue = region.
+
+    Raises:
+        ValueError: when a column is missing or ``road`` is not in the table.
+    """
+    rows = _one_road(nature_log, road, _NATURE_COLUMNS, "nature's composition table")
+    rows = (
+        rows.assign(strategy=rows["strategy"].astype(str))
+        .groupby(["region", "strategy"], as_index=False)["weight"]
+        .mean()
+    )
+    title = f"Road {road}: nature's weights, averaged over the iterations"
+    return _weight_bars(rows, "strategy", title)
+
+
+def _weight_bars(rows: pd.DataFrame, x: str, title: str) -> Axes:
+    """Grouped bars of ``weight``: x = ``x`` (natural order), hue = region, legend outside."""
     labels, order = _region_labels(rows["region"])
-    rows = rows.assign(region=labels, primitive=rows["primitive"].astype(str))
-    primitives = _natural_order(rows["primitive"])
+    rows = rows.assign(region=labels)
+    names = _natural_order(rows[x])
     with sns.axes_style(_STYLE):
         fig, ax = plt.subplots(figsize=(7.0, 4.0), layout="constrained")
         sns.barplot(
             data=rows,
-            x="primitive",
+            x=x,
             y="weight",
             hue="region",
-            order=primitives,
+            order=names,
             hue_order=order,
             palette=dict(zip(order, sns.color_palette("colorblind", len(order)), strict=True)),
             errorbar=None,
             ax=ax,
         )
     ax.set_ylim(0.0, 1.0)
-    ax.set_xlabel("primitive")
+    ax.set_xlabel(x)
     ax.set_ylabel("weight")
-    ax.set_title(f"Road {road}: the composite's weights (after figures 4d/5d)")
+    if len(names) > 4:
+        ax.tick_params(axis="x", labelrotation=30)
+    ax.set_title(title)
     _legend_outside(ax, "region")
     return ax
 

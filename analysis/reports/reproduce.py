@@ -97,6 +97,7 @@ from analysis.reports.plots import (
     mwal_plot,
     mwal_spread,
     natural_key,
+    nature_weights_plot,
     series_order,
     weights_plot,
 )
@@ -144,6 +145,18 @@ TABLES: dict[str, tuple[str, dict[str, str], tuple[str, ...]]] = {
         "composites.parquet",
         {"road": TEXT, "region": INTEGER, "primitive": TEXT, "weight": NUMBER},
         ("road", "region", "primitive"),
+    ),
+    "composition_nature": (
+        "composition_nature.parquet",
+        {
+            "road": TEXT,
+            "region": INTEGER,
+            "iteration": INTEGER,
+            "strategy": TEXT,
+            "weight": NUMBER,
+            "game_value": NUMBER,
+        },
+        ("road", "region", "iteration", "strategy"),
     ),
     "assessment": (
         "assessment.parquet",
@@ -226,6 +239,8 @@ class Results:
         primitives: ``primitives.parquet``.
         composition: ``composition.parquet``.
         composites: ``composites.parquet``.
+        composition_nature: ``composition_nature.parquet``, nature's log when it learns
+            (a run with a fixed nature has none, and the report does not miss it).
         assessment: ``assessment.parquet``.
         mwal: ``mwal.parquet``.
     """
@@ -235,6 +250,7 @@ class Results:
     primitives: pd.DataFrame | None = field(default=None, repr=False)
     composition: pd.DataFrame | None = field(default=None, repr=False)
     composites: pd.DataFrame | None = field(default=None, repr=False)
+    composition_nature: pd.DataFrame | None = field(default=None, repr=False)
     assessment: pd.DataFrame | None = field(default=None, repr=False)
     mwal: pd.DataFrame | None = field(default=None, repr=False)
 
@@ -498,6 +514,18 @@ def _composition_blocks(results: Results) -> list[Block]:
                 lambda road=road: weights_plot(composites, road),
             )
         )
+        nature = results.composition_nature
+        if nature is not None and road in set(nature["road"]):
+            blocks.append(
+                draw_figure(
+                    f"fig{number}e_nature_{road}",
+                    f"Nature's weights in each region of road {road}, when it learns "
+                    f"(`composition_nature.parquet`): each of its strategies' weight "
+                    "averaged over the iterations, the mixture nature plays against the "
+                    "composite.",
+                    lambda road=road, nature=nature: nature_weights_plot(nature, road),
+                )
+            )
     blocks.append(Heading(3, "Final weights on every composed road", "final-weights"))
     caption = (
         "Per road and region: the number of iterations and the game value at the first and at "

@@ -1205,3 +1205,34 @@ def test_claims_leave_out_what_partial_tables_cannot_speak_to():
     # figure 7 needs the composite and some primitives: checked; figure 8 needs R8: left out
     assert set(claims["figure"]) == {"4", "5", "7"}
     assert len(claims[claims["figure"] == "7"]) == 3  # a, j, and j among the long roads
+
+
+def test_a_learning_natures_weights_are_drawn_and_a_fixed_nature_needs_none(tmp_path, monkeypatch):
+    # nature's log (composition_nature.parquet): its time-averaged weights per region
+    directory = write_tables(tmp_path / "results", skip=("primitives", "assessment", "mwal"))
+    rows = []
+    for region in range(3):
+        for iteration in range(1, 11):
+            lean = np.array([0.1, 0.2, 0.7]) if iteration % 2 else np.array([0.3, 0.4, 0.3])
+            names = ["two_cars+fixed", "two_cars+pothole", "none+narrowing"]
+            for name, w in zip(names, lean, strict=True):
+                rows.append(("fig4", region, iteration, name, float(w), 0.5))
+    columns = ["road", "region", "iteration", "strategy", "weight", "game_value"]
+    pd.DataFrame(rows, columns=columns).to_parquet(directory / "composition_nature.parquet")
+    drawn = {}
+
+    def seen(table, road):
+        ax = plots.nature_weights_plot(table, road)
+        drawn[road] = (bar_heights(ax), [t.get_text() for t in ax.get_xticklabels()])
+        return ax
+
+    monkeypatch.setattr(reproduce, "nature_weights_plot", seen)
+    page = read_page(write_report(directory))
+    heights, names = drawn["fig4"]
+    assert list(drawn) == ["fig4"]  # only the roads nature learned on
+    assert names == ["none+narrowing", "two_cars+fixed", "two_cars+pothole"]
+    np.testing.assert_allclose(heights, sorted([0.5, 0.2, 0.3] * 3))  # the time averages
+    assert "Nature's weights in each region of road fig4" in page.all_text()
+    (directory / "composition_nature.parquet").unlink()
+    text = read_page(write_report(directory)).all_text()
+    assert "Nature's weights" not in text and "composition_nature" not in text
