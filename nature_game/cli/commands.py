@@ -46,6 +46,7 @@ from nature_game.cli.types import integer as _integer
 from nature_game.cli.types import names as _names
 from nature_game.cli.types import png_file as _png
 from nature_game.cli.types import positive as _positive
+from nature_game.cli.types import probabilities as _probabilities
 from nature_game.cli.types import probability as _probability
 from nature_game.cli.types import seed as _seed
 from nature_game.envs import render
@@ -404,7 +405,12 @@ def _cmd_compose(args: argparse.Namespace) -> int:
 
 
 def _cmd_assess(args: argparse.Namespace) -> int:
-    from nature_game.learning.pipeline import ASSESSMENT, assess_roads, compose_roads
+    from nature_game.learning.pipeline import (
+        ASSESSMENT,
+        assess_roads,
+        compose_roads,
+        exploit_roads,
+    )
 
     settings = _settings(args)
     library = _library(args)
@@ -422,10 +428,24 @@ def _cmd_assess(args: argparse.Namespace) -> int:
 
     def run(bars):
         compositions = compose_roads(settings, library, roads, jobs=args.jobs, progress=bars)
-        return assess_roads(settings, library, compositions, roads, jobs=args.jobs, progress=bars)
+        assessed = assess_roads(
+            settings, library, compositions, roads, jobs=args.jobs, progress=bars
+        )
+        if not args.exploitability:
+            return assessed, None
+        exploited = exploit_roads(
+            settings,
+            library,
+            compositions,
+            roads,
+            budgets=args.exploitability,
+            jobs=args.jobs,
+            progress=bars,
+        )
+        return assessed, exploited
 
     with _output(args.out, ASSESSMENT, args.force) as output:
-        assessment = _with_bars(args, run)
+        assessment, exploitability = _with_bars(args, run)
         table = (
             assessment.groupby(["road", "policy"], sort=False)["deviations_per_step"]
             .mean()
@@ -433,7 +453,18 @@ def _cmd_assess(args: argparse.Namespace) -> int:
         )
         print("deviations per step (mean over seeds):")
         print(table.round(3).to_string())
-        _write_tables(output, {"assessment.parquet": assessment})
+        tables = {"assessment.parquet": assessment}
+        if exploitability is not None:
+            print("exploitability (rows: roads; columns: policy, budget):")
+            print(
+                exploitability.pivot_table(
+                    index="road", columns=["policy", "budget"], values="exploitability"
+                )
+                .round(4)
+                .to_string()
+            )
+            tables["exploitability.parquet"] = exploitability
+        _write_tables(output, tables)
     return 0
 
 
@@ -752,6 +783,13 @@ def build_parser() -> argparse.ArgumentParser:
     assess = commands.add_parser("assess", help="assess the primitives and composites on roads")
     assess.add_argument("--primitives", type=Path, required=True, metavar="DIR", help="the library")
     assess.add_argument("--roads", type=_names, metavar="a,...", help="the roads (default: a..k)")
+    assess.add_argument(
+        "--exploitability",
+        type=_probabilities,
+        metavar="P,...",
+        help="also each policy's exploitability at these budgets (exact; e.g. 0.5,1): the "
+        "expert, the primitives and the mixture composite, to exploitability.parquet",
+    )
     assess.add_argument("--out", type=Path, metavar="DIR", help="write the table here")
     assess.add_argument("--steps", type=_positive, metavar="N", help="time steps per road and seed")
     assess.add_argument("--seeds", type=_positive, metavar="N", help="games per road and policy")

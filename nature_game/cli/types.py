@@ -47,6 +47,7 @@ __all__ = [
     "names",
     "png_file",
     "positive",
+    "probabilities",
     "probability",
     "seconds",
     "seed",
@@ -122,6 +123,14 @@ def probability(text: str) -> float:
     if not checks.is_probability(value):
         raise argparse.ArgumentTypeError(f"must be in [0, 1], not {text}")
     return value
+
+
+def probabilities(text: str) -> list[float]:
+    """A comma-separated list of distinct numbers in ``[0, 1]`` (budgets: ``0.5,1``)."""
+    values = [probability(item) for item in names(text)]
+    if len(set(values)) != len(values):
+        raise argparse.ArgumentTypeError(f"names a number more than once: {text!r}")
+    return values
 
 
 def seconds(text: str) -> float:

@@ -15,13 +15,14 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import pandas as pd
 
+from nature_game import exact
 from nature_game.base.errors import ParameterError
 from nature_game.game.rules import Rules
 from nature_game.policies.episodes import Episodes
 from nature_game.policies.policy import Policy
 from nature_game.policies.stacked import Assigned
 
-__all__ = ["ASSESSMENT_COLUMNS", "assess"]
+__all__ = ["ASSESSMENT_COLUMNS", "EXPLOITABILITY_COLUMNS", "assess", "exploitabilities"]
 
 #: The columns of the assessment table (docs/interface.md).
 ASSESSMENT_COLUMNS = (
@@ -75,3 +76,60 @@ def assess(
             "collisions_per_step": collisions / steps,
         }
     )
+
+
+#: The columns of the exploitability table (docs/interface.md).
+EXPLOITABILITY_COLUMNS = (
+    "road",
+    "policy",
+    "budget",
+    "gamma",
+    "value_reference",
+    "value_best_response",
+    "exploitability",
+    "residual",
+)
+
+
+def exploitabilities(
+    policies: Mapping[str, Policy],
+    rules: Rules,
+    *,
+    road: str,
+    budgets: tuple[float, ...] = (0.5, 1.0),
+    gamma: float = 0.9,
+) -> pd.DataFrame:
+    """Each policy's exploitability on the road of ``rules``, at each budget (exact).
+
+    :func:`nature_game.exact.exploitability`: the policy's normalised discounted value
+    against the paper's ``mixture`` at ``p = budget`` and against nature's exact best
+    response in the class of that budget, and their difference. A policy needs its
+    action probabilities in every state (the expert, a tabular primitive, the mixture
+    composite, the random driver); the ``switch`` composite has none
+    (:meth:`~nature_game.learning.composition.CompositePolicy.probabilities`) and is
+    left out, by name: ``policies`` should not hold it.
+
+    Returns:
+        One row per policy and budget (:data:`EXPLOITABILITY_COLUMNS`).
+
+    Raises:
+        ParameterError: for a policy without action probabilities, a budget outside
+            ``[0, 1]``, or a road whose exact model is too large (the model's error).
+    """
+    rows = []
+    for name, policy in policies.items():
+        for budget in budgets:
+            found = exact.exploitability(rules, policy, budget=budget, gamma=gamma)
+            rows.append(
+                (
+                    road,
+                    name,
+                    found.budget,
+                    found.gamma,
+                    found.value_reference,
+                    found.value_best_response,
+                    found.exploitability,
+                    found.residual,
+                )
+            )
+    return pd.DataFrame(rows, columns=list(EXPLOITABILITY_COLUMNS))

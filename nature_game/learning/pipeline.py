@@ -41,7 +41,7 @@ from nature_game.base.workers import process_pool
 from nature_game.game.features import feature_map
 from nature_game.game.rules import Rules
 from nature_game.learning import demonstrations as demos
-from nature_game.learning.assessment import assess
+from nature_game.learning.assessment import assess, exploitabilities
 from nature_game.learning.composition import CONTEXTS, MODES, Composition, compose_road, other_mode
 from nature_game.learning.exact_solver import SOLVERS, ExactSolver
 from nature_game.learning.mc_control import MonteCarloControl
@@ -539,6 +539,52 @@ def assess_roads(
     return pd.concat(frames, ignore_index=True)
 
 
+def _exploit_one(
+    shared: dict[str, Any], index: int, road: str, composition: Composition
+) -> pd.DataFrame:
+    settings: Settings = shared["settings"]
+    library: Library = shared["library"]
+    policies = {"expert": Expert(), **library.primitives}
+    policies["composite (mixture)"] = composition.policy(library.primitives, mode="mixture")
+    return exploitabilities(
+        policies,
+        settings.game_rules(road),
+        road=str(road),
+        budgets=shared["budgets"],
+        gamma=settings.gamma,
+    )
+
+
+def exploit_roads(
+    settings: Settings,
+    library: Library,
+    compositions: dict[str, Composition],
+    roads: Sequence[str],
+    *,
+    budgets: Sequence[float] = (0.5, 1.0),
+    jobs: int = 1,
+    progress: Progress | None = None,
+) -> pd.DataFrame:
+    """The exploitability of the expert, the primitives and the mixture composite, per road.
+
+    :func:`~nature_game.learning.assessment.exploitabilities` at each budget, with the
+    run's ``gamma``, on each road's exact model; the ``switch`` composite has no action
+    probabilities per state and is not among them (``docs/exact.md``).
+    """
+    missing = [r for r in roads if r not in compositions]
+    if missing:
+        raise ParameterError(f"no composition for road(s) {', '.join(missing)}: compose them first")
+    frames = _run(
+        _exploit_one,
+        [(index, road, compositions[road]) for index, road in enumerate(roads)],
+        shared={"settings": settings, "library": library, "budgets": tuple(budgets)},
+        jobs=jobs,
+        stage="exploit",
+        progress=progress,
+    )
+    return pd.concat(frames, ignore_index=True)
+
+
 # -- the output directories ---------------------------------------------------------------
 
 #: What ``reproduce`` writes (:mod:`nature_game.base.rundir` replaces these names, and only these).
@@ -576,7 +622,9 @@ COMPOSITION = Layout(
     ("composition.parquet", "composites.parquet", "composition_nature.parquet"),
 )
 #: What ``assess --out`` writes.
-ASSESSMENT = Layout("assessment", "assessment.parquet", ("assessment.parquet",))
+ASSESSMENT = Layout(
+    "assessment", "assessment.parquet", ("assessment.parquet", "exploitability.parquet")
+)
 
 
 def library_layout(roads: Sequence[str]) -> Layout:

@@ -7,7 +7,9 @@ import pytest
 from support import z_bound
 
 import scenarios
-from nature_game import ParameterError, Rules, exact, nature_policy
+from nature_game import ParameterError, RandomDriver, Rules, exact, nature_policy
+from nature_game.cli import main
+from nature_game.learning.assessment import EXPLOITABILITY_COLUMNS, exploitabilities
 from nature_game.learning.composition import CompositePolicy
 from nature_game.policies.episodes import Episodes
 from nature_game.policies.tabular import StateSpace, TabularPolicy
@@ -59,3 +61,34 @@ def test_the_switch_composite_has_no_exact_best_response_and_says_why():
     rules = Rules(scenarios.get("fig4"), horizon=2)
     with pytest.raises(ParameterError, match=r"follows the primitive it drew.*mode 'mixture'"):
         exact.exploitability(rules, _composite(rules, "switch"), budget=0.5)
+
+
+def test_the_assessments_exploitabilities_are_the_exact_ones_per_policy_and_budget():
+    rules = Rules(scenarios.get("fig4"), horizon=2)
+    policies = {"mixture composite": _composite(rules, "mixture"), "random": RandomDriver()}
+    table = exploitabilities(policies, rules, road="fig4", budgets=(0.5, 1.0))
+    assert list(table.columns) == list(EXPLOITABILITY_COLUMNS)
+    assert list(zip(table["policy"], table["budget"], strict=True)) == [
+        ("mixture composite", 0.5),
+        ("mixture composite", 1.0),
+        ("random", 0.5),
+        ("random", 1.0),
+    ]
+    for row in table.itertuples():
+        found = exact.exploitability(rules, policies[row.policy], budget=row.budget)
+        assert row.exploitability == pytest.approx(found.exploitability, abs=1e-12)
+        assert row.value_reference == pytest.approx(found.value_reference, abs=1e-12)
+    # a harsher class takes at least as much (up to the residuals)
+    by = table.set_index(["policy", "budget"])["value_best_response"]
+    assert by["random", 1.0] <= by["random", 0.5] + 1e-6
+
+
+def test_assess_refuses_a_budget_that_is_no_probability(capsys):
+    for budgets, line in (
+        ("0.5,2", "must be in [0, 1], not 2"),
+        ("0.5,0.5", "names 0.5 more than once"),
+    ):
+        with pytest.raises(SystemExit) as stop:
+            main(["assess", "--primitives", "x", "--exploitability", budgets])
+        assert stop.value.code == 2
+        assert f"argument --exploitability: {line}" in capsys.readouterr().err
