@@ -170,6 +170,20 @@ TABLES: dict[str, tuple[str, dict[str, str], tuple[str, ...]]] = {
         },
         ("road", "policy", "seed"),
     ),
+    "exploitability": (
+        "exploitability.parquet",
+        {
+            "road": TEXT,
+            "policy": TEXT,
+            "budget": NUMBER,
+            "gamma": NUMBER,
+            "value_reference": NUMBER,
+            "value_best_response": NUMBER,
+            "exploitability": NUMBER,
+            "residual": NUMBER,
+        },
+        ("road", "policy", "budget"),
+    ),
     "mwal": (
         "mwal.parquet",
         {
@@ -242,6 +256,8 @@ class Results:
         composition_nature: ``composition_nature.parquet``, nature's log when it learns
             (a run with a fixed nature has none, and the report does not miss it).
         assessment: ``assessment.parquet``.
+        exploitability: ``exploitability.parquet`` (``assess --exploitability``; a run
+            without it is not said to miss it).
         mwal: ``mwal.parquet``.
     """
 
@@ -252,6 +268,7 @@ class Results:
     composites: pd.DataFrame | None = field(default=None, repr=False)
     composition_nature: pd.DataFrame | None = field(default=None, repr=False)
     assessment: pd.DataFrame | None = field(default=None, repr=False)
+    exploitability: pd.DataFrame | None = field(default=None, repr=False)
     mwal: pd.DataFrame | None = field(default=None, repr=False)
 
     def settings(self) -> dict[str, Any]:
@@ -677,6 +694,23 @@ def _assessment_blocks(results: Results) -> list[Block]:
                 "confidence interval (no half-width with one seed), per road (sorted by "
                 "length) and policy, the composites named by their mode; 'primitive average' "
                 "is the mean of the primitives per road and seed.",
+            )
+        )
+    exploited = results.exploitability
+    if exploited is not None and not exploited.empty:
+        wide = exploited.pivot_table(
+            index=["road", "budget"], columns="policy", values="exploitability", sort=False
+        )
+        wide = wide[sorted(wide.columns, key=natural_key)].reset_index()
+        blocks.append(
+            Table(
+                format_floats(wide, 4),
+                "Exploitability per road and budget (`exploitability.parquet`, exact): each "
+                "policy's normalised discounted value (gamma "
+                f"{', '.join(map(str, sorted(set(exploited['gamma']))))}) against the paper's "
+                "mixture at p = budget, less its value against nature's exact best response "
+                "in the class of that budget. The switch composite has no action "
+                "probabilities per state and is not among them.",
             )
         )
     return blocks

@@ -1236,3 +1236,29 @@ def test_a_learning_natures_weights_are_drawn_and_a_fixed_nature_needs_none(tmp_
     (directory / "composition_nature.parquet").unlink()
     text = read_page(write_report(directory)).all_text()
     assert "Nature's weights" not in text and "composition_nature" not in text
+
+
+def test_the_exploitability_table_shows_each_policys_difference(tmp_path):
+    directory = write_tables(tmp_path / "results", skip=("primitives", "mwal"))
+    rows = [
+        ("a", policy, budget, 0.9, -0.1, -0.1 - gap, gap, 1e-7)
+        for policy, gap in (("R1", 0.25), ("expert", 0.0625))
+        for budget in (0.5, 1.0)
+    ]
+    columns = [
+        "road",
+        "policy",
+        "budget",
+        "gamma",
+        "value_reference",
+        "value_best_response",
+        "exploitability",
+        "residual",
+    ]
+    pd.DataFrame(rows, columns=columns).to_parquet(directory / "exploitability.parquet")
+    markdown = (write_report(directory).with_suffix(".md")).read_text(encoding="utf-8")
+    assert "Exploitability per road and budget" in markdown
+    assert "| a | 0.5000 | 0.2500 | 0.0625 |" in markdown
+    (directory / "exploitability.parquet").unlink()
+    markdown = (write_report(directory).with_suffix(".md")).read_text(encoding="utf-8")
+    assert "Exploitability" not in markdown and "exploitability.parquet" not in markdown
