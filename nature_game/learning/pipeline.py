@@ -525,15 +525,37 @@ def assess_roads(
     (:func:`other_mode`) drives beside it as ``composite (MODE)``. Each road's task
     gets its own composition: a process is sent what its roads need.
     """
+    return _per_composed_road(
+        _assess_one,
+        "assess",
+        compositions,
+        roads,
+        shared={"settings": settings, "library": library},
+        jobs=jobs,
+        progress=progress,
+    )
+
+
+def _per_composed_road(
+    task: Callable[..., pd.DataFrame],
+    stage: str,
+    compositions: dict[str, Composition],
+    roads: Sequence[str],
+    *,
+    shared: dict[str, Any],
+    jobs: int,
+    progress: Progress | None,
+) -> pd.DataFrame:
+    """``task(shared, index, road, composition)`` on every road, one table of them all."""
     missing = [r for r in roads if r not in compositions]
     if missing:
         raise ParameterError(f"no composition for road(s) {', '.join(missing)}: compose them first")
     frames = _run(
-        _assess_one,
+        task,
         [(index, road, compositions[road]) for index, road in enumerate(roads)],
-        shared={"settings": settings, "library": library},
+        shared=shared,
         jobs=jobs,
-        stage="assess",
+        stage=stage,
         progress=progress,
     )
     return pd.concat(frames, ignore_index=True)
@@ -571,18 +593,15 @@ def exploit_roads(
     run's ``gamma``, on each road's exact model; the ``switch`` composite has no action
     probabilities per state and is not among them (``docs/exact.md``).
     """
-    missing = [r for r in roads if r not in compositions]
-    if missing:
-        raise ParameterError(f"no composition for road(s) {', '.join(missing)}: compose them first")
-    frames = _run(
+    return _per_composed_road(
         _exploit_one,
-        [(index, road, compositions[road]) for index, road in enumerate(roads)],
+        "exploit",
+        compositions,
+        roads,
         shared={"settings": settings, "library": library, "budgets": tuple(budgets)},
         jobs=jobs,
-        stage="exploit",
         progress=progress,
     )
-    return pd.concat(frames, ignore_index=True)
 
 
 # -- the output directories ---------------------------------------------------------------

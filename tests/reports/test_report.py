@@ -33,6 +33,7 @@ from analysis.reports.plots import (
 )
 from analysis.reports.reproduce import ReportError, load_results, write_report
 from nature_game.base.errors import ParameterError
+from nature_game.learning.assessment import EXPLOITABILITY_COLUMNS
 from nature_game.learning.pipeline import QUICK
 
 PRIMITIVES = [f"R{k}" for k in range(1, 9)]
@@ -1245,16 +1246,7 @@ def test_the_exploitability_table_shows_each_policys_difference(tmp_path):
         for policy, gap in (("R1", 0.25), ("expert", 0.0625))
         for budget in (0.5, 1.0)
     ]
-    columns = [
-        "road",
-        "policy",
-        "budget",
-        "gamma",
-        "value_reference",
-        "value_best_response",
-        "exploitability",
-        "residual",
-    ]
+    columns = list(EXPLOITABILITY_COLUMNS)
     pd.DataFrame(rows, columns=columns).to_parquet(directory / "exploitability.parquet")
     markdown = (write_report(directory).with_suffix(".md")).read_text(encoding="utf-8")
     assert "Exploitability per road and budget" in markdown
