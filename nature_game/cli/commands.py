@@ -18,6 +18,8 @@ Subcommands:
 * ``nature-game exploit ROAD --driver D [--budget P] [--gamma G]`` prints, as JSON, a
   driver's exact value against the paper's nature and against nature's exact best response
   (:mod:`nature_game.exact.best_response`);
+* ``nature-game minimax ROAD [--budget P] [--gamma G] [--out DIR]`` prints, as JSON, the
+  game's exact value (:mod:`nature_game.exact.minimax`) and writes its two policies;
 * ``nature-game tournament``, ``nature-game selfplay`` and ``nature-game report DIR``
   (:mod:`nature_game.cli.learning`) play learners against each other and report.
 
@@ -543,6 +545,23 @@ def _cmd_exploit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_minimax(args: argparse.Namespace) -> int:
+    import json
+
+    from nature_game.exact import minimax
+
+    rules = Rules(scenarios.resolve(args.road))
+    game = minimax(rules, budget=args.budget, gamma=args.gamma)
+    printed = {"road": args.road, **game.as_dict()}
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        driver = game.observation_driver().save(args.out / "driver.npz")
+        nature = game.nature_policy().save(args.out / "nature.npz")
+        printed.update(driver=str(driver), nature=str(nature))
+    print(json.dumps(printed, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nature-game``."""
     parser = OneLineParser(
@@ -800,6 +819,33 @@ def build_parser() -> argparse.ArgumentParser:
         help="the discount of the value (1 - G) E[sum_t G^t r_t] (default: 0.9)",
     )
     exploit.set_defaults(run=_cmd_exploit)
+    minimax = commands.add_parser(
+        "minimax", help="the game's exact value: the minimax driver against the worst nature"
+    )
+    minimax.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
+    minimax.add_argument(
+        "--budget",
+        type=_probability,
+        default=1.0,
+        metavar="P",
+        help="nature's class: cars with probability at most P a step, placed where it likes "
+        "(default: 1, any legal spawn set at every step)",
+    )
+    minimax.add_argument(
+        "--gamma",
+        type=_probability,
+        default=0.9,
+        metavar="G",
+        help="the discount of the value (1 - G) E[sum_t G^t r_t] (default: 0.9)",
+    )
+    minimax.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="write the minimax driver (DIR/driver.npz, a policy file) and the worst-case "
+        "nature (DIR/nature.npz)",
+    )
+    minimax.set_defaults(run=_cmd_minimax)
     claims = commands.add_parser("claims", help="judge the paper's claims over seeds and roads")
     claims_command.add_arguments(claims)
     composite(claims)

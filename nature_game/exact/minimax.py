@@ -1,0 +1,526 @@
+r"""The game's exact value: Shapley's value iteration of the zero-sum stochastic game.
+
+On the exact model (:mod:`nature_game.exact.model`) the driving task is a zero-sum
+stochastic game (Shapley 1953): in every state ``s`` nature picks a lane set ``k`` and
+the driver an action ``a``, independently given ``s`` (nature's cars appear after the
+driver's move, so the driver does not see them before it acts), the driver gets
+``r(s, a)`` and the state moves to ``s'(s, a, k)``. The criterion is the best
+response's (:mod:`nature_game.exact.best_response`): the normalised discounted value
+``(1 - gamma) E[sum_t gamma^t r_t]`` from the start distribution, and nature's class by
+the ``budget``:
+
+* ``budget = 1``: any legal spawn set at every step (the engine's action mask);
+* ``budget = p``: in each state a distribution ``q`` over the legal sets with
+  ``q(no car) >= 1 - p``. Every such ``q`` is ``(1 - p) e_{} + p q'`` with ``q'`` any
+  distribution over the legal sets, so with ``W(a, k) = V(s'(s, a, k))`` the state's
+  game is the plain matrix game
+
+      M_s[a, k] = r(s, a) + gamma ((1 - p) W(a, {}) + p W(a, k)),
+
+  the driver's 3 actions against nature's legal sets (its mixed strategies are the
+  ``q'``).
+
+Shapley's operator ``(T V)(s) = val(M_s(V))`` is a ``gamma``-contraction whose fixed
+point is the game's value ``V*``; stationary strategies optimal in every ``M_s(V*)``
+are optimal in the stochastic game (Shapley 1953; Filar & Vrieze 1997, section 4.3).
+It is iterated Gauss-Seidel (the rows from the last to the first, as the best
+response's sweep is), until a Jacobi backup ``T`` moves the values by
+``rho = ||T v - v|| <= tolerance / 2``. Then ``||v - V*|| <= rho / (1 - gamma)``; the
+driver that plays a maxmin strategy of every ``M_s(v)`` guarantees ``V^x = T_x V^x``
+with ``T_x v = T v``, so ``||V^x - V*|| <= 2 rho / (1 - gamma)``, and likewise for the
+nature that plays a minmax strategy of every ``M_s(v)``. In normalised units
+``residual = 2 rho`` bounds the value's error and how far either policy is from
+optimal.
+
+Each ``M_s`` is solved exactly by the simplex method (Dantzig; the textbook reduction
+of a matrix game to a linear programme, e.g. Thie & Keough 2008, section 9.3): with
+``M' = M - min M + 1 > 0``, nature's LP ``max 1.w`` s.t. ``M' w <= 1``, ``w >= 0`` has
+3 constraints, so its tableau is 4 rows by ``K + 4`` columns; Bland's rule keeps it
+from cycling. Its optimum is ``1 / val(M')``, nature's strategy is ``w / 1.w`` and the
+driver's the dual prices of the three constraints, normalised. The sweep is compiled
+(numba): a state's game costs a few pivots of that small tableau.
+
+**The driver's information.** The model's state holds the driver's row, so the
+minimax driver is a full-state policy (:class:`~nature_game.exact.model.FullStatePolicy`).
+On a road of one region that is the driver's observation and the value is the game's.
+On a road of several regions the driver of the game observes only
+``row mod region_length``: the value solved here is that of a driver that sees more
+than the game's, an upper bound for any driver of the game against the class.
+
+Example:
+    >>> import scenarios
+    >>> from nature_game import Rules
+    >>> rules = Rules(scenarios.get("NARROW"), horizon=2)
+    >>> game = minimax(rules, budget=0.5)
+    >>> round(game.value, 3), game.residual < 1e-6
+    (-0.089, True)
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from nature_game.base import checks
+from nature_game.base.errors import ParameterError
+from nature_game.exact.best_response import (
+    DEFAULT_TOLERANCE,
+    AnySpawnSet,
+    _budget,
+    _gamma,
+    _NatureMDP,
+)
+from nature_game.exact.model import (
+    DEFAULT_MAX_STATES,
+    ExactModel,
+    FullStatePolicy,
+    build_model,
+    evaluate,
+    observation_policy,
+)
+from nature_game.game.rules import Rules
+from nature_game.policies.policy import NATURE, Policy, SeedLike
+from nature_game.policies.tabular import N_ACTIONS, PolicyFileError, TabularPolicy
+
+__all__ = [
+    "MinimaxResult",
+    "TableNature",
+    "matrix_game_value",
+    "minimax",
+]
+
+_PIVOT = 1e-12  # the smallest tableau entry the simplex pivots on
+
+
+@njit(cache=True, nogil=True)
+def _solve_game(
+    payoff: np.ndarray, columns: int, tableau: np.ndarray, basis: np.ndarray, x: np.ndarray
+) -> float:
+    """The value of the matrix game ``payoff[:, :columns]`` (3 rows, the row player maximises).
+
+    The simplex method on nature's LP (see the module docstring) in ``tableau``
+    ``(4, >= columns + 4)`` with Bland's rule; ``x`` gets the row player's optimal
+    strategy and ``tableau[:3, -1]`` with ``basis`` the column player's (read by
+    :func:`_column_strategy`).
+    """
+    rows = N_ACTIONS
+    low = payoff[0, 0]
+    for a in range(rows):
+        for k in range(columns):
+            low = min(low, payoff[a, k])
+    shift = low - 1.0
+    width = columns + rows + 1
+    last = width - 1
+    for i in range(rows + 1):
+        for j in range(width):
+            tableau[i, j] = 0.0
+    for a in range(rows):
+        for k in range(columns):
+            tableau[a, k] = payoff[a, k] - shift
+        tableau[a, columns + a] = 1.0
+        tableau[a, last] = 1.0
+        basis[a] = columns + a
+    for k in range(columns):
+        tableau[rows, k] = -1.0
+    while True:
+        enter = -1
+        for j in range(last):
+            if tableau[rows, j] < -_PIVOT:
+                enter = j
+                break
+        if enter < 0:
+            break
+        leave = -1
+        best = np.inf
+        for i in range(rows):
+            if tableau[i, enter] > _PIVOT:
+                ratio = tableau[i, last] / tableau[i, enter]
+                if ratio < best - 1e-15 or (abs(ratio - best) <= 1e-15 and basis[i] < basis[leave]):
+                    best, leave = ratio, i
+        pivot = tableau[leave, enter]
+        for j in range(width):
+            tableau[leave, j] /= pivot
+        for i in range(rows + 1):
+            if i != leave:
+                factor = tableau[i, enter]
+                if factor != 0.0:
+                    for j in range(width):
+                        tableau[i, j] -= factor * tableau[leave, j]
+        basis[leave] = enter
+    total = tableau[rows, last]
+    mass = 0.0
+    for a in range(rows):
+        x[a] = max(tableau[rows, columns + a], 0.0)
+        mass += x[a]
+    for a in range(rows):
+        x[a] /= mass
+    return 1.0 / total + shift
+
+
+@njit(cache=True, nogil=True)
+def _column_strategy(tableau: np.ndarray, basis: np.ndarray, columns: int, y: np.ndarray) -> None:
+    """The column player's optimal strategy ``y`` from :func:`_solve_game`'s final tableau."""
+    last = columns + N_ACTIONS
+    for k in range(columns):
+        y[k] = 0.0
+    mass = 0.0
+    for i in range(N_ACTIONS):
+        if basis[i] < columns:
+            y[basis[i]] = max(tableau[i, last], 0.0)
+            mass += y[basis[i]]
+    for k in range(columns):
+        y[k] /= mass
+
+
+@njit(cache=True, nogil=True)
+def _shapley_sweep(
+    source: np.ndarray,
+    target: np.ndarray,
+    order: np.ndarray,
+    next_cell: np.ndarray,
+    successors: np.ndarray,
+    reward: np.ndarray,
+    budget: float,
+    gamma: float,
+    record: bool,
+    driver: np.ndarray,
+    nature: np.ndarray,
+) -> float:
+    """One Shapley backup of every state, cell by cell in ``order``; the largest change.
+
+    State ``c * n + j`` gets ``val(M_s)`` of the module docstring, with
+    ``W(a, k) = source[next_cell[c, a] * n + successors[j, k]]`` over the legal sets
+    (``successors >= 0``), written to ``target`` (``target is source``: Gauss-Seidel).
+    With ``record`` the driver's optimal strategy goes to ``driver[s]`` and nature's
+    (``q'``, over the lane sets) to ``nature[s]``.
+    """
+    n, sets = successors.shape
+    payoff = np.empty((N_ACTIONS, sets))
+    tableau = np.empty((N_ACTIONS + 1, sets + N_ACTIONS + 1))
+    basis = np.empty(N_ACTIONS, dtype=np.int64)
+    x = np.empty(N_ACTIONS)
+    y = np.empty(sets)
+    legal = np.empty(sets, dtype=np.int64)
+    largest = 0.0
+    for c in order:
+        for j in range(n):
+            s = c * n + j
+            columns = 0
+            for k in range(sets):
+                if successors[j, k] >= 0:
+                    legal[columns] = k
+                    columns += 1
+            for a in range(N_ACTIONS):
+                base = next_cell[c, a] * n
+                stay = source[base + successors[j, 0]]
+                for i in range(columns):
+                    after = source[base + successors[j, legal[i]]]
+                    payoff[a, i] = reward[s, a] + gamma * ((1 - budget) * stay + budget * after)
+            new = _solve_game(payoff, columns, tableau, basis, x)
+            largest = max(largest, abs(new - source[s]))
+            target[s] = new
+            if record:
+                _column_strategy(tableau, basis, columns, y)
+                for a in range(N_ACTIONS):
+                    driver[s, a] = x[a]
+                for k in range(sets):
+                    nature[s, k] = 0.0
+                for i in range(columns):
+                    nature[s, legal[i]] = y[i]
+    return largest
+
+
+def matrix_game_value(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """The value and optimal strategies of a zero-sum game of 3 rows (the row player maximises).
+
+    The compiled simplex of the module docstring, as Shapley's sweep solves each
+    state's game.
+
+    Args:
+        payoff: float ``(3, K)``, the row player's payoff.
+
+    Returns:
+        The value, the row player's strategy ``(3,)`` and the column player's ``(K,)``.
+    """
+    payoff = np.ascontiguousarray(payoff, dtype=np.float64)
+    if payoff.ndim != 2 or payoff.shape[0] != N_ACTIONS or payoff.shape[1] < 1:
+        raise ParameterError(f"a matrix game of the driver has 3 rows, not shape {payoff.shape}")
+    columns = payoff.shape[1]
+    tableau = np.empty((N_ACTIONS + 1, columns + N_ACTIONS + 1))
+    basis = np.empty(N_ACTIONS, dtype=np.int64)
+    x, y = np.empty(N_ACTIONS), np.empty(columns)
+    value = _solve_game(payoff, columns, tableau, basis, x)
+    _column_strategy(tableau, basis, columns, y)
+    return float(value), x, y
+
+
+@dataclass(frozen=True, eq=False)
+class MinimaxResult:
+    """What :func:`minimax` found.
+
+    Attributes:
+        model: the exact model whose states the policies cover (every legal spawn set).
+        budget: nature's class.
+        gamma: the discount.
+        values: ``V`` per state (unnormalised), within ``rho / (1 - gamma)`` of the game's.
+        driver: the minimax driver's action distribution per state, float ``(S, 3)``.
+        nature: the worst-case nature's spawn distribution per state, float ``(S, K)``
+            over ``rules.lane_sets`` (``1 - budget`` on no car plus ``budget q'``).
+        value: the game's normalised value from the start, within ``residual / 2``.
+        residual: ``2 rho``: bounds the value's error and how far either policy's
+            guaranteed value is from the game's.
+        iterations: the sweeps made.
+        seconds: the solve's wall time.
+    """
+
+    model: ExactModel
+    budget: float
+    gamma: float
+    values: np.ndarray
+    driver: np.ndarray
+    nature: np.ndarray
+    value: float
+    residual: float
+    iterations: int
+    seconds: float
+
+    def driver_policy(self, *, seed: SeedLike = None) -> FullStatePolicy:
+        """The minimax driver as a full-state policy, to play in the engine or environment."""
+        return FullStatePolicy(self.model, self.driver, seed=seed)
+
+    def observation_driver(self) -> TabularPolicy:
+        """The minimax driver as a driver observation policy (a learned policy file's kind).
+
+        On a road of one region it acts exactly as :meth:`driver_policy`. On a road of
+        several regions it is :func:`~nature_game.exact.model.observation_policy`'s
+        projection, weighted by the minimax driver's discounted occupancy against the
+        worst-case nature: a driver of the game, whose value is at most :attr:`value`.
+        """
+        weights = None
+        if not self.model.observation_is_state:
+            nature_model = build_model(
+                self.model.rules, self.nature_policy(), max_states=self.model.n_states
+            )
+            weights = evaluate(
+                nature_model, self.driver, steps=_occupancy_steps(self.gamma), gamma=self.gamma
+            ).occupancy
+        policy = observation_policy(self.model, self.driver, weights)
+        policy.metadata.update(
+            {
+                "source": "nature_game.exact.minimax",
+                "budget": self.budget,
+                "gamma": self.gamma,
+                "value": self.value,
+                "residual": self.residual,
+                "exact_projection": bool(self.model.observation_is_state),
+            }
+        )
+        return policy
+
+    def nature_policy(self, *, seed: SeedLike = None) -> TableNature:
+        """The worst-case nature as a per-step nature policy."""
+        return TableNature(
+            self.nature,
+            budget=self.budget,
+            metadata={"gamma": self.gamma, "value": self.value, "residual": self.residual},
+            model=self.model,
+            seed=seed,
+        ).bind(self.model.rules)
+
+    def as_dict(self) -> dict[str, float | int]:
+        """``budget, gamma, value, residual, iterations, seconds`` (what ``minimax`` prints)."""
+        return {
+            "budget": self.budget,
+            "gamma": self.gamma,
+            "value": self.value,
+            "residual": self.residual,
+            "iterations": self.iterations,
+            "seconds": self.seconds,
+        }
+
+
+def _occupancy_steps(gamma: float) -> int:
+    """Steps after which ``gamma^t`` is below ``1e-6`` of the occupancy's total."""
+    return max(1, int(np.ceil(np.log(1e-6) / np.log(gamma)))) if gamma > 0 else 1
+
+
+def minimax(
+    rules: Rules,
+    *,
+    budget: float = 1.0,
+    gamma: float = 0.9,
+    tolerance: float = DEFAULT_TOLERANCE,
+    max_states: int = DEFAULT_MAX_STATES,
+    max_sweeps: int = 100_000,
+) -> MinimaxResult:
+    """The zero-sum stochastic game's value and optimal stationary policies (Shapley 1953).
+
+    Gauss-Seidel value iteration of Shapley's operator, each state's 3 x K matrix game
+    solved exactly (see the module docstring).
+
+    Args:
+        rules: the game; terrain control must be off.
+        budget: nature's class: 1 for any legal spawn set at every step, ``p`` for cars
+            with probability at most ``p`` a step.
+        gamma: the discount, in ``[0, 1)``.
+        tolerance: the bound on ``residual`` to reach.
+        max_states: refuse a model with more states
+            (:class:`~nature_game.exact.model.ModelTooLargeError`).
+        max_sweeps: stop after this many sweeps regardless (``residual`` says how far).
+
+    Raises:
+        ParameterError: terrain control on, a budget out of ``[0, 1]``, ``gamma`` out of
+            ``[0, 1)``.
+        ModelTooLargeError: where the model has more than ``max_states`` states.
+    """
+    budget, gamma = _budget(budget), _gamma(gamma)
+    tolerance = checks.positive("the minimax tolerance", tolerance)
+    max_sweeps = checks.positive_integer("max_sweeps", max_sweeps)
+    began = time.perf_counter()
+    model = build_model(rules, AnySpawnSet(rules), max_states=max_states)
+    # the step's structure, as nature's MDP of the best response reads it off the model
+    uniform = np.full((model.n_states, N_ACTIONS), 1 / N_ACTIONS)
+    structure = _NatureMDP(model, uniform, budget, gamma)
+    reward = np.ascontiguousarray(model.reward, dtype=np.float64)
+    sets = structure.successors.shape[1]
+    driver = np.zeros((model.n_states, N_ACTIONS))
+    nature = np.zeros((model.n_states, sets))
+
+    def sweep(source: np.ndarray, target: np.ndarray, record: bool) -> float:
+        return _shapley_sweep(
+            source,
+            target,
+            structure.order,
+            structure.next_cell,
+            structure.successors,
+            reward,
+            budget,
+            gamma,
+            record,
+            driver,
+            nature,
+        )
+
+    values = np.zeros(model.n_states)
+    backed = np.empty_like(values)
+    sweeps = 0
+    while True:
+        change = sweep(values, values, False)
+        sweeps += 1
+        if change <= tolerance / 2 or sweeps >= max_sweeps:
+            rho = sweep(values, backed, True)
+            sweeps += 1
+            if 2 * rho <= tolerance or sweeps >= max_sweeps:
+                break
+            values, backed = backed, values
+    spawn = np.zeros((model.n_states, rules.n_lane_sets))
+    spawn[:, :sets] = budget * nature
+    spawn[:, 0] += 1 - budget
+    value = float((1 - gamma) * model.start() @ values)
+    return MinimaxResult(
+        model,
+        budget,
+        gamma,
+        values,
+        driver,
+        spawn,
+        value,
+        2 * rho,
+        sweeps,
+        time.perf_counter() - began,
+    )
+
+
+class TableNature(Policy):
+    """A nature that spawns from a table of distributions over the states of a road's model.
+
+    The states are those of :func:`~nature_game.exact.model.build_model` with every legal
+    spawn set (:class:`~nature_game.exact.best_response.AnySpawnSet`); the worst-case
+    nature of :func:`minimax` is one. It is a
+    :class:`~nature_game.policies.policy.SpawnModel`, so the exact model takes it too.
+
+    Args:
+        table: float ``(S, n_lane_sets)``, a spawn distribution per state.
+        budget: the class it was computed for (kept in its file).
+        metadata: anything JSON-serialisable kept with it.
+        model: the model whose states ``table`` covers, if built already (else it is
+            built when the nature is bound).
+        max_states: refuse a model with more states when building it.
+        seed: seeds its draws.
+    """
+
+    agent = NATURE
+
+    def __init__(
+        self,
+        table: np.ndarray,
+        *,
+        budget: float = 1.0,
+        metadata: dict | None = None,
+        model: ExactModel | None = None,
+        max_states: int = DEFAULT_MAX_STATES,
+        seed: SeedLike = None,
+    ) -> None:
+        super().__init__(seed=seed)
+        self.table = np.asarray(table, dtype=np.float64)
+        self.budget = float(budget)
+        self.metadata = dict(metadata or {})
+        self.model = model
+        self.max_states = checks.positive_integer("max_states", max_states)
+
+    def _bind(self, rules: Rules) -> None:
+        if self.model is None or self.model.rules != rules:
+            self.model = build_model(rules, AnySpawnSet(rules), max_states=self.max_states)
+        if self.table.shape != (self.model.n_states, rules.n_lane_sets):
+            raise ParameterError(
+                f"a nature table for this game has shape ({self.model.n_states}, "
+                f"{rules.n_lane_sets}), not {self.table.shape}"
+            )
+
+    def _states(self, observation: np.ndarray) -> np.ndarray:
+        if self.model is None:
+            raise RuntimeError("bind the table nature to a game first")
+        state = np.atleast_2d(np.asarray(observation, dtype=np.int64))
+        return self.model.index(state[:, 0], state[:, 1], state[:, 2:])
+
+    def spawn_probabilities(self, observation: np.ndarray) -> np.ndarray:
+        """The table's distribution at each observed state, ``(B, n_lane_sets)``."""
+        return self.table[self._states(observation)]
+
+    def act_batch(
+        self, observation: dict[str, np.ndarray], info: dict[str, np.ndarray]
+    ) -> np.ndarray:
+        """Each game's lane set, drawn from its state's distribution."""
+        probs = self.table[self._states(observation["observation"])]
+        cumulative = np.cumsum(probs, axis=1)
+        draw = self.rng.random(len(probs))[:, None] * cumulative[:, -1:]
+        return np.minimum((cumulative <= draw).sum(axis=1), probs.shape[1] - 1)
+
+    def save(self, path: str | PathLike[str]) -> Path:
+        """Write the table and its metadata to ``path`` (an ``.npz`` file); return the path."""
+        path = Path(path)
+        header = {"kind": "nature_table", "budget": self.budget, "metadata": self.metadata}
+        np.savez_compressed(path, table=self.table, header=np.array(json.dumps(header)))
+        return path
+
+    @classmethod
+    def load(cls, path: str | PathLike[str], *, seed: SeedLike = None) -> TableNature:
+        """A table nature from the file :meth:`save` wrote."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                table, header = data["table"], json.loads(str(data["header"]))
+        except (OSError, KeyError, ValueError) as err:
+            raise PolicyFileError(f"{path}: not a nature table file ({err})") from None
+        if header.get("kind") != "nature_table":
+            raise PolicyFileError(f"{path}: not a nature table file")
+        return cls(table, budget=header["budget"], metadata=header.get("metadata"), seed=seed)
+
+    def __repr__(self) -> str:
+        return f"TableNature(states={len(self.table)}, budget={self.budget}, seed={self.seed!r})"
