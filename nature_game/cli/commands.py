@@ -20,6 +20,8 @@ Subcommands:
   (:mod:`nature_game.exact.best_response`);
 * ``nature-game minimax ROAD [--budget P] [--gamma G] [--out DIR]`` prints, as JSON, the
   game's exact value (:mod:`nature_game.exact.minimax`) and writes its two policies;
+* ``nature-game grow ROAD --primitives DIR --out DIR [--epsilon E] [--rounds K] [--budget P]``
+  grows a primitive library by the double oracle (:mod:`nature_game.learning.growth`);
 * ``nature-game tournament``, ``nature-game selfplay`` and ``nature-game report DIR``
   (:mod:`nature_game.cli.learning`) play learners against each other and report.
 
@@ -562,6 +564,29 @@ def _cmd_minimax(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_grow(args: argparse.Namespace) -> int:
+    from nature_game.learning.growth import grow
+
+    rules = Rules(scenarios.resolve(args.road))
+    growth = grow(
+        rules, _library(args), budget=args.budget, epsilon=args.epsilon, rounds=args.rounds
+    )
+    growth.library.save(args.out)
+    growth.table.to_parquet(args.out / "growth.parquet", index=False)
+    (args.out / "natures").mkdir(exist_ok=True)
+    for name, nature in growth.natures.items():
+        nature.save(args.out / "natures" / f"{name}.npz")
+    last = growth.table.iloc[-1]
+    state = "below" if growth.converged else "not below"
+    print(
+        f"{args.road}: {len(growth.table)} round(s), {len(growth.library.primitives)} primitives; "
+        f"the composite's value {last['value']:.6f}, exploitability {last['exploitability']:.6f} "
+        f"({state} epsilon {args.epsilon}; the minimax value {last['minimax']:.6f})"
+    )
+    print(f"wrote the grown library, growth.parquet and natures/ to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nature-game``."""
     parser = OneLineParser(
@@ -846,6 +871,32 @@ def build_parser() -> argparse.ArgumentParser:
         "nature (DIR/nature.npz)",
     )
     minimax.set_defaults(run=_cmd_minimax)
+    grow = commands.add_parser(
+        "grow", help="grow a primitive library by the double oracle until nothing exploits it"
+    )
+    grow.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
+    grow.add_argument("--primitives", type=Path, required=True, metavar="DIR", help="the library")
+    grow.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="where the grown library goes"
+    )
+    grow.add_argument(
+        "--epsilon",
+        type=float,
+        default=1e-3,
+        metavar="E",
+        help="stop once the composite is within E of the minimax value (default: 0.001)",
+    )
+    grow.add_argument(
+        "--rounds", type=_positive, default=10, metavar="K", help="the most rounds (default: 10)"
+    )
+    grow.add_argument(
+        "--budget",
+        type=_probability,
+        default=1.0,
+        metavar="P",
+        help="nature's class, as for exploit (default: 1)",
+    )
+    grow.set_defaults(run=_cmd_grow)
     claims = commands.add_parser("claims", help="judge the paper's claims over seeds and roads")
     claims_command.add_arguments(claims)
     composite(claims)
