@@ -547,6 +547,25 @@ def _cmd_exploit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _class_options(parser: argparse.ArgumentParser) -> None:
+    """``--budget`` (nature's class) and ``--gamma`` (the value's discount) of the exact game."""
+    parser.add_argument(
+        "--budget",
+        type=_probability,
+        default=1.0,
+        metavar="P",
+        help="nature's class: cars with probability at most P a step, placed where it likes "
+        "(default: 1, any legal spawn set at every step)",
+    )
+    parser.add_argument(
+        "--gamma",
+        type=_probability,
+        default=0.9,
+        metavar="G",
+        help="the discount of the value (1 - G) E[sum_t G^t r_t] (default: 0.9)",
+    )
+
+
 def _cmd_minimax(args: argparse.Namespace) -> int:
     import json
 
@@ -569,7 +588,12 @@ def _cmd_grow(args: argparse.Namespace) -> int:
 
     rules = Rules(scenarios.resolve(args.road))
     growth = grow(
-        rules, _library(args), budget=args.budget, epsilon=args.epsilon, rounds=args.rounds
+        rules,
+        _library(args),
+        budget=args.budget,
+        gamma=args.gamma,
+        epsilon=args.epsilon,
+        rounds=args.rounds,
     )
     growth.library.save(args.out)
     growth.table.to_parquet(args.out / "growth.parquet", index=False)
@@ -848,21 +872,7 @@ def build_parser() -> argparse.ArgumentParser:
         "minimax", help="the game's exact value: the minimax driver against the worst nature"
     )
     minimax.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
-    minimax.add_argument(
-        "--budget",
-        type=_probability,
-        default=1.0,
-        metavar="P",
-        help="nature's class: cars with probability at most P a step, placed where it likes "
-        "(default: 1, any legal spawn set at every step)",
-    )
-    minimax.add_argument(
-        "--gamma",
-        type=_probability,
-        default=0.9,
-        metavar="G",
-        help="the discount of the value (1 - G) E[sum_t G^t r_t] (default: 0.9)",
-    )
+    _class_options(minimax)
     minimax.add_argument(
         "--out",
         type=Path,
@@ -889,13 +899,7 @@ def build_parser() -> argparse.ArgumentParser:
     grow.add_argument(
         "--rounds", type=_positive, default=10, metavar="K", help="the most rounds (default: 10)"
     )
-    grow.add_argument(
-        "--budget",
-        type=_probability,
-        default=1.0,
-        metavar="P",
-        help="nature's class, as for exploit (default: 1)",
-    )
+    _class_options(grow)
     grow.set_defaults(run=_cmd_grow)
     claims = commands.add_parser("claims", help="judge the paper's claims over seeds and roads")
     claims_command.add_arguments(claims)

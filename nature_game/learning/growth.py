@@ -118,13 +118,15 @@ class Growth:
 
     Attributes:
         library: the grown library (the given primitives, then those added).
-        natures: nature's strategies by name, each a spawn table over the states of
-            :attr:`model` (:class:`~nature_game.exact.minimax.TableNature`).
+        natures: nature's strategies by name, each a spawn table over the states of the
+            road's model of every legal spawn set
+            (:class:`~nature_game.exact.minimax.TableNature`).
         table: a row per round, :data:`GROWTH_COLUMNS`.
         weights: the driver's meta-game weights of the last round, by primitive.
         nature_weights: nature's, by strategy.
         composite: the last round's composite, an observation policy.
         converged: whether the exploitability fell to ``epsilon``.
+        settings: the growth's ``budget, gamma, epsilon, rounds``.
     """
 
     library: Library
