@@ -150,6 +150,8 @@ def test_no_driver_beats_the_value_and_no_nature_holds_the_driver_below_it(road,
     for name, driver in _drivers(rules, seed=3).items():
         response = exact.best_response_nature(rules, driver, budget=budget, gamma=GAMMA)
         assert response.value <= game.value + slack + response.residual, name
+    # the worst-case nature is in the class: no car with at least 1 - budget, legal sets only
+    assert np.all(game.nature[:, 0] >= 1 - budget - 1e-12)
     natures = {
         "mixture": "mixture",
         "two_cars": "two_cars",
