@@ -18,6 +18,10 @@ Subcommands:
 * ``nature-game exploit ROAD --driver D [--budget P] [--gamma G]`` prints, as JSON, a
   driver's exact value against the paper's nature and against nature's exact best response
   (:mod:`nature_game.exact.best_response`);
+* ``nature-game minimax ROAD [--budget P] [--gamma G] [--out DIR]`` prints, as JSON, the
+  game's exact value (:mod:`nature_game.exact.minimax`) and writes its two policies;
+* ``nature-game grow ROAD --primitives DIR --out DIR [--epsilon E] [--rounds K] [--budget P]``
+  grows a primitive library by the double oracle (:mod:`nature_game.learning.growth`);
 * ``nature-game tournament``, ``nature-game selfplay`` and ``nature-game report DIR``
   (:mod:`nature_game.cli.learning`) play learners against each other and report.
 
@@ -592,6 +596,70 @@ def _cmd_exploit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _class_options(parser: argparse.ArgumentParser) -> None:
+    """``--budget`` (nature's class) and ``--gamma`` (the value's discount) of the exact game."""
+    parser.add_argument(
+        "--budget",
+        type=_probability,
+        default=1.0,
+        metavar="P",
+        help="nature's class: cars with probability at most P a step, placed where it likes "
+        "(default: 1, any legal spawn set at every step)",
+    )
+    parser.add_argument(
+        "--gamma",
+        type=_probability,
+        default=0.9,
+        metavar="G",
+        help="the discount of the value (1 - G) E[sum_t G^t r_t] (default: 0.9)",
+    )
+
+
+def _cmd_minimax(args: argparse.Namespace) -> int:
+    import json
+
+    from nature_game.exact import minimax
+
+    rules = Rules(scenarios.resolve(args.road))
+    game = minimax(rules, budget=args.budget, gamma=args.gamma)
+    printed = {"road": args.road, **game.as_dict()}
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        driver = game.observation_driver().save(args.out / "driver.npz")
+        nature = game.nature_policy().save(args.out / "nature.npz")
+        printed.update(driver=str(driver), nature=str(nature))
+    print(json.dumps(printed, indent=2))
+    return 0
+
+
+def _cmd_grow(args: argparse.Namespace) -> int:
+    from nature_game.learning.growth import grow
+
+    rules = Rules(scenarios.resolve(args.road))
+    growth = grow(
+        rules,
+        _library(args),
+        budget=args.budget,
+        gamma=args.gamma,
+        epsilon=args.epsilon,
+        rounds=args.rounds,
+    )
+    growth.library.save(args.out)
+    growth.table.to_parquet(args.out / "growth.parquet", index=False)
+    (args.out / "natures").mkdir(exist_ok=True)
+    for name, nature in growth.natures.items():
+        nature.save(args.out / "natures" / f"{name}.npz")
+    last = growth.table.iloc[-1]
+    state = "below" if growth.converged else "not below"
+    print(
+        f"{args.road}: {len(growth.table)} round(s), {len(growth.library.primitives)} primitives; "
+        f"the composite's value {last['value']:.6f}, exploitability {last['exploitability']:.6f} "
+        f"({state} epsilon {args.epsilon}; the minimax value {last['minimax']:.6f})"
+    )
+    print(f"wrote the grown library, growth.parquet and natures/ to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nature-game``."""
     parser = OneLineParser(
@@ -885,6 +953,39 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"the driver: {', '.join(DRIVERS)}, or a learned policy's .npz file",
     )
     exploit.set_defaults(run=_cmd_exploit)
+    minimax = commands.add_parser(
+        "minimax", help="the game's exact value: the minimax driver against the worst nature"
+    )
+    minimax.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
+    _class_options(minimax)
+    minimax.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="write the minimax driver (DIR/driver.npz, a policy file) and the worst-case "
+        "nature (DIR/nature.npz)",
+    )
+    minimax.set_defaults(run=_cmd_minimax)
+    grow = commands.add_parser(
+        "grow", help="grow a primitive library by the double oracle until nothing exploits it"
+    )
+    grow.add_argument("road", metavar="ROAD", help="a built-in road name or a road file")
+    grow.add_argument("--primitives", type=Path, required=True, metavar="DIR", help="the library")
+    grow.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="where the grown library goes"
+    )
+    grow.add_argument(
+        "--epsilon",
+        type=float,
+        default=1e-3,
+        metavar="E",
+        help="stop once the composite is within E of the minimax value (default: 0.001)",
+    )
+    grow.add_argument(
+        "--rounds", type=_positive, default=10, metavar="K", help="the most rounds (default: 10)"
+    )
+    _class_options(grow)
+    grow.set_defaults(run=_cmd_grow)
     claims = commands.add_parser("claims", help="judge the paper's claims over seeds and roads")
     claims_command.add_arguments(claims)
     composite(claims)
