@@ -43,7 +43,6 @@ MINIMAL = {
     "roads": ["roads"],
     "report": ["report", "{tmp}/out"],
     "claims": ["claims", "--out", "{tmp}/out", "--seeds", "1", "--quick", "--no-progress"],
-    "exploit": ["exploit", "R1", "--driver", "random"],
     "minimax": ["minimax", "R1"],
     "grow": ["grow", "R1", "--primitives", "{tmp}/lib", "--out", "{tmp}/out"],
 }
