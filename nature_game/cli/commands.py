@@ -517,7 +517,7 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     from analysis.equilibrium import solve_zero_sum
     from nature_game.learning.composition import region_rules
     from nature_game.policies.metagame import estimate
-    from nature_game.policies.nature import strategy_set
+    from nature_game.policies.nature import Nature, strategy_set
 
     road = scenarios.resolve(args.road)
     natures = args.natures or [*CAR_STRATEGIES]
@@ -532,9 +532,8 @@ def _cmd_metagame(args: argparse.Namespace) -> int:
     else:
         makers = {name: functools.partial(nature_policy, name) for name in natures}
     made = {name: make() for name, make in makers.items()}
-    changes = any(
-        getattr(p, "terrain", None) is not None and p.terrain.name != "fixed" for p in made.values()
-    )
+    # terrain control where a built-in nature changes the terrain
+    changes = any(isinstance(p, Nature) and p.terrain.name != "fixed" for p in made.values())
     rules = Rules(road, terrain_control=changes)
     if args.region is not None:
         if not 0 <= args.region < road.n_regions:
