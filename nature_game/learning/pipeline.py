@@ -155,7 +155,7 @@ class Settings:
                 f"unknown solver {self.solver!r}: choose one of {', '.join(SOLVERS)}"
             )
         feature_map(self.features)
-        nature_policy(self.nature)
+        self.game_nature()  # nature, with the terrain it is given
         learner_class(self.driver_learner)
         if self.nature_learner is not None:
             learner_class(self.nature_learner)

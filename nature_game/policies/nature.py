@@ -670,7 +670,7 @@ def parse_nature(spec: str) -> tuple[str, dict[str, Any]]:
 def nature_policy(
     name: str = "mixture",
     *,
-    terrain: str | None = None,
+    terrain: str | TerrainStrategy | None = None,
     p: float | None = None,
     seed: SeedLike = None,
 ) -> Policy:
@@ -687,8 +687,8 @@ def nature_policy(
             ``"nature_game.natures"``); any of them with keyword arguments,
             ``"two_cars(p=0.8)"``, ``"mymod:Blocker(p=0.5)"``. A built-in one takes
             :data:`BUILT_IN_PARAMS`; a user's, what its class or function takes.
-        terrain: a terrain strategy, one of :data:`TERRAIN_STRATEGIES` (built-in
-            natures; default ``fixed``).
+        terrain: a terrain strategy, one of :data:`TERRAIN_STRATEGIES` or a
+            :class:`TerrainStrategy` (built-in natures; default ``fixed``).
         p: the spawn probability per step (built-in natures; default 0.5).
         seed: seeds the policy's generator.
 
