@@ -237,8 +237,10 @@ def sample_payoffs(
         visits: where to count the visits, float ``(N, n_states)`` of zeros (the
             payoffs' ``occupancy`` is then this array); a fresh array by default.
         context: where the region lies on ``rules.road`` (module docstring, "in
-            context"): each game first drives the regions before it with their
-            composite, unpaid and uncounted; ``None``: ``rules`` is the region's own.
+            context"): the regions before it are first driven with their composite,
+            unpaid and uncounted (once per pass, the primitives' games forked from its
+            end, when nature is Markov: :func:`_arrivals`; else in every game);
+            ``None``: ``rules`` is the region's own.
 
     Returns:
         rewards ``(T, N)`` for one nature policy, ``(T, N, M)`` for several.
