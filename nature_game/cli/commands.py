@@ -632,12 +632,20 @@ def _cmd_minimax(args: argparse.Namespace) -> int:
 
 
 def _cmd_grow(args: argparse.Namespace) -> int:
+    from analysis.reports.document import write_document
+    from analysis.reports.growth import growth_blocks
     from nature_game.learning.growth import grow
 
-    rules = Rules(scenarios.resolve(args.road))
+    library = _library(args)
+    signature = library.signature
+    # the library's game (its horizon, spawns and rewards) on the road named
+    rules = Rules(
+        scenarios.resolve(args.road),
+        **{key: signature[key] for key in _GAME_KEYS if key in signature},
+    )
     growth = grow(
         rules,
-        _library(args),
+        library,
         budget=args.budget,
         gamma=args.gamma,
         epsilon=args.epsilon,
@@ -655,8 +663,22 @@ def _cmd_grow(args: argparse.Namespace) -> int:
         f"the composite's value {last['value']:.6f}, exploitability {last['exploitability']:.6f} "
         f"({state} epsilon {args.epsilon}; the minimax value {last['minimax']:.6f})"
     )
-    print(f"wrote the grown library, growth.parquet and natures/ to {args.out}")
+    write_document(
+        args.out,
+        growth_blocks(
+            str(args.road),
+            growth.table,
+            growth.paper,
+            growth.settings,
+            converged=growth.converged,
+        ),
+    )
+    print(f"wrote the grown library, growth.parquet, natures/ and report.html to {args.out}")
     return 0
+
+
+#: The keys of a library's signature that are :class:`Rules` arguments.
+_GAME_KEYS = ("horizon", "max_spawn", "paved_reward", "unpaved_reward", "collision_reward")
 
 
 def build_parser() -> argparse.ArgumentParser:

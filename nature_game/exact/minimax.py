@@ -34,11 +34,14 @@ optimal.
 
 Each ``M_s`` is solved exactly by the simplex method (Dantzig; the textbook reduction
 of a matrix game to a linear programme, e.g. Thie & Keough 2008, section 9.3): with
-``M' = M - min M + 1 > 0``, nature's LP ``max 1.w`` s.t. ``M' w <= 1``, ``w >= 0`` has
-3 constraints, so its tableau is 4 rows by ``K + 4`` columns; Bland's rule keeps it
-from cycling. Its optimum is ``1 / val(M')``, nature's strategy is ``w / 1.w`` and the
-driver's the dual prices of the three constraints, normalised. The sweep is compiled
-(numba): a state's game costs a few pivots of that small tableau.
+``M' = (M - min M) / (max M - min M) + 1``, in ``[1, 2]`` (scaled so that a game whose
+payoffs differ by ``1e-4`` is as well conditioned as one whose payoffs differ by 1),
+nature's LP ``max 1.w`` s.t. ``M' w <= 1``, ``w >= 0`` has 3 constraints, so its tableau
+is 4 rows by ``K + 4`` columns; Bland's rule keeps it from cycling, and a pivot lost to
+rounding raises ``ArithmeticError`` rather than return a wrong value. Its optimum is
+``1 / val(M')``, nature's strategy is ``w / 1.w`` and the driver's the dual prices of the
+three constraints, normalised. The sweep is compiled (numba): a state's game costs a few
+pivots of that small tableau.
 
 **The driver's information.** The model's state holds the driver's row, so the
 minimax driver is a full-state policy (:class:`~nature_game.exact.model.FullStatePolicy`).
@@ -90,31 +93,46 @@ from nature_game.policies.tabular import N_ACTIONS, PolicyFileError, TabularPoli
 
 __all__ = [
     "MinimaxResult",
+    "RestrictedGame",
     "TableNature",
     "matrix_game_value",
     "minimax",
+    "restricted_game",
 ]
 
-_PIVOT = 1e-12  # the smallest tableau entry the simplex pivots on
+#: The smallest tableau entry the simplex pivots on. The scaled payoffs are in [1, 2], so
+#: an entry below this is rounding of an exact zero: pivoting on one (3.9e-12, met in a
+#: restricted game of near-duplicate strategies) blows the tableau up to 1e16.
+_PIVOT = 1e-9
+#: Harris's tolerance of the ratio test (its first pass), on right-hand sides of order 1.
+_HARRIS = 1e-9
+#: A reduced cost counts as negative (the entering column) below minus this.
+_REDUCED = 1e-12
 
 
 @njit(cache=True, nogil=True)
 def _solve_game(
-    payoff: np.ndarray, columns: int, tableau: np.ndarray, basis: np.ndarray, x: np.ndarray
+    payoff: np.ndarray,
+    rows: int,
+    columns: int,
+    tableau: np.ndarray,
+    basis: np.ndarray,
+    x: np.ndarray,
 ) -> float:
-    """The value of the matrix game ``payoff[:, :columns]`` (3 rows, the row player maximises).
+    """The value of the matrix game ``payoff[:rows, :columns]`` (the row player maximises).
 
-    The simplex method on nature's LP (see the module docstring) in ``tableau``
-    ``(4, >= columns + 4)`` with Bland's rule; ``x`` gets the row player's optimal
-    strategy and ``tableau[:3, -1]`` with ``basis`` the column player's (read by
-    :func:`_column_strategy`).
+    The simplex method on the column player's LP (see the module docstring) in
+    ``tableau`` ``(rows + 1, >= columns + rows + 1)`` with Bland's rule; ``x`` gets the
+    row player's optimal strategy and ``tableau[:rows, -1]`` with ``basis`` the column
+    player's (read by :func:`_column_strategy`).
     """
-    rows = N_ACTIONS
-    low = payoff[0, 0]
+    low = high = payoff[0, 0]
     for a in range(rows):
         for k in range(columns):
             low = min(low, payoff[a, k])
-    shift = low - 1.0
+            high = max(high, payoff[a, k])
+    # M' = (M - low) / scale + 1 in [1, 2]: positive, and as well conditioned as the game
+    scale = high - low if high > low else 1.0
     width = columns + rows + 1
     last = width - 1
     for i in range(rows + 1):
@@ -122,7 +140,7 @@ def _solve_game(
             tableau[i, j] = 0.0
     for a in range(rows):
         for k in range(columns):
-            tableau[a, k] = payoff[a, k] - shift
+            tableau[a, k] = (payoff[a, k] - low) / scale + 1.0
         tableau[a, columns + a] = 1.0
         tableau[a, last] = 1.0
         basis[a] = columns + a
@@ -131,18 +149,26 @@ def _solve_game(
     while True:
         enter = -1
         for j in range(last):
-            if tableau[rows, j] < -_PIVOT:
+            if tableau[rows, j] < -_REDUCED:
                 enter = j
                 break
         if enter < 0:
             break
-        leave = -1
-        best = np.inf
+        # Harris's two-pass ratio test: the rows whose ratio is within the tolerance of
+        # the least, then of those the largest pivot (the least ratio alone may sit on
+        # a pivot of rounding size, which blows the tableau up)
+        bound = np.inf
         for i in range(rows):
             if tableau[i, enter] > _PIVOT:
-                ratio = tableau[i, last] / tableau[i, enter]
-                if ratio < best - 1e-15 or (abs(ratio - best) <= 1e-15 and basis[i] < basis[leave]):
-                    best, leave = ratio, i
+                bound = min(bound, (max(tableau[i, last], 0.0) + _HARRIS) / tableau[i, enter])
+        leave = -1
+        largest = 0.0
+        for i in range(rows):
+            entry = tableau[i, enter]
+            if entry > _PIVOT and max(tableau[i, last], 0.0) / entry <= bound and entry > largest:
+                leave, largest = i, entry
+        if leave < 0:  # a bounded LP always has one; rounding lost it: say so, never guess
+            raise ArithmeticError("the matrix game's simplex found no pivot row (rounding)")
         pivot = tableau[leave, enter]
         for j in range(width):
             tableau[leave, j] /= pivot
@@ -160,17 +186,19 @@ def _solve_game(
         mass += x[a]
     for a in range(rows):
         x[a] /= mass
-    return 1.0 / total + shift
+    return (1.0 / total - 1.0) * scale + low
 
 
 @njit(cache=True, nogil=True)
-def _column_strategy(tableau: np.ndarray, basis: np.ndarray, columns: int, y: np.ndarray) -> None:
+def _column_strategy(
+    tableau: np.ndarray, basis: np.ndarray, rows: int, columns: int, y: np.ndarray
+) -> None:
     """The column player's optimal strategy ``y`` from :func:`_solve_game`'s final tableau."""
-    last = columns + N_ACTIONS
+    last = columns + rows
     for k in range(columns):
         y[k] = 0.0
     mass = 0.0
-    for i in range(N_ACTIONS):
+    for i in range(rows):
         if basis[i] < columns:
             y[basis[i]] = max(tableau[i, last], 0.0)
             mass += y[basis[i]]
@@ -222,11 +250,11 @@ def _shapley_sweep(
                 for i in range(columns):
                     after = source[base + successors[j, legal[i]]]
                     payoff[a, i] = reward[s, a] + gamma * ((1 - budget) * stay + budget * after)
-            new = _solve_game(payoff, columns, tableau, basis, x)
+            new = _solve_game(payoff, N_ACTIONS, columns, tableau, basis, x)
             largest = max(largest, abs(new - source[s]))
             target[s] = new
             if record:
-                _column_strategy(tableau, basis, columns, y)
+                _column_strategy(tableau, basis, N_ACTIONS, columns, y)
                 for a in range(N_ACTIONS):
                     driver[s, a] = x[a]
                 for k in range(sets):
@@ -237,26 +265,28 @@ def _shapley_sweep(
 
 
 def matrix_game_value(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """The value and optimal strategies of a zero-sum game of 3 rows (the row player maximises).
+    """The value and optimal strategies of a zero-sum matrix game (the row player maximises).
 
-    The compiled simplex of the module docstring, as Shapley's sweep solves each
-    state's game.
+    The compiled simplex of the module docstring, as Shapley's sweeps solve each
+    state's game (3 rows in :func:`minimax`, a basis's size in :func:`restricted_game`).
 
     Args:
-        payoff: float ``(3, K)``, the row player's payoff.
+        payoff: float ``(R, K)``, the row player's payoff.
 
     Returns:
-        The value, the row player's strategy ``(3,)`` and the column player's ``(K,)``.
+        The value, the row player's strategy ``(R,)`` and the column player's ``(K,)``.
     """
     payoff = np.ascontiguousarray(payoff, dtype=np.float64)
-    if payoff.ndim != 2 or payoff.shape[0] != N_ACTIONS or payoff.shape[1] < 1:
-        raise ParameterError(f"a matrix game of the driver has 3 rows, not shape {payoff.shape}")
-    columns = payoff.shape[1]
-    tableau = np.empty((N_ACTIONS + 1, columns + N_ACTIONS + 1))
-    basis = np.empty(N_ACTIONS, dtype=np.int64)
-    x, y = np.empty(N_ACTIONS), np.empty(columns)
-    value = _solve_game(payoff, columns, tableau, basis, x)
-    _column_strategy(tableau, basis, columns, y)
+    if payoff.ndim != 2 or min(payoff.shape) < 1 or not np.all(np.isfinite(payoff)):
+        raise ParameterError(
+            f"a matrix game is a 2-d table of finite payoffs, not shape {payoff.shape}"
+        )
+    rows, columns = payoff.shape
+    tableau = np.empty((rows + 1, columns + rows + 1))
+    basis = np.empty(rows, dtype=np.int64)
+    x, y = np.empty(rows), np.empty(columns)
+    value = _solve_game(payoff, rows, columns, tableau, basis, x)
+    _column_strategy(tableau, basis, rows, columns, y)
     return float(value), x, y
 
 
@@ -350,6 +380,34 @@ def _occupancy_steps(gamma: float) -> int:
     return max(1, int(np.ceil(np.log(1e-6) / np.log(gamma)))) if gamma > 0 else 1
 
 
+def _structure(model: ExactModel) -> _NatureMDP:
+    """The step's structure (cells, configurations, successors), as the best response reads it."""
+    uniform = np.full((model.n_states, N_ACTIONS), 1 / N_ACTIONS)
+    return _NatureMDP(model, uniform, 1.0, 0.0)
+
+
+def _iterate(
+    sweep, n_states: int, tolerance: float, max_sweeps: int
+) -> tuple[np.ndarray, float, int]:
+    """Gauss-Seidel sweeps until a Jacobi backup moves the values by ``rho <= tolerance / 2``.
+
+    ``sweep(source, target, record)`` is one backup of every state (``record``: keep the
+    strategies, done on the Jacobi backups). Returns the values, ``rho`` and the sweeps.
+    """
+    values = np.zeros(n_states)
+    backed = np.empty_like(values)
+    sweeps = 0
+    while True:
+        change = sweep(values, values, False)
+        sweeps += 1
+        if change <= tolerance / 2 or sweeps >= max_sweeps:
+            rho = sweep(values, backed, True)
+            sweeps += 1
+            if 2 * rho <= tolerance or sweeps >= max_sweeps:
+                return values, rho, sweeps
+            values, backed = backed, values
+
+
 def minimax(
     rules: Rules,
     *,
@@ -384,9 +442,7 @@ def minimax(
     max_sweeps = checks.positive_integer("max_sweeps", max_sweeps)
     began = time.perf_counter()
     model = build_model(rules, AnySpawnSet(rules), max_states=max_states)
-    # the step's structure, as nature's MDP of the best response reads it off the model
-    uniform = np.full((model.n_states, N_ACTIONS), 1 / N_ACTIONS)
-    structure = _NatureMDP(model, uniform, budget, gamma)
+    structure = _structure(model)
     reward = np.ascontiguousarray(model.reward, dtype=np.float64)
     sets = structure.successors.shape[1]
     driver = np.zeros((model.n_states, N_ACTIONS))
@@ -407,18 +463,7 @@ def minimax(
             nature,
         )
 
-    values = np.zeros(model.n_states)
-    backed = np.empty_like(values)
-    sweeps = 0
-    while True:
-        change = sweep(values, values, False)
-        sweeps += 1
-        if change <= tolerance / 2 or sweeps >= max_sweeps:
-            rho = sweep(values, backed, True)
-            sweeps += 1
-            if 2 * rho <= tolerance or sweeps >= max_sweeps:
-                break
-            values, backed = backed, values
+    values, rho, sweeps = _iterate(sweep, model.n_states, tolerance, max_sweeps)
     spawn = np.zeros((model.n_states, rules.n_lane_sets))
     spawn[:, :sets] = budget * nature
     spawn[:, 0] += 1 - budget
@@ -434,6 +479,239 @@ def minimax(
         2 * rho,
         sweeps,
         time.perf_counter() - began,
+    )
+
+
+@njit(cache=True, nogil=True)
+def _entry(payoff: np.ndarray, line: int, other: int, by_rows: bool) -> float:
+    """``payoff[line, other]`` (``by_rows``) or ``payoff[other, line]``."""
+    return payoff[line, other] if by_rows else payoff[other, line]
+
+
+@njit(cache=True, nogil=True)
+def _unique_lines(
+    payoff: np.ndarray, rows: int, columns: int, kept: np.ndarray, by_rows: bool
+) -> int:
+    """Move the rows (or columns) of ``payoff[:rows, :columns]`` unlike every earlier one first.
+
+    Lines equal within ``1e-12`` (two basis drivers, or two nature strategies, that act
+    alike in a state) are one strategy to the game, and left in they make the simplex's
+    tableau degenerate beyond what floating point resolves. ``kept[t]`` gets the original
+    index of line ``t``; returns how many are kept. The value is unchanged; a line left
+    out gets weight 0.
+    """
+    lines, length = (rows, columns) if by_rows else (columns, rows)
+    count = 0
+    for i in range(lines):
+        duplicate = False
+        for t in range(count):
+            same = True
+            for k in range(length):
+                if abs(_entry(payoff, i, k, by_rows) - _entry(payoff, t, k, by_rows)) > 1e-12:
+                    same = False
+                    break
+            if same:
+                duplicate = True
+                break
+        if not duplicate:
+            if count != i:
+                for k in range(length):
+                    if by_rows:
+                        payoff[count, k] = payoff[i, k]
+                    else:
+                        payoff[k, count] = payoff[k, i]
+            kept[count] = i
+            count += 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _restricted_sweep(
+    source: np.ndarray,
+    target: np.ndarray,
+    order: np.ndarray,
+    next_cell: np.ndarray,
+    successors: np.ndarray,
+    reward: np.ndarray,
+    drivers: np.ndarray,
+    natures: np.ndarray,
+    gamma: float,
+    record: bool,
+    driver_weights: np.ndarray,
+    nature_weights: np.ndarray,
+) -> float:
+    """One backup of every state of the game restricted to a basis (:func:`restricted_game`).
+
+    State ``s = c * n + j`` gets the value of the matrix game
+    ``M_s[i, m] = sum_a drivers[i, s, a] (reward[s, a] + gamma sum_k natures[m, s, k]
+    source[next_cell[c, a] * n + successors[j, k]])``; with ``record`` the two players'
+    optimal weights go to ``driver_weights[s]`` and ``nature_weights[s]``.
+    """
+    n, sets = successors.shape
+    rows, columns = drivers.shape[0], natures.shape[0]
+    after = np.empty((N_ACTIONS, columns))
+    payoff = np.empty((rows, columns))
+    tableau = np.empty((rows + 1, columns + rows + 1))
+    basis = np.empty(rows, dtype=np.int64)
+    kept_rows = np.empty(rows, dtype=np.int64)
+    kept_columns = np.empty(columns, dtype=np.int64)
+    x = np.empty(rows)
+    y = np.empty(columns)
+    largest = 0.0
+    for c in order:
+        for j in range(n):
+            s = c * n + j
+            for a in range(N_ACTIONS):
+                base = next_cell[c, a] * n
+                for m in range(columns):
+                    total = 0.0
+                    for k in range(sets):
+                        q = natures[m, s, k]
+                        if q != 0.0:
+                            total += q * source[base + successors[j, k]]
+                    after[a, m] = reward[s, a] + gamma * total
+            for i in range(rows):
+                for m in range(columns):
+                    total = 0.0
+                    for a in range(N_ACTIONS):
+                        total += drivers[i, s, a] * after[a, m]
+                    payoff[i, m] = total
+            unique = _unique_lines(payoff, rows, columns, kept_rows, True)
+            distinct = _unique_lines(payoff, unique, columns, kept_columns, False)
+            new = _solve_game(payoff, unique, distinct, tableau, basis, x)
+            largest = max(largest, abs(new - source[s]))
+            target[s] = new
+            if record:
+                _column_strategy(tableau, basis, unique, distinct, y)
+                for i in range(rows):
+                    driver_weights[s, i] = 0.0
+                for t in range(unique):
+                    driver_weights[s, kept_rows[t]] = x[t]
+                for m in range(columns):
+                    nature_weights[s, m] = 0.0
+                for t in range(distinct):
+                    nature_weights[s, kept_columns[t]] = y[t]
+    return largest
+
+
+@dataclass(frozen=True, eq=False)
+class RestrictedGame:
+    """What :func:`restricted_game` found.
+
+    Attributes:
+        values: ``V`` per state (unnormalised), within ``rho / (1 - gamma)`` of the
+            restricted game's.
+        driver_weights: the driver's optimal weights of the basis's drivers per state,
+            float ``(S, N)``.
+        nature_weights: nature's of its strategies per state, float ``(S, M)``.
+        driver: the driver it makes, ``sum_i driver_weights[s, i] drivers[i, s]``, ``(S, 3)``.
+        nature: the nature it makes, ``sum_m nature_weights[s, m] natures[m, s]``,
+            ``(S, n_lane_sets)``.
+        value: the restricted game's normalised value from the start.
+        residual: ``2 rho``, as :attr:`MinimaxResult.residual`.
+        iterations: the sweeps made.
+    """
+
+    values: np.ndarray
+    driver_weights: np.ndarray
+    nature_weights: np.ndarray
+    driver: np.ndarray
+    nature: np.ndarray
+    value: float
+    residual: float
+    iterations: int
+
+
+def restricted_game(
+    model: ExactModel,
+    drivers: np.ndarray,
+    natures: np.ndarray,
+    *,
+    gamma: float = 0.9,
+    tolerance: float = DEFAULT_TOLERANCE,
+    max_sweeps: int = 100_000,
+) -> RestrictedGame:
+    """Shapley's value iteration of the stochastic game restricted to a basis, state by state.
+
+    In every state the driver chooses one of its basis's action distributions
+    ``drivers[i, s]`` and nature one of its strategies' spawn distributions
+    ``natures[m, s]``, each mixing them as it likes state by state: the zero-sum
+    stochastic game whose state games are ``N x M`` (:func:`_restricted_sweep`). Its
+    value lies between what the basis's best composite guarantees and what nature's
+    best mixture of its strategies concedes; it is the game's value once each side's
+    best response to the other's optimal mixture is already in its basis (the double
+    oracle's stopping point, McMahan, Gordon & Blum 2003; :mod:`nature_game.learning.growth`).
+    Iterated as :func:`minimax` is, with the same residual.
+
+    Args:
+        model: an exact model of every legal spawn set (:func:`minimax`'s ``model``).
+        drivers: float ``(N, S, 3)``, each basis driver's action distribution per state.
+        natures: float ``(M, S, n_lane_sets)``, each nature strategy's spawn distribution
+            per state, nothing on a set the state does not allow.
+        gamma: the discount, in ``[0, 1)``.
+        tolerance: the bound on ``residual`` to reach.
+        max_sweeps: stop after this many sweeps regardless.
+
+    Raises:
+        ParameterError: tables of the wrong shape, not distributions, or a nature
+            strategy that spawns a set its state does not allow.
+    """
+    gamma = _gamma(gamma)
+    tolerance = checks.positive("the restricted game's tolerance", tolerance)
+    max_sweeps = checks.positive_integer("max_sweeps", max_sweeps)
+    structure = _structure(model)
+    n_configs, sets = structure.successors.shape
+    drivers = np.ascontiguousarray(drivers, dtype=np.float64)
+    natures = np.ascontiguousarray(natures, dtype=np.float64)
+    lane_sets = model.rules.n_lane_sets
+    for what, table, shape in [
+        ("drivers", drivers, (model.n_states, N_ACTIONS)),
+        ("natures", natures, (model.n_states, lane_sets)),
+    ]:
+        if table.ndim != 3 or table.shape[1:] != shape or len(table) < 1:
+            raise ParameterError(
+                f"the restricted game's {what} are a table (count, {shape[0]}, {shape[1]}), "
+                f"not shape {table.shape}"
+            )
+        if np.any(table < -1e-12) or not np.allclose(table.sum(axis=2), 1, atol=1e-9):
+            raise ParameterError(f"the restricted game's {what} are not distributions per state")
+    illegal = np.ones((model.n_states, lane_sets), dtype=bool)
+    illegal[:, :sets] = np.tile(structure.successors < 0, (model.n_states // n_configs, 1))
+    if np.any(natures[:, illegal] > 1e-12):
+        raise ParameterError(
+            "a nature strategy of the restricted game spawns a set its state forbids"
+        )
+    reward = np.ascontiguousarray(model.reward, dtype=np.float64)
+    legal = np.ascontiguousarray(np.where(illegal[None, :, :sets], 0.0, natures[:, :, :sets]))
+    driver_weights = np.zeros((model.n_states, len(drivers)))
+    nature_weights = np.zeros((model.n_states, len(natures)))
+
+    def sweep(source: np.ndarray, target: np.ndarray, record: bool) -> float:
+        return _restricted_sweep(
+            source,
+            target,
+            structure.order,
+            structure.next_cell,
+            structure.successors,
+            reward,
+            drivers,
+            legal,
+            gamma,
+            record,
+            driver_weights,
+            nature_weights,
+        )
+
+    values, rho, sweeps = _iterate(sweep, model.n_states, tolerance, max_sweeps)
+    return RestrictedGame(
+        values,
+        driver_weights,
+        nature_weights,
+        np.einsum("si,isa->sa", driver_weights, drivers),
+        np.einsum("sm,msk->sk", nature_weights, natures),
+        float((1 - gamma) * model.start() @ values),
+        2 * rho,
+        sweeps,
     )
 
 

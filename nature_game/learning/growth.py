@@ -7,43 +7,47 @@ start, nature's class by the ``budget`` (:mod:`nature_game.exact.best_response`)
 It starts from a primitive library and nature's strategies (by default the paper's
 three car strategies at ``p = budget``, all in the class) and repeats:
 
-1. the meta-game ``G[i, j]``, primitive ``i``'s exact value against strategy ``j``
-   (:func:`~nature_game.exact.best_response.normalised_value`), solved exactly as a
-   linear programme (scipy's HiGHS): the driver's weights ``x``, nature's ``y``, its
-   value ``x G y``;
-2. the composite: the paper's state-weighted action mixture of the primitives
-   (:func:`~nature_game.learning.composition.mixture_table`) with weights ``x``, each
-   primitive's state weights its discounted occupancy against nature's mixture ``y``
-   (a strategy drawn at the start), so that against ``y`` it is worth ``x G y``;
-3. nature's mixture as one stationary nature of the class, its strategies mixed state
-   by state, each weighted by its discounted occupancy against the composite (so that
-   against the composite it is worth what ``y`` is; the class is convex state by
-   state); the driver's exact best response to it
+1. the restricted game (:func:`~nature_game.exact.minimax.restricted_game`): the
+   stochastic game in which, in every state, the driver mixes its primitives' action
+   distributions and nature its strategies' spawn distributions, solved exactly by
+   Shapley's value iteration. Its optimal driver is the round's **composite**, a
+   state-weighted mixture of the primitives as the paper's is (``sum_i w_i(s) p^i(s)``,
+   here with the weights that are optimal in each state); its optimal nature, nature's
+   strategies mixed state by state, is one stationary nature of the class (the class is
+   convex state by state);
+2. the two oracles: the driver's exact best response to that nature
    (:func:`~nature_game.exact.model.value_iteration`), whose value ``upper`` bounds the
-   game's value from above; nature's exact best response to the composite
+   game's value from above, and nature's exact best response to the composite
    (:func:`~nature_game.exact.best_response.best_response_nature`), whose value
    (``value``) is what the composite secures against every nature of the class;
-4. ``exploitability = minimax - value``, how far the composite's guarantee falls short
+3. ``exploitability = minimax - value``, how far the composite's guarantee falls short
    of the game's value (:func:`~nature_game.exact.minimax.minimax`, solved once): at
    most ``epsilon`` and the growth stops, else the driver's best response joins the
    primitives (as an observation policy,
    :func:`~nature_game.exact.model.observation_policy`) and nature's joins its
    strategies.
 
-``upper >= minimax >= value`` in every round (within the solvers' residuals), and
-``meta_value`` is the restricted meta-game's. The composite is a stationary policy,
-so its guarantee need not rise round by round (nature's best response to a mixture
-is no mixture of best responses): the growth keeps going until one round's composite
-is within ``epsilon``, or the rounds are spent. It is not known to converge: on
-``NARROW`` and ``WIDEN`` at budget 0.5 eight rounds leave the exploitability between
-0.16 and 0.26 (``docs/exact.md``, "A basis that grows").
+``upper >= minimax >= value`` in every round (within the solvers' residuals), and the
+restricted game's value ``restricted_value`` lies between them. Once both best
+responses are in the bases, ``upper`` is at most and ``value`` at least the restricted
+value, so all three equal the game's value: each round adds a deterministic stationary
+policy not yet in a basis (or stops), and there are finitely many, so the growth
+converges.
+
+Why the restricted game and not the meta-game of whole strategies (the paper's matrix
+game, each primitive played against each nature strategy from the start, solved as an
+LP): the composite is one stationary policy, which the meta-game does not model (its
+mixtures are drawn at the start). The meta-game's composite (the state-weighted mixture
+with the LP's weights) is kept as the **paper's composite** (:attr:`Growth.paper`), the
+baseline the report draws; growing with it did not converge (on ``NARROW`` and
+``WIDEN`` at budget 0.5 eight rounds left its exploitability between 0.16 and 0.26).
 
 On a road of one region the driver's observation is the state and the minimax value
 is the game's. On a road of several regions it is a full-state driver's (an upper
-bound for any driver of the game), the primitive added is the occupancy-weighted
-projection of the full-state best response, and the composite is one table over the
-observations: the exploitability then says how far it got against the full-state
-bound.
+bound for any driver of the game): the restricted game is solved over the full
+states, the composite and the primitive added are the occupancy-weighted projections of
+its full-state policies onto the observations, and the exploitability then says how far
+the composite got against the full-state bound.
 """
 
 from __future__ import annotations
@@ -78,7 +82,7 @@ GROWTH_COLUMNS = (
     "exploitability",
     "added_driver",
     "added_nature",
-    "meta_value",
+    "restricted_value",
     "upper",
     "minimax",
     "seconds",
@@ -122,10 +126,17 @@ class Growth:
             road's model of every legal spawn set
             (:class:`~nature_game.exact.minimax.TableNature`).
         table: a row per round, :data:`GROWTH_COLUMNS`.
-        weights: the driver's meta-game weights of the last round, by primitive.
-        nature_weights: nature's, by strategy.
+        weights: how much the last round's composite uses each primitive: its state
+            weights averaged over its discounted visits against the restricted game's
+            nature.
+        nature_weights: the same of nature's strategies in the restricted game's nature.
         composite: the last round's composite, an observation policy.
         converged: whether the exploitability fell to ``epsilon``.
+        paper: the paper's composite of the given primitives against the starting
+            natures (the module docstring): ``meta_value`` (the meta-game's LP value),
+            ``value`` (its exact value against nature's best response),
+            ``exploitability`` (``minimax - value``) and ``weights`` (the LP's, by
+            primitive).
         settings: the growth's ``budget, gamma, epsilon, rounds``.
     """
 
@@ -136,30 +147,79 @@ class Growth:
     nature_weights: dict[str, float]
     composite: TabularPolicy
     converged: bool
+    paper: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
 
 
-def _discounted_occupancy(
-    model: exact.ExactModel, policy: TabularPolicy, gamma: float
-) -> np.ndarray:
-    """The policy's discounted visits of each of the model's states from the start, ``(S,)``."""
+def _discounted_occupancy(model: exact.ExactModel, policy: object, gamma: float) -> np.ndarray:
+    """The driver's discounted visits of each of the model's states from the start, ``(S,)``."""
     steps = max(1, int(np.ceil(np.log(1e-8) / np.log(gamma)))) if gamma > 0 else 1
     return exact.evaluate(model, policy, steps=steps, gamma=gamma).occupancy
 
 
-def _weighted_natures(
-    strategies: dict[str, exact.TableNature], weights: np.ndarray, reach: np.ndarray
-) -> np.ndarray:
-    """Nature's strategies mixed state by state, each weighted by how often it reaches the state.
+def _paper_composite(
+    rules: Rules,
+    library: Library,
+    strategies: dict[str, exact.TableNature],
+    *,
+    budget: float,
+    gamma: float,
+    max_states: int,
+) -> dict[str, Any]:
+    """The paper's composite of ``library`` against ``strategies`` (see :attr:`Growth.paper`).
 
-    ``q(k | s) = sum_j w_j d_j(s) q_j(k | s) / sum_j w_j d_j(s)`` with ``reach[j] = w_j d_j``;
-    the plain mixture ``sum_j w_j q_j`` where no strategy reaches ``s``.
+    The meta-game ``G[i, j]``, primitive ``i``'s exact value against strategy ``j``,
+    solved as an LP: the driver's weights ``x``; the composite is the state-weighted
+    mixture (:func:`~nature_game.learning.composition.mixture_table`) with weights ``x``,
+    each primitive's state weights its discounted occupancy against nature's optimal
+    mixture (drawn at the start).
     """
-    tables = np.stack([s.table for s in strategies.values()])
-    mass = np.einsum("js,jsk->sk", reach, tables)
-    total = reach.sum(axis=0)[:, None]
-    plain = np.einsum("j,jsk->sk", weights, tables)
-    return np.where(total > 0, mass / np.where(total > 0, total, 1), plain)
+    space = library.space
+    models = {j: exact.build_model(rules, n, max_states=max_states) for j, n in strategies.items()}
+    primitives = library.primitives
+    payoff = np.array(
+        [
+            [exact.normalised_value(models[j], p, gamma=gamma) for j in strategies]
+            for p in primitives.values()
+        ]
+    )
+    meta_value, x, y = solve_zero_sum(payoff)
+    occupancy = []
+    for primitive in primitives.values():
+        visits = sum(
+            w * _discounted_occupancy(models[j], primitive, gamma)
+            for w, j in zip(y, strategies, strict=True)
+        )
+        index = space.index(models[next(iter(strategies))].observations())
+        occupancy.append(np.bincount(index, weights=visits, minlength=space.n_states))
+    tables = np.stack([p.table for p in primitives.values()])
+    composite = TabularPolicy(mixture_table(tables, x, np.stack(occupancy)), space)
+    response = exact.best_response_nature(
+        rules, composite, budget=budget, gamma=gamma, max_states=max_states
+    )
+    return {
+        "meta_value": meta_value,
+        "value": response.value,
+        "weights": dict(zip(primitives, map(float, x), strict=True)),
+    }
+
+
+def _projection_weights(visits: np.ndarray) -> np.ndarray:
+    """Discounted visits as the weights of a projection onto the observations.
+
+    Floored at ``1e-12`` of the largest, so that an observation none of whose states is
+    visited gets the plain average of its states' actions, not
+    :func:`~nature_game.exact.model.observation_policy`'s uniform one: nature's best
+    response steers the driver into exactly those states (on ``NARROW`` the uniform
+    fallback cost the composite 0.15 of value against it).
+    """
+    return np.maximum(visits, 1e-12 * visits.max())
+
+
+def _usage(weights: np.ndarray, visits: np.ndarray, names: list[str]) -> dict[str, float]:
+    """Per-state weights ``(S, N)`` averaged over the discounted visits ``(S,)``, by name."""
+    mean = visits @ weights / visits.sum()
+    return dict(zip(names, map(float, mean), strict=True))
 
 
 def grow(
@@ -195,66 +255,39 @@ def grow(
     if not natures:
         raise ParameterError("the growth needs at least one nature strategy to start from")
     library.check_fits(rules, "the growth's road")
-    space = library.space
     game = exact.minimax(rules, budget=budget, gamma=gamma, max_states=max_states)
     model = game.model
     observed = model.nature_observations()
+    index = library.space.index(model.observations())
+
+    def table_nature(table: np.ndarray) -> exact.TableNature:
+        return exact.TableNature(table, budget=budget, model=model)
 
     def table_of(nature: object) -> np.ndarray:
         return np.asarray(nature.spawn_probabilities(observed), dtype=np.float64)
 
     strategies = {
-        name: exact.TableNature(
-            table_of(nature_policy(name, p=budget).bind(rules)), budget=budget, model=model
-        )
-        for name in natures
+        name: table_nature(table_of(nature_policy(name, p=budget).bind(rules))) for name in natures
     }
+    paper = _paper_composite(
+        rules, library, strategies, budget=budget, gamma=gamma, max_states=max_states
+    )
+    paper["exploitability"] = game.value - paper["value"]
     primitives = dict(library.primitives)
-    values: dict[tuple[str, str], float] = {}
-    visits: dict[tuple[str, str], np.ndarray] = {}
-    index = space.index(model.observations())
-    models: dict[str, exact.ExactModel] = {}
     rows = []
     converged = False
     for round_index in range(rounds + 1):
         began = time.perf_counter()
-        for j, nature in strategies.items():
-            if j not in models:
-                models[j] = exact.build_model(rules, nature, max_states=max_states)
-            for i, primitive in primitives.items():
-                if (i, j) not in values:
-                    values[i, j] = exact.normalised_value(models[j], primitive, gamma=gamma)
-        payoff = np.array([[values[i, j] for j in strategies] for i in primitives])
-        value, x, y = solve_zero_sum(payoff)
-        # the composite: each primitive's states weighted by its occupancy against
-        # nature's mixture (drawn at the start), so that against that mixture it is worth
-        # x G y; nature's mixture as one stationary nature, weighted alike against the
-        # composite, so that against the composite it is worth what y is
-        for i, primitive in primitives.items():
-            for j in strategies:
-                if (i, j) not in visits:
-                    visits[i, j] = _discounted_occupancy(models[j], primitive, gamma)
-        occupancy = np.stack(
-            [
-                np.bincount(
-                    index,
-                    weights=sum(w * visits[i, j] for w, j in zip(y, strategies, strict=True)),
-                    minlength=space.n_states,
-                )
-                for i in primitives
-            ]
+        restricted = exact.restricted_game(
+            model,
+            np.stack([p.table[index] for p in primitives.values()]),
+            np.stack([n.table for n in strategies.values()]),
+            gamma=gamma,
         )
-        tables = np.stack([p.table for p in primitives.values()])
-        composite = TabularPolicy(mixture_table(tables, x, occupancy), space)
-        reach = np.stack(
-            [
-                w * _discounted_occupancy(models[j], composite, gamma)
-                for w, j in zip(y, strategies, strict=True)
-            ]
-        )
-        spawn = _weighted_natures(strategies, y, reach)
-        mixed = exact.TableNature(spawn, budget=budget, model=model)
+        mixed = table_nature(restricted.nature)
         mixed_model = exact.build_model(rules, mixed, max_states=max_states)
+        visits = _discounted_occupancy(mixed_model, restricted.driver, gamma)
+        composite = exact.observation_policy(model, restricted.driver, _projection_weights(visits))
         best = exact.value_iteration(mixed_model, gamma=gamma, tolerance=1e-9)
         upper = float((1 - gamma) * mixed_model.start() @ best.values)
         response = exact.best_response_nature(
@@ -263,14 +296,16 @@ def grow(
         gap = game.value - response.value
         done = gap <= epsilon or round_index == rounds
         added_driver = added_nature = ""
+        weights = _usage(restricted.driver_weights, visits, list(primitives))
+        nature_weights = _usage(restricted.nature_weights, visits, list(strategies))
         if not done:
             added_driver, added_nature = f"grown{round_index + 1}", f"nature{round_index + 1}"
-            weights = _discounted_occupancy(mixed_model, best.table, gamma)
-            primitives[added_driver] = exact.observation_policy(model, best.table, weights)
-            primitives[added_driver].metadata.update({"source": "nature_game.learning.growth"})
-            strategies[added_nature] = exact.TableNature(
-                table_of(response), budget=budget, model=model
+            reach = _discounted_occupancy(mixed_model, best.table, gamma)
+            primitives[added_driver] = exact.observation_policy(
+                model, best.table, _projection_weights(reach)
             )
+            primitives[added_driver].metadata.update({"source": "nature_game.learning.growth"})
+            strategies[added_nature] = table_nature(table_of(response))
         rows.append(
             (
                 round_index,
@@ -280,7 +315,7 @@ def grow(
                 gap,
                 added_driver,
                 added_nature,
-                value,
+                restricted.value,
                 upper,
                 game.value,
                 time.perf_counter() - began,
@@ -300,9 +335,10 @@ def grow(
         grown,
         strategies,
         pd.DataFrame(rows, columns=list(GROWTH_COLUMNS)),
-        dict(zip(list(primitives)[: len(x)], map(float, x), strict=True)),
-        dict(zip(list(strategies)[: len(y)], map(float, y), strict=True)),
+        weights,
+        nature_weights,
         composite,
         converged,
+        paper,
         settings,
     )
