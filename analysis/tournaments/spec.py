@@ -79,7 +79,7 @@ from nature_game.game.rules import Rules
 from nature_game.learning.primitives import load_library
 from nature_game.policies.metagame import estimate, sample_rounds
 from nature_game.policies.nature import CAR_STRATEGIES, NATURE_ENTRY_POINTS, nature_policy
-from nature_game.policies.policy import Policy
+from nature_game.policies.policy import Policy, faces_its_driver, facing
 from nature_game.policies.rollout import driver_policy
 
 __all__ = [
@@ -410,7 +410,10 @@ def exact_refusal(rules: Any, natures: Sequence[str] = ()) -> NatureGameError | 
     """
     for name in (*CAR_STRATEGIES, *natures):
         try:
-            exact.check_model(rules, nature_policy(name))
+            nature = nature_policy(name)
+            if faces_its_driver(nature):  # its model is of its answer: to a driver it can read
+                nature = facing(nature, driver_policy("random", seed=0))
+            exact.check_model(rules, nature)
         except exact.ModelTooLargeError as err:
             return err
         except NatureGameError as err:
@@ -437,10 +440,28 @@ def exact_game(
     per
     step of episodes of ``steps`` steps from row 0, a uniform lane and no cars.
 
+    A nature that answers its driver (:meth:`~nature_game.policies.policy.Policy.face`,
+    ``best_response``) is, in each row, its answer to that row's driver: the column of
+    the exact best-response values.
+
     Returns:
         The zero-sum game, without standard errors.
     """
-    return exact.meta_game(drivers, natures, rules, steps=steps)
+    if not any(faces_its_driver(nature) for nature in natures.values()):
+        return exact.meta_game(drivers, natures, rules, steps=steps)
+    payoff = np.empty((len(drivers), len(natures)))
+    for j, (label, nature) in enumerate(natures.items()):
+        if not faces_its_driver(nature):
+            payoff[:, j] = exact.meta_game(
+                drivers, {label: nature}, rules, steps=steps
+            ).row_payoffs[:, 0]
+            continue
+        for i, (name, driver) in enumerate(drivers.items()):
+            answer = {label: facing(nature, driver)}
+            payoff[i, j] = exact.meta_game({name: driver}, answer, rules, steps=steps).row_payoffs[
+                0, 0
+            ]
+    return MatrixGame.zero_sum(payoff, list(drivers), list(natures))
 
 
 def _read_bytes(path: Path, what: str) -> bytes:

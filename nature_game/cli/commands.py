@@ -58,6 +58,7 @@ from nature_game.envs.multilane import env as make_env
 from nature_game.game.road import Road
 from nature_game.game.rules import Rules
 from nature_game.policies.nature import CAR_STRATEGIES, TERRAIN_STRATEGIES, nature_policy
+from nature_game.policies.policy import facing
 from nature_game.policies.rollout import DRIVERS, driver_policy
 
 # the pipeline's commands import their modules when they run, so that `roads`
@@ -99,10 +100,10 @@ def _cmd_play(args: argparse.Namespace) -> int:
     engine = env.unwrapped.engine
     # the seeding of nature_game.rollout: start lane, nature, driver
     start, nature_seed, driver_seed = np.random.SeedSequence(args.seed).spawn(3)
-    nature = nature_policy(args.nature, terrain=args.terrain, p=args.p, seed=nature_seed).bind(
-        rules
-    )
-    driver = driver_policy(args.driver, seed=driver_seed).bind(rules)
+    nature = nature_policy(args.nature, terrain=args.terrain, p=args.p, seed=nature_seed)
+    driver = driver_policy(args.driver, seed=driver_seed)
+    nature = facing(nature, driver).bind(rules)  # a nature that answers its driver is told it
+    driver.bind(rules)
     if args.png:
         from nature_game.cli import memory
 

@@ -75,7 +75,7 @@ from nature_game.exact.model import (
     policy_values,
 )
 from nature_game.game.rules import Rules
-from nature_game.policies.policy import NATURE, Policy, SeedLike
+from nature_game.policies.policy import NATURE, DriverModel, Policy, SeedLike
 from nature_game.policies.rollout import driver_policy
 from nature_game.policies.tabular import N_ACTIONS
 
@@ -255,14 +255,18 @@ class BestResponseNature(Policy):
     """Nature's exact best response to ``driver``, a per-step nature (``best_response``).
 
     Computed when bound to a game (once per game and driver): nature's MDP against the
-    driver's action probabilities, solved as the module docstring says. Nothing in the engine
-    or the environments tells a nature which driver it faces, so the driver is given
-    here, explicitly.
+    driver's action probabilities, solved as the module docstring says. Without a
+    ``driver`` it answers the driver it faces: every harness of the project that pairs
+    it with a driver policy (``play``, rollouts, meta-games, tournaments, assessment,
+    composition) tells it the driver through :meth:`face`, which gives a fresh response
+    to that driver. The environments alone tell it nothing (their driver is the agent
+    outside); there, and bound without a driver, it is refused in one line.
 
     Args:
-        driver: the driver it answers: a :class:`~nature_game.policies.policy.DriverModel`
-            (the expert, a :class:`~nature_game.policies.tabular.TabularPolicy`, a
-            composite, :class:`~nature_game.policies.policy.RandomDriver`), a full-state
+        driver: the driver it answers, which wins over the one it faces: a
+            :class:`~nature_game.policies.policy.DriverModel` (the expert, a
+            :class:`~nature_game.policies.tabular.TabularPolicy`, a composite,
+            :class:`~nature_game.policies.policy.RandomDriver`), a full-state
             table ``(S, 3)`` over the response's model, or a driver's name (``expert``,
             ``random``, a policy's ``.npz`` file, ``module:Name``).
         budget: the class: 1 for any legal spawn set at every step, ``p`` for cars with
@@ -303,6 +307,37 @@ class BestResponseNature(Policy):
         self.max_states = checks.positive_integer("max_states", max_states)
         self.max_sweeps = checks.positive_integer("max_sweeps", max_sweeps)
         self.model: ExactModel | None = None
+
+    def face(self, driver: Policy) -> BestResponseNature:
+        """A fresh best response to ``driver``, or this one when it was given its driver.
+
+        :meth:`nature_game.policies.policy.Policy.face`: the response answers the driver
+        it faces unless ``driver=`` was given, which wins. Each call gives a new response
+        (same budget, discount, tolerance, limits and seed), solved when it is bound, so
+        no pairing's solve serves another's.
+
+        Raises:
+            ParameterError: for a driver without known action probabilities (a learner's
+                hidden state, an opaque policy: no ``probabilities(observation, info)``),
+                naming it.
+        """
+        if self.driver is not None:
+            return self
+        if not isinstance(driver, DriverModel):
+            raise ParameterError(
+                f"the best_response nature cannot answer the driver {driver!r}: its action "
+                "probabilities are not known (it has no probabilities(observation, info)); "
+                "give the driver it answers as driver="
+            )
+        return BestResponseNature(
+            driver,
+            budget=self.budget,
+            gamma=self.gamma,
+            tolerance=self.tolerance,
+            max_states=self.max_states,
+            max_sweeps=self.max_sweeps,
+            seed=self.seed,
+        )
 
     def _bind(self, rules: Rules) -> None:
         solved = self.model is not None and self._solved_for[1] is self.driver

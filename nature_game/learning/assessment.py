@@ -19,8 +19,8 @@ from nature_game import exact
 from nature_game.base.errors import ParameterError
 from nature_game.game.rules import Rules
 from nature_game.policies.episodes import Episodes
-from nature_game.policies.policy import Policy
-from nature_game.policies.stacked import Assigned
+from nature_game.policies.policy import Policy, faces_its_driver
+from nature_game.policies.stacked import Assigned, faced
 
 __all__ = ["ASSESSMENT_COLUMNS", "EXPLOITABILITY_COLUMNS", "assess", "exploitabilities"]
 
@@ -55,7 +55,10 @@ def assess(
     names = list(policies)
     driver = Assigned([policies[name] for name in names], np.repeat(np.arange(len(names)), seeds))
     games = seeds * len(names)
-    episodes = Episodes(rules, nature(), driver, games=games, seed=seed)
+    opponent = nature()
+    if faces_its_driver(opponent):  # each policy's games against nature's answer to it
+        opponent = faced([opponent], driver.policies, np.zeros(games), driver.which)
+    episodes = Episodes(rules, opponent, driver, games=games, seed=seed)
     deviations = np.zeros(games, dtype=np.int64)
     collisions = np.zeros(games, dtype=np.int64)
     if episodes.compiled:  # tabular policies and composites: one kernel a step, the same games

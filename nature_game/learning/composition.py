@@ -87,8 +87,8 @@ from nature_game.base.seeding import children
 from nature_game.game.road import Road
 from nature_game.game.rules import Rules
 from nature_game.policies.episodes import Episodes
-from nature_game.policies.policy import DRIVER, NATURE, Policy, SeedLike
-from nature_game.policies.stacked import Assigned, AssignedTables
+from nature_game.policies.policy import DRIVER, NATURE, Policy, SeedLike, faces_its_driver, facing
+from nature_game.policies.stacked import Assigned, AssignedTables, faced
 from nature_game.policies.tabular import (
     KERNEL_DRIVERS,
     KernelRows,
@@ -244,6 +244,11 @@ def sample_payoffs(
 
     Returns:
         rewards ``(T, N)`` for one nature policy, ``(T, N, M)`` for several.
+
+    A nature that answers its driver (:meth:`~nature_game.policies.policy.Policy.face`)
+    plays each primitive's games as its answer to that primitive, on a region isolated;
+    in context it is refused (:class:`ParameterError`, one line): the composite drives
+    the road before the region and the primitive the region, no one driver.
     """
     single = isinstance(nature, Policy)
     natures = [nature] if single else list(nature)
@@ -258,8 +263,16 @@ def sample_payoffs(
     which = (block // m) % n
     lead = 0  # the steps before the region's rows: unpaid, uncounted
     arrivals = None
+    answering = any(faces_its_driver(p) for p in natures)
     if context is None:
         driver = AssignedTables(tables, space, which)
+    elif answering:
+        raise ParameterError(
+            "a nature that answers its driver (best_response) plays composition's games on "
+            "a region isolated, not in context: there the composite drives the road before "
+            "the region and a primitive the region, so no one driver faces it "
+            "(--regions isolated)"
+        )
     else:
         length = rules.road.region_length
         if steps != length:
@@ -275,7 +288,10 @@ def sample_payoffs(
             driver = AssignedTables(tables, space, which)
         else:
             driver, lead = _InContext(primitives, rules, context, which), context.region * length
-    opponent = natures[0] if m == 1 else Assigned(natures, block % m)
+    if answering:  # each primitive's games against nature's answer to that primitive
+        opponent = faced(natures, primitives, block % m, which)
+    else:
+        opponent = natures[0] if m == 1 else Assigned(natures, block % m)
     episodes = Episodes(rules, opponent, driver, games=total, seed=seed)
     if arrivals is not None:  # game ((t * N + i) * M + j) * games + q starts where game
         # ((t * games + q) * M + j) of the road before ends
@@ -369,7 +385,8 @@ def exact_occupancy(
     What :func:`sample_payoffs` counts (per game, and summed over nature's
     strategies when there are several, which it plays equally often), computed
     on the exact model (:func:`nature_game.exact.evaluate`): from row 0, a
-    uniform lane and no cars, against each nature policy.
+    uniform lane and no cars, against each nature policy (one that answers its driver,
+    against its answer to each primitive).
 
     Returns:
         float ``(N, n_states)`` over the primitives' state space.
@@ -383,9 +400,13 @@ def exact_occupancy(
     space.check(rules, what="the primitives")
     out = np.zeros((len(primitives), space.n_states))
     for opponent in natures:
-        model = exact.build_model(rules, opponent)
-        index = space.index(model.observations())
+        shared = None if faces_its_driver(opponent) else exact.build_model(rules, opponent)
+        index = None if shared is None else space.index(shared.observations())
         for i, primitive in enumerate(primitives):
+            model = shared
+            if shared is None:  # nature's answer to this primitive (Policy.face)
+                model = exact.build_model(rules, facing(opponent, primitive))
+                index = space.index(model.observations())
             visits = exact.evaluate(model, primitive, steps=steps).occupancy
             out[i] += np.bincount(index, weights=visits, minlength=space.n_states)
     return out

@@ -20,7 +20,7 @@ from nature_game.base.seeding import as_seed_sequence, children
 from nature_game.game.engine import Engine, Step, TabularStep
 from nature_game.game.rules import Rules
 from nature_game.policies.nature import Nature
-from nature_game.policies.policy import Policy
+from nature_game.policies.policy import Policy, facing
 from nature_game.policies.tabular import kernel_space
 
 __all__ = ["DRAWS_AHEAD", "Episodes", "Turn"]
@@ -50,7 +50,8 @@ class Episodes:
 
     Args:
         rules: the game.
-        nature: nature's policy (bound and re-seeded here).
+        nature: nature's policy (told its driver by
+            :func:`~nature_game.policies.policy.facing`, then bound and re-seeded here).
         driver: the driver's policy (bound and re-seeded here).
         games: ``B``.
         seed: the master seed of these games.
@@ -73,7 +74,7 @@ class Episodes:
         start, nature_seed, driver_seed = children(as_seed_sequence(seed), 3)
         self.engine = Engine(rules, batch_size=games)
         self.engine.reset(start, row=row)
-        self.nature = nature.bind(rules).reset(nature_seed)
+        self.nature = facing(nature, driver).bind(rules).reset(nature_seed)
         self.driver = driver.bind(rules).reset(driver_seed)
 
     def play(self, steps: int) -> Iterator[Turn]:

@@ -21,7 +21,7 @@ from nature_game.base.seeding import as_seed_sequence, child
 from nature_game.game.rules import Rules
 from nature_game.policies.episodes import Episodes
 from nature_game.policies.policy import DRIVER, NATURE, Policy
-from nature_game.policies.stacked import Assigned
+from nature_game.policies.stacked import Assigned, faced
 
 __all__ = ["ROUNDS_PER_BATCH", "estimate", "sample_rounds"]
 
@@ -46,11 +46,15 @@ def _play_pairs(
     steps: int,
     seed: int | np.random.SeedSequence,
 ) -> np.ndarray:
-    """Mean per-step reward of ``games`` games of every pair, at once: ``(m, n, games)``."""
+    """Mean per-step reward of ``games`` games of every pair, at once: ``(m, n, games)``.
+
+    A nature that answers its driver plays, against each driver, its answer to that one
+    (:func:`~nature_game.policies.stacked.faced`).
+    """
     m, n = len(drivers), len(natures)
     block = np.arange(m * n * games) // games  # i * n + j
     driver = Assigned(list(drivers), block // n)
-    nature = Assigned(list(natures), block % n)
+    nature = faced(list(natures), list(drivers), block % n, block // n)
     episodes = Episodes(rules, nature, driver, games=m * n * games, seed=seed)
     reward = np.zeros(m * n * games)
     for _, _, step in episodes.play(steps):

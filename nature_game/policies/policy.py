@@ -51,6 +51,8 @@ __all__ = [
     "Policy",
     "RandomDriver",
     "SpawnModel",
+    "faces_its_driver",
+    "facing",
     "load_policy",
 ]
 
@@ -95,6 +97,26 @@ class Policy(abc.ABC):
     def _bind(self, rules: Rules) -> None:  # noqa: B027 - an optional hook, empty by default
         """Check that the policy can play these rules; precompute what it needs."""
 
+    def face(self, driver: Policy) -> Policy:
+        """The policy that plays against ``driver``: this one, unless it answers its driver.
+
+        The protocol by which a nature learns the driver it faces
+        (``docs/nature_agents.md``, "A nature that answers its driver"): every harness of
+        the project that pairs a driver policy with a nature (``play``, the episodes of
+        rollouts, meta-games, tournaments, assessment and composition) plays the policy
+        this returns, through :func:`facing`, before binding either. A policy that
+        answers its driver overrides it and returns a policy of its own for ``driver``,
+        a fresh one for each driver (so that one pairing's answer never leaks into
+        another's); one that does not ignores it, as here.
+
+        Args:
+            driver: the driver policy of the games (not yet bound).
+
+        Returns:
+            ``self`` by default.
+        """
+        return self
+
     def reset(self, seed: SeedLike = None) -> Self:
         """Restart the generator: from ``seed`` if given, else from the policy's seed."""
         if seed is not None:
@@ -135,6 +157,30 @@ class Policy(abc.ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(seed={self.seed!r})"
+
+
+def faces_its_driver(policy: Policy) -> bool:
+    """Whether ``policy`` answers the driver it faces (overrides :meth:`Policy.face`)."""
+    return type(policy).face is not Policy.face
+
+
+def facing(nature: Policy, driver: Policy) -> Policy:
+    """The nature that plays against ``driver``: ``nature.face(driver)``, checked.
+
+    The one place where a harness tells a nature its driver (:meth:`Policy.face`); the
+    result is bound and played in place of ``nature``.
+
+    Raises:
+        nature_game.base.plugins.PluginError: when ``face`` returns no policy for
+            ``nature``'s agent.
+    """
+    faced = nature.face(driver)
+    if not isinstance(faced, Policy) or faced.agent != nature.agent:
+        raise plugins.PluginError(
+            f"{nature!r} breaks the protocol: face(driver) returned {faced!r}, not a "
+            f"nature_game.Policy for {nature.agent!r}"
+        )
+    return faced
 
 
 def _is_single(observation: Any) -> bool:

@@ -15,7 +15,7 @@ import numpy as np
 
 from nature_game.base.errors import ParameterError
 from nature_game.game.rules import Rules
-from nature_game.policies.policy import DRIVER, Policy, SeedLike
+from nature_game.policies.policy import DRIVER, Policy, SeedLike, faces_its_driver, facing
 from nature_game.policies.tabular import (
     KERNEL_DRIVERS,
     KernelRows,
@@ -25,7 +25,7 @@ from nature_game.policies.tabular import (
     sample_table,
 )
 
-__all__ = ["Assigned", "AssignedTables"]
+__all__ = ["Assigned", "AssignedTables", "faced"]
 
 
 def _subset(value: Any, index: slice | np.ndarray) -> Any:
@@ -170,3 +170,38 @@ class AssignedTables(Policy):
 
 
 KERNEL_DRIVERS.update((Assigned, AssignedTables))
+
+
+def faced(
+    natures: Sequence[Policy],
+    drivers: Sequence[Policy],
+    nature_of: np.ndarray,
+    driver_of: np.ndarray,
+) -> Assigned:
+    """Nature's policy of games ``b``: ``natures[nature_of[b]]`` against ``drivers[driver_of[b]]``.
+
+    :class:`Assigned` ``(natures, nature_of)``, but a nature that answers its driver
+    (:meth:`~nature_game.policies.policy.Policy.face`) plays, in each driver's games, its
+    own answer to that driver (:func:`~nature_game.policies.policy.facing`): the answer to
+    the first driver it meets takes its place in the list, those to the others are added
+    after ``natures``, so each pairing has a policy of its own. Where no nature answers
+    its driver it is exactly ``Assigned(natures, nature_of)`` (the same seeds: the
+    policies keep their places, and the added ones take the children after them).
+    """
+    policies = list(natures)
+    nature_of = np.asarray(nature_of, dtype=np.int64)
+    driver_of = np.asarray(driver_of, dtype=np.int64)
+    which = nature_of.copy()
+    for j, nature in enumerate(natures):
+        if not faces_its_driver(nature):
+            continue
+        mine = nature_of == j
+        for k, i in enumerate(np.unique(driver_of[mine])):
+            slot = j if k == 0 else len(policies)
+            answer = facing(nature, drivers[i])
+            if k == 0:
+                policies[j] = answer
+            else:
+                policies.append(answer)
+            which[mine & (driver_of == i)] = slot
+    return Assigned(policies, which)
