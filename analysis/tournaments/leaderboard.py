@@ -32,14 +32,25 @@ ROLES = {
 }
 
 
-def leaderboard(summary: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
+def leaderboard(
+    summary: pd.DataFrame, level: float = 0.95, exploitability: pd.DataFrame | None = None
+) -> pd.DataFrame:
     """Each side's entrants ranked by mean payoff, per scenario (see the module docstring).
+
+    Args:
+        summary: the tournament's summary.
+        level: the confidence intervals' level.
+        exploitability: the driver entrants' exploitability per scenario (``scenario``,
+            ``learner``, ``exploitability``:
+            :func:`analysis.tournaments.exploitability.driver_exploitability`); ``None``
+            leaves the column NaN.
 
     Returns:
         One row per (scenario, role, learner): ``scenario``, ``role``, ``rank`` (1 is
         best), ``learner``, ``score`` (mean payoff), ``ci_low``, ``ci_high``, ``seeds``,
         ``matches``, ``regret`` (mean final average regret), ``nash_conv`` (mean over its
-        matches).
+        matches), ``exploitability`` (a driver entrant's on a road scenario; NaN for nature
+        entrants, on payoff files and where the exact model is too large).
     """
     rows = []
     nash_conv = summary["nash_conv"].to_numpy()
@@ -84,6 +95,14 @@ def leaderboard(summary: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
         ["scenario", "role", "score"], ascending=[True, True, False], kind="stable"
     )
     board.insert(2, "rank", board.groupby(["scenario", "role"]).cumcount().astype(np.int64) + 1)
+    board["exploitability"] = np.nan
+    if exploitability is not None:
+        found = exploitability.set_index(["scenario", "learner"])["exploitability"]
+        drivers = board["role"] == "driver"
+        keys = pd.MultiIndex.from_arrays(
+            [board.loc[drivers, "scenario"].astype(str), board.loc[drivers, "learner"].astype(str)]
+        )
+        board.loc[drivers, "exploitability"] = found.reindex(keys).to_numpy(dtype=np.float64)
     return board.astype({"seeds": np.int64, "matches": np.int64}).reset_index(drop=True)
 
 

@@ -84,6 +84,7 @@ from nature_game.policies.rollout import driver_policy
 
 __all__ = [
     "DEFAULT_BATCH",
+    "DEFAULT_BUDGET",
     "DEFAULT_LEARNERS",
     "KINDS",
     "METAGAME_METHODS",
@@ -121,6 +122,8 @@ DEFAULT_LEARNERS = (
 #: grain of ``--resume`` (a kill loses at most the one being played: about a second for
 #: 1,024 matches of 1,000 rounds on an 8x6 game) and what ``--jobs`` and a cluster share.
 DEFAULT_BATCH = 1024
+#: The leaderboard's exploitability budget by default: the paper's spawn probability ``p``.
+DEFAULT_BUDGET = 0.5
 _SEED_MATCHES, _SEED_SCENARIOS = 0, 1
 
 
@@ -188,6 +191,18 @@ class Entrant:
             return not self.is_learner
         return plugins.entry_point(NATURE_ENTRY_POINTS, self.name, "nature policy") is not None
 
+    def strategy_in(self, strategies: Sequence[str]) -> str | None:
+        """The strategy of ``strategies`` this entrant plays as a fixed strategy, or None.
+
+        None for a learner's name (it wins over a strategy's); else the entrant's label as
+        written, or its name without arguments, where it is one of ``strategies``.
+        """
+        if self._learner_name():
+            return None
+        if self.label in strategies:
+            return self.label
+        return self.name if self.name in strategies and not self.params else None
+
     def make(self, strategies: Sequence[str], side: str) -> Learner:
         """A fresh learner for a game whose strategies on this side are ``strategies``.
 
@@ -197,8 +212,8 @@ class Entrant:
         """
         if self._learner_name():
             return make(self.name, self.params, entrant=self.label)
-        if self.label in strategies or (self.name in strategies and not self.params):
-            name = self.label if self.label in strategies else self.name
+        name = self.strategy_in(strategies)
+        if name is not None:
             pure = [float(s == name) for s in strategies]
             return make("fixed", {"strategy": pure}, entrant=self.label)
         _refuse_a_position(self.label, strategies, side)
@@ -365,6 +380,21 @@ class GameSource:
                     sha.update(_read_bytes(path, "primitive library file"))
         return sha.hexdigest()
 
+    def drivers(self, rules: Rules) -> dict[str, Policy]:
+        """Roads: the driver strategies, the rows of the meta-game, by name.
+
+        ``random``, ``expert`` and the primitives of the library (``primitives``), checked
+        to fit ``rules``.
+        """
+        drivers: dict[str, Policy] = {
+            name: driver_policy(name, seed=0) for name in ("random", "expert")
+        }
+        if self.primitives is not None:
+            library = load_library(self.primitives)
+            library.check_fits(rules, self.name)
+            drivers.update(library.primitives)
+        return drivers
+
     def prepare(self, seed: np.random.SeedSequence, natures: Sequence[str] = ()) -> Prepared:
         """Read, estimate or compute the scenario's game (``seed``: its branch of the spawn tree).
 
@@ -381,13 +411,7 @@ class GameSource:
         self.check(natures)
 
         rules = self.rules()
-        drivers: dict[str, Policy] = {
-            name: driver_policy(name, seed=0) for name in ("random", "expert")
-        }
-        if self.primitives is not None:
-            library = load_library(self.primitives)
-            library.check_fits(rules, self.name)
-            drivers.update(library.primitives)
+        drivers = self.drivers(rules)
         columns = {name: nature_policy(name) for name in (*CAR_STRATEGIES, *natures)}
         if self.metagame == "exact":
             game = exact_game(drivers, columns, rules, steps=self.steps)
@@ -533,6 +557,9 @@ class Tournament:
             a scenario's matches are cut into as few units as that allows, of equal size
             (the last may be smaller).
         kind: ``"tournament"``, or ``"self-play"`` for one match.
+        budget: nature's class in the leaderboard's ``exploitability`` of the driver
+            entrants (:mod:`analysis.tournaments.exploitability`): cars with probability
+            at most ``budget`` a step; 0.5 by default, the paper's ``p``.
     """
 
     drivers: tuple[str, ...] = DEFAULT_LEARNERS
@@ -545,6 +572,7 @@ class Tournament:
     log_every: int | None = None
     batch: int = DEFAULT_BATCH
     kind: str = "tournament"
+    budget: float = DEFAULT_BUDGET
 
     def __post_init__(self) -> None:
         for side in ("drivers", "natures"):
@@ -579,6 +607,9 @@ class Tournament:
             )
         if self.kind not in ("tournament", "self-play"):
             raise ParameterError(f"kind must be 'tournament' or 'self-play', not {self.kind!r}")
+        object.__setattr__(
+            self, "budget", checks.probability("the exploitability's budget", self.budget)
+        )
 
     # -- identity ------------------------------------------------------------------------------
 
@@ -602,6 +633,8 @@ class Tournament:
     def fingerprint(self) -> str:
         """A hash of the tournament and of what its scenarios read: equal means the same results."""
         data = self.as_dict()
+        if data["budget"] == DEFAULT_BUDGET:  # the fingerprint of a tournament made before it
+            del data["budget"]
         data["scenarios"] = [s.identity() for s in self.scenarios]
         data["digests"] = [s.digest() for s in self.scenarios]
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()

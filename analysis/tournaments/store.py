@@ -23,7 +23,9 @@
                             ``exploitability``
 ``strategies.parquet``      one row per match, logged round, player and strategy: the labels,
                             ``t``, ``player``, ``strategy``, ``current``, ``average``
-``leaderboard.parquet``     :func:`analysis.tournaments.leaderboard.leaderboard` of the summary
+``leaderboard.parquet``     :func:`analysis.tournaments.leaderboard.leaderboard` of the summary,
+                            its last column each driver entrant's ``exploitability``
+                            (:mod:`analysis.tournaments.exploitability`)
 ==========================  ===================================================================
 
 Every file is written to a temporary file, synced and renamed into place, a unit's
@@ -67,6 +69,7 @@ import pandas as pd
 import pyarrow as pa
 
 from analysis.selfplay import logged_rounds
+from analysis.tournaments.exploitability import driver_exploitability
 from analysis.tournaments.leaderboard import leaderboard
 from analysis.tournaments.spec import SUMMARY_MEASURES, Prepared, Tournament, Unit
 from nature_game import __version__
@@ -612,7 +615,8 @@ class TournamentStore:
             tables[table] = frame
             if len(parts) == 1 and exact[0]:  # the table is its one part: copied, not rewritten
                 copies[table] = self._part(self.units[0].index, table)
-        tables["leaderboard"] = leaderboard(tables["summary"])
+        exploitability = driver_exploitability(self.tournament, tables["strategies"])
+        tables["leaderboard"] = leaderboard(tables["summary"], exploitability=exploitability)
         for table in _TABLES:
             path = self.root / f"{table}.parquet"
             if table in copies:

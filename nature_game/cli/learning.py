@@ -66,6 +66,13 @@ def add_commands(commands, positive: Callable[[str], int]) -> None:
         "(analysis.tournaments.spec.DEFAULT_BATCH, 1024; 1: one by one)",
     )
     tournament.add_argument(
+        "--budget",
+        type=cli_types.probability,
+        metavar="P",
+        help="nature's class in the leaderboard's exploitability of the driver entrants: "
+        "cars with probability at most P a step (default 0.5, the paper's p)",
+    )
+    tournament.add_argument(
         "--jobs", type=positive, default=1, metavar="N", help="local processes (1)"
     )
     cli_types.add_scheduler_options(tournament, "play")
@@ -374,7 +381,12 @@ def _entrants(text: str | None, default: tuple[str, ...]) -> tuple[str, ...]:
 
 
 def _cmd_tournament(args: argparse.Namespace) -> int:
-    from analysis.tournaments.spec import DEFAULT_BATCH, DEFAULT_LEARNERS, Tournament
+    from analysis.tournaments.spec import (
+        DEFAULT_BATCH,
+        DEFAULT_BUDGET,
+        DEFAULT_LEARNERS,
+        Tournament,
+    )
 
     tournament = Tournament(
         drivers=_entrants(args.drivers, DEFAULT_LEARNERS),
@@ -386,6 +398,7 @@ def _cmd_tournament(args: argparse.Namespace) -> int:
         payoffs=args.feedback,
         log_every=args.log_every,
         batch=args.batch or DEFAULT_BATCH,
+        budget=DEFAULT_BUDGET if args.budget is None else args.budget,
     )
     bar = _Bar(not args.no_progress, "tournament")
     return _play(
