@@ -24,9 +24,17 @@ def _tables(directory: Path) -> dict[str, pd.DataFrame]:
     return {path.name: pd.read_parquet(path) for path in sorted(directory.glob("*.parquet"))}
 
 
-def _same_tables(new: Path, old: Path) -> None:
+def _same_tables(new: Path, old: Path, added: dict[str, str] | None = None) -> None:
+    """The tables of ``new`` are those of ``old``, but for the columns ``added`` since.
+
+    ``added``: a table's column that later versions add at its end, NaN where the old
+    version had nothing to put (the leaderboard's ``exploitability`` on a payoff file).
+    """
     made, kept = _tables(new), _tables(old)
     assert sorted(made) == sorted(kept)
+    for name, column in (added or {}).items():
+        assert list(made[name].columns)[-1] == column and made[name][column].isna().all()
+        made[name] = made[name].drop(columns=column)
     for name in kept:
         pd.testing.assert_frame_equal(made[name], kept[name], check_exact=True, obj=name)
 
@@ -77,4 +85,4 @@ def test_an_old_tournament_is_reported_and_played_again_to_the_same_tables(tmp_p
     ]
     argv += ["--natures", "hedge,fictitious_play", "--seeds", "2", "--iterations", "200"]
     assert main([*argv, "--out", str(again), "--no-progress"]) == 0
-    _same_tables(again, LEGACY / "tournament")
+    _same_tables(again, LEGACY / "tournament", added={"leaderboard.parquet": "exploitability"})
