@@ -355,8 +355,12 @@ def _run_blocks(result: TournamentResult) -> list[Block]:
 
 
 def leaderboard_table(board: pd.DataFrame) -> pd.DataFrame:
-    """One scenario's and side's rows of the leaderboard, as the report shows them."""
-    return pd.DataFrame(
+    """One scenario's and side's rows of the leaderboard, as the report shows them.
+
+    With a column ``exploitability`` when the rows have one that is not all NaN (the driver
+    entrants of a road scenario; :mod:`analysis.tournaments.exploitability`).
+    """
+    table = pd.DataFrame(
         {
             "rank": board["rank"].astype(str).to_numpy(),
             "learner": board["learner"].astype(str).to_numpy(),
@@ -370,6 +374,9 @@ def leaderboard_table(board: pd.DataFrame) -> pd.DataFrame:
             "matches": board["matches"].astype(str).to_numpy(),
         }
     )
+    if "exploitability" in board and board["exploitability"].notna().any():
+        table["exploitability"] = [number(value) for value in board["exploitability"]]
+    return table
 
 
 def _leaderboard_blocks(result: TournamentResult, slugs: dict[str, str]) -> list[Block]:
@@ -380,7 +387,12 @@ def _leaderboard_blocks(result: TournamentResult, slugs: dict[str, str]) -> list
             "its opponents, then the mean over the repetitions, with the half-width of a 95% "
             "Student t confidence interval over the repetitions (none with one seed). Regret "
             "is its mean final average external regret, NashConv the mean NashConv of the "
-            "final average strategies of its matches (`analysis.tournaments.leaderboard`)."
+            "final average strategies of its matches (`analysis.tournaments.leaderboard`). "
+            "On a road, a driver entrant's exploitability is how much nature's exact best "
+            "response (cars with probability at most the tournament's budget a step) takes "
+            "from its normalised discounted value beyond the paper's mixture: a fixed "
+            "strategy's own, a learner's that of the state-weighted mixture of its average "
+            "strategy (`analysis.tournaments.exploitability`)."
         ),
     ]
     board = result.leaderboard
