@@ -38,22 +38,27 @@ from __future__ import annotations
 import abc
 import functools
 import itertools
+import json
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from nature_game.base import checks, plugins
 from nature_game.base.errors import ParameterError, UnknownNameError
+from nature_game.base.inputs import load_arrays
 from nature_game.game import kernels
 from nature_game.game.rules import LANE_BITS, Rules
 from nature_game.game.terrain import AS_GIVEN, TerrainCatalogue
 from nature_game.policies.policy import NATURE, Policy, SeedLike, load_policy
+from nature_game.policies.tabular import FILE_FORMAT, PolicyFileError
 
 __all__ = [
     "BUILT_IN_PARAMS",
     "CAR_STRATEGIES",
     "NATURE_ENTRY_POINTS",
+    "NATURE_FILE_ENTRY_POINTS",
     "PAPER_STRATEGIES",
     "TERRAIN_STRATEGIES",
     "CarStrategy",
@@ -68,6 +73,7 @@ __all__ = [
     "TerrainMixture",
     "TerrainStrategy",
     "TwoCars",
+    "load_nature_file",
     "nature_policy",
     "parse_nature",
     "spawn_sets",
@@ -646,6 +652,50 @@ def _terrain_strategy(terrain: TerrainStrategy | str) -> TerrainStrategy:
 NATURE_ENTRY_POINTS = "nature_game.natures"
 
 
+#: The entry-point group where nature's policy files are read, by the ``kind`` their header
+#: names (``nature_table``: :meth:`nature_game.exact.minimax.TableNature.load`).
+NATURE_FILE_ENTRY_POINTS = "nature_game.nature_files"
+
+
+def load_nature_file(path: str | Path, *, seed: SeedLike = None) -> Policy:
+    """A nature policy read from its ``.npz`` file: ``nature_policy("DIR/nature.npz")``.
+
+    ``nature-game minimax ROAD --out DIR`` writes the worst-case nature as
+    ``DIR/nature.npz`` (a table nature). The file's header names its ``kind``, and the
+    reader of that kind is the one installed under :data:`NATURE_FILE_ENTRY_POINTS` (the
+    table nature's lives in :mod:`nature_game.exact`, above this layer).
+
+    Raises:
+        PolicyFileError: in one line naming the file, for a missing, damaged or foreign
+            file, or a driver's policy file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyFileError(f"{path}: no such nature policy file")
+    arrays = load_arrays(path, PolicyFileError, "a nature policy file")
+    try:
+        header = json.loads(str(arrays["header"]))
+    except (KeyError, ValueError, RecursionError):
+        header = None
+    if not isinstance(header, dict):
+        raise PolicyFileError(f"{path}: not a nature policy file (no header naming its kind)")
+    if header.get("format") == FILE_FORMAT:
+        raise PolicyFileError(
+            f"{path}: a driver's policy file, not a nature's: give it as a driver "
+            "(minimax --out DIR writes nature's as DIR/nature.npz)"
+        )
+    kind = header.get("kind")
+    reader = None
+    if isinstance(kind, str):
+        reader = plugins.entry_point(NATURE_FILE_ENTRY_POINTS, kind, "nature file reader")
+    if reader is None:
+        raise PolicyFileError(f"{path}: not a nature policy file (no reader of kind {kind!r})")
+    policy = reader(path, seed=seed)
+    if not isinstance(policy, Policy) or policy.agent != NATURE:
+        raise PolicyFileError(f"{path}: its reader gave {policy!r}, not a nature policy")
+    return policy
+
+
 #: The keyword arguments a built-in nature's spec takes (``"random_lane(p=0.8)"``).
 BUILT_IN_PARAMS = {"p": 0.5, "terrain": "fixed"}
 
@@ -700,16 +750,16 @@ def nature_policy(
             imported or made, or is not a nature policy.
     """
     spec = name
+    if spec.lower().endswith(".npz"):
+        _no_built_in_options(spec, terrain, p)
+        return load_nature_file(spec, seed=seed)
     name, params = parse_nature(spec)
     if name not in CAR_STRATEGIES:
         user = load_policy(
             name, NATURE, seed=seed, group=NATURE_ENTRY_POINTS, params=params, label=spec
         )
         if user is not None:
-            if terrain not in (None, "fixed") or p not in (None, 0.5):
-                raise ParameterError(
-                    f"terrain and p set the built-in natures; {name} is a user's nature policy"
-                )
+            _no_built_in_options(name, terrain, p)
             return user
         return Nature(name)  # refuses the unknown name, listing the built-in ones
     unknown = sorted(set(params) - set(BUILT_IN_PARAMS))
@@ -729,6 +779,14 @@ def nature_policy(
             given[key] = params.get(key, default)
     terrain, p = given["terrain"], given["p"]
     return Nature(name, terrain, p=p, seed=seed)
+
+
+def _no_built_in_options(name: str, terrain: object, p: object) -> None:
+    """Refuse ``terrain`` and ``p``, which set the built-in natures only, for ``name``."""
+    if terrain not in (None, "fixed") or p not in (None, 0.5):
+        raise ParameterError(
+            f"terrain and p set the built-in natures; {name} is a user's nature policy"
+        )
 
 
 def terrain_of(names: Sequence[str]) -> TerrainStrategy:

@@ -41,6 +41,8 @@ __all__ = ["MAX_STATES", "PolicyFileError", "StateSpace", "TabularPolicy"]
 #: The most states a tabular policy may have (a table of 3 float64 per state).
 MAX_STATES = 20_000_000
 _FORMAT = "nature-game tabular policy"
+#: The ``format`` in the header of a tabular (driver) policy's file.
+FILE_FORMAT = _FORMAT
 _FORMAT_VERSION = 1
 N_ACTIONS = 3
 
