@@ -177,15 +177,16 @@ class Entrant:
     def is_nature_policy(self) -> bool:
         """Whether the entrant is a per-step nature, not a learner or a built-in column.
 
-        A user's nature policy (``module:Class``, an installed nature's name) or a built-in
-        car strategy with keyword arguments (``two_cars(p=1.0)``), with or without
-        arguments: on a road scenario it is a column of the meta-game of its own
-        (:meth:`GameSource.prepare`). Only a spec that names a nature is one; whether it
-        can be made is for :func:`~nature_game.policies.nature.nature_policy` to say.
+        A user's nature policy (``module:Class``, an installed nature's name, a nature's
+        policy file ``PATH.npz``) or a built-in car strategy with keyword arguments
+        (``two_cars(p=1.0)``), with or without arguments: on a road scenario it is a
+        column of the meta-game of its own (:meth:`GameSource.prepare`). Only a spec that
+        names a nature is one; whether it can be made is for
+        :func:`~nature_game.policies.nature.nature_policy` to say.
         """
         if self._learner_name() or self.label in CAR_STRATEGIES:
             return False
-        if self.name in CAR_STRATEGIES:
+        if self.name in CAR_STRATEGIES or _is_file(self.name):
             return True
         if plugins.is_import_path(self.name):
             return not self.is_learner
@@ -253,10 +254,19 @@ def _refuse_a_position(label: str, strategies: Sequence[str], side: str) -> None
 def parse_entrant(text: str) -> Entrant:
     """``name`` or ``name(key=value, ...)`` (Python literals) as an :class:`Entrant`.
 
-    The grammar is :func:`nature_game.base.plugins.parse_spec`'s, shared with nature specs.
+    The grammar is :func:`nature_game.base.plugins.parse_spec`'s, shared with nature specs;
+    a nature's policy file, ``PATH.npz`` (:func:`~nature_game.policies.nature.load_nature_file`),
+    is its own name, without arguments.
     """
+    if _is_file(text):
+        return Entrant(text.strip(), text.strip(), {})
     name, params = plugins.parse_spec(text)
     return Entrant(text.strip(), name, params)
+
+
+def _is_file(text: str) -> bool:
+    """Whether an entrant is written as a policy file's path (``PATH.npz``)."""
+    return text.strip().lower().endswith(".npz")
 
 
 def parse_entrants(text: str) -> list[str]:
@@ -637,6 +647,12 @@ class Tournament:
             del data["budget"]
         data["scenarios"] = [s.identity() for s in self.scenarios]
         data["digests"] = [s.digest() for s in self.scenarios]
+        files = [text for text in self.natures if _is_file(text)]
+        if files:  # what a nature file entrant plays is the file's contents
+            data["nature_files"] = [
+                hashlib.sha256(_read_bytes(Path(text), "nature policy file")).hexdigest()
+                for text in files
+            ]
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
     # -- the plan ------------------------------------------------------------------------------

@@ -798,7 +798,8 @@ def build_parser() -> argparse.ArgumentParser:
             "--nature-cars",
             type=_names,
             metavar="C,...",
-            help=f"a nature learner's car strategies: {', '.join(CAR_STRATEGIES)} (default: "
+            help=f"a nature learner's car strategies: {', '.join(CAR_STRATEGIES)}, or a "
+            "nature's policy file PATH.npz (minimax --out DIR: DIR/nature.npz) (default: "
             "the paper's three, random_lane,random_paved_lane,two_cars)",
         )
 

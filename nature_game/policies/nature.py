@@ -734,7 +734,9 @@ def nature_policy(
             :data:`CAR_STRATEGIES`; a user's nature policy, ``"package.module:Name"``
             (see :func:`nature_game.policies.policy.load_policy` and
             ``docs/nature_agents.md``); or an installed plugin's name (entry-point group
-            ``"nature_game.natures"``); any of them with keyword arguments,
+            ``"nature_game.natures"``); a nature's policy file, ``PATH.npz``
+            (:func:`load_nature_file`: ``minimax --out DIR`` writes ``DIR/nature.npz``);
+            any but the file with keyword arguments,
             ``"two_cars(p=0.8)"``, ``"mymod:Blocker(p=0.5)"``. A built-in one takes
             :data:`BUILT_IN_PARAMS`; a user's, what its class or function takes.
         terrain: a terrain strategy, one of :data:`TERRAIN_STRATEGIES` or a
@@ -809,11 +811,21 @@ def strategy_set(
     The product of ``cars`` and ``terrain`` (built-in names), in that order, each named
     ``"CARS+TERRAIN"``, or ``"CARS"`` alone when the terrain is only ``fixed`` (the
     paper's car-only set, :data:`PAPER_STRATEGIES` by default). Each value makes the
-    strategy's :class:`Nature` (with ``p = 0.5``, the paper's).
+    strategy's :class:`Nature` (with ``p = 0.5``, the paper's). A car strategy may also be
+    a nature's policy file, ``PATH.npz`` (:func:`load_nature_file`: minimax's worst-case
+    nature), named by its path, with the terrain as given only.
 
     Raises:
-        ParameterError: for an empty set, a repeated name or an unknown one.
+        ParameterError: for an empty set, a repeated name or an unknown one, or a nature
+            file with terrain strategies.
+        PolicyFileError: for a nature file that cannot be read (naming it).
     """
+    files = [name for name in cars if str(name).lower().endswith(".npz")]
+    if files and tuple(terrain) != ("fixed",):
+        raise ParameterError(
+            f"the nature file {files[0]} plays with the terrain as given: its strategies "
+            "take no terrain strategies (fixed only)"
+        )
     for what, names, known in (
         ("car", cars, CAR_STRATEGIES),
         ("terrain", terrain, TERRAIN_STRATEGIES),
@@ -823,11 +835,17 @@ def strategy_set(
         if len(set(names)) != len(names):
             raise ParameterError(f"nature's {what} strategies repeat a name: {', '.join(names)}")
         for name in names:
-            if name not in known:
+            if name not in known and name not in files:
                 raise UnknownNameError(f"{what} strategy", name, known)
+    for path in files:
+        load_nature_file(path)  # refused now, naming the file, not when first played
     car_only = tuple(terrain) == ("fixed",)
     return {
-        (car if car_only else f"{car}+{ground}"): functools.partial(Nature, car, ground)
+        (car if car_only else f"{car}+{ground}"): (
+            functools.partial(load_nature_file, car)
+            if car in files
+            else functools.partial(Nature, car, ground)
+        )
         for car in cars
         for ground in terrain
     }

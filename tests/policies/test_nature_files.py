@@ -7,6 +7,8 @@ name, while ``--driver DIR/driver.npz`` loaded the driver.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 
 import numpy as np
@@ -14,23 +16,34 @@ import pytest
 from support import z_bound
 
 import scenarios
-from nature_game import Rules, nature_policy
+from analysis.tournaments.spec import GameSource, Tournament
+from nature_game import ParameterError, Rules, nature_policy
 from nature_game.cli import main
 from nature_game.policies.episodes import Episodes
+from nature_game.policies.nature import strategy_set
 from nature_game.policies.tabular import PolicyFileError, StateSpace, TabularPolicy
 
 GAMMA = 0.9
 
 
-def test_the_worst_case_nature_loads_by_its_file_name_and_plays_its_value(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def minimax_out(tmp_path_factory):
+    """``minimax NARROW --budget 0.5 --out DIR``: the directory and the JSON it printed."""
+    out = tmp_path_factory.mktemp("minimax")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["minimax", "NARROW", "--budget", "0.5", "--out", str(out)]) == 0
+    return out, json.loads(printed.getvalue())
+
+
+def test_the_worst_case_nature_loads_by_its_file_name_and_plays_its_value(minimax_out, capsys):
     """Guards ``nature_policy(PATH.npz)``: the minimax pair, in the engine, plays the value.
 
     3,000 games of 150 steps (gamma^150 < 2e-7) of the minimax driver against the nature
     loaded by its file name; the mean normalised discounted return is within ``z_bound(1)``
     standard errors (and the residual) of the minimax value.
     """
-    assert main(["minimax", "NARROW", "--budget", "0.5", "--out", str(tmp_path)]) == 0
-    printed = json.loads(capsys.readouterr().out)
+    tmp_path, printed = minimax_out
     driver_file, nature_file = tmp_path / "driver.npz", tmp_path / "nature.npz"
     exploit = ["exploit", "NARROW", "--driver", str(driver_file), "--budget", "0.5"]
     assert main(exploit) == 0
@@ -72,3 +85,23 @@ def test_a_file_that_is_no_nature_table_is_refused_naming_it(tmp_path):
             nature_policy(str(path))
         message = str(caught.value)
         assert message.startswith(str(path)) and words in message and "\n" not in message
+
+
+def test_a_nature_file_is_a_strategy_of_a_nature_learner_and_a_tournament_column(minimax_out):
+    """Guards ``--nature-cars PATH.npz`` and a tournament's nature entrant ``PATH.npz``."""
+    nature_file = str(minimax_out[0] / "nature.npz")
+    makers = strategy_set(["random_lane", nature_file])
+    assert list(makers) == ["random_lane", nature_file]
+    assert type(makers[nature_file]()).__name__ == "TableNature"
+    with pytest.raises(ParameterError, match="plays with the terrain as given"):
+        strategy_set([nature_file], ["fixed", "pothole"])
+    tournament = Tournament(
+        drivers=("hedge", "expert"),
+        natures=("hedge", nature_file),
+        scenarios=(GameSource("metagame", "NARROW", games=8, steps=10),),
+        iterations=5,
+        seeds=1,
+    )
+    assert tournament.nature_policies() == (nature_file,)
+    (ready,) = tournament.prepare()
+    assert ready.game.col_names[-1] == nature_file
