@@ -79,11 +79,12 @@ from nature_game.game.rules import Rules
 from nature_game.learning.primitives import load_library
 from nature_game.policies.metagame import estimate, sample_rounds
 from nature_game.policies.nature import CAR_STRATEGIES, NATURE_ENTRY_POINTS, nature_policy
-from nature_game.policies.policy import Policy
+from nature_game.policies.policy import Policy, faces_its_driver, facing
 from nature_game.policies.rollout import driver_policy
 
 __all__ = [
     "DEFAULT_BATCH",
+    "DEFAULT_BUDGET",
     "DEFAULT_LEARNERS",
     "KINDS",
     "METAGAME_METHODS",
@@ -121,6 +122,8 @@ DEFAULT_LEARNERS = (
 #: grain of ``--resume`` (a kill loses at most the one being played: about a second for
 #: 1,024 matches of 1,000 rounds on an 8x6 game) and what ``--jobs`` and a cluster share.
 DEFAULT_BATCH = 1024
+#: The leaderboard's exploitability budget by default: the paper's spawn probability ``p``.
+DEFAULT_BUDGET = 0.5
 _SEED_MATCHES, _SEED_SCENARIOS = 0, 1
 
 
@@ -174,19 +177,32 @@ class Entrant:
     def is_nature_policy(self) -> bool:
         """Whether the entrant is a per-step nature, not a learner or a built-in column.
 
-        A user's nature policy (``module:Class``, an installed nature's name) or a built-in
-        car strategy with keyword arguments (``two_cars(p=1.0)``), with or without
-        arguments: on a road scenario it is a column of the meta-game of its own
-        (:meth:`GameSource.prepare`). Only a spec that names a nature is one; whether it
-        can be made is for :func:`~nature_game.policies.nature.nature_policy` to say.
+        A user's nature policy (``module:Class``, an installed nature's name, a nature's
+        policy file ``PATH.npz``) or a built-in car strategy with keyword arguments
+        (``two_cars(p=1.0)``), with or without arguments: on a road scenario it is a
+        column of the meta-game of its own (:meth:`GameSource.prepare`). Only a spec that
+        names a nature is one; whether it can be made is for
+        :func:`~nature_game.policies.nature.nature_policy` to say.
         """
         if self._learner_name() or self.label in CAR_STRATEGIES:
             return False
-        if self.name in CAR_STRATEGIES:
+        if self.name in CAR_STRATEGIES or _is_file(self.name):
             return True
         if plugins.is_import_path(self.name):
             return not self.is_learner
         return plugins.entry_point(NATURE_ENTRY_POINTS, self.name, "nature policy") is not None
+
+    def strategy_in(self, strategies: Sequence[str]) -> str | None:
+        """The strategy of ``strategies`` this entrant plays as a fixed strategy, or None.
+
+        None for a learner's name (it wins over a strategy's); else the entrant's label as
+        written, or its name without arguments, where it is one of ``strategies``.
+        """
+        if self._learner_name():
+            return None
+        if self.label in strategies:
+            return self.label
+        return self.name if self.name in strategies and not self.params else None
 
     def make(self, strategies: Sequence[str], side: str) -> Learner:
         """A fresh learner for a game whose strategies on this side are ``strategies``.
@@ -197,8 +213,8 @@ class Entrant:
         """
         if self._learner_name():
             return make(self.name, self.params, entrant=self.label)
-        if self.label in strategies or (self.name in strategies and not self.params):
-            name = self.label if self.label in strategies else self.name
+        name = self.strategy_in(strategies)
+        if name is not None:
             pure = [float(s == name) for s in strategies]
             return make("fixed", {"strategy": pure}, entrant=self.label)
         _refuse_a_position(self.label, strategies, side)
@@ -238,10 +254,19 @@ def _refuse_a_position(label: str, strategies: Sequence[str], side: str) -> None
 def parse_entrant(text: str) -> Entrant:
     """``name`` or ``name(key=value, ...)`` (Python literals) as an :class:`Entrant`.
 
-    The grammar is :func:`nature_game.base.plugins.parse_spec`'s, shared with nature specs.
+    The grammar is :func:`nature_game.base.plugins.parse_spec`'s, shared with nature specs;
+    a nature's policy file, ``PATH.npz`` (:func:`~nature_game.policies.nature.load_nature_file`),
+    is its own name, without arguments.
     """
+    if _is_file(text):
+        return Entrant(text.strip(), text.strip(), {})
     name, params = plugins.parse_spec(text)
     return Entrant(text.strip(), name, params)
+
+
+def _is_file(text: str) -> bool:
+    """Whether an entrant is written as a policy file's path (``PATH.npz``)."""
+    return text.strip().lower().endswith(".npz")
 
 
 def parse_entrants(text: str) -> list[str]:
@@ -365,6 +390,21 @@ class GameSource:
                     sha.update(_read_bytes(path, "primitive library file"))
         return sha.hexdigest()
 
+    def drivers(self, rules: Rules) -> dict[str, Policy]:
+        """Roads: the driver strategies, the rows of the meta-game, by name.
+
+        ``random``, ``expert`` and the primitives of the library (``primitives``), checked
+        to fit ``rules``.
+        """
+        drivers: dict[str, Policy] = {
+            name: driver_policy(name, seed=0) for name in ("random", "expert")
+        }
+        if self.primitives is not None:
+            library = load_library(self.primitives)
+            library.check_fits(rules, self.name)
+            drivers.update(library.primitives)
+        return drivers
+
     def prepare(self, seed: np.random.SeedSequence, natures: Sequence[str] = ()) -> Prepared:
         """Read, estimate or compute the scenario's game (``seed``: its branch of the spawn tree).
 
@@ -381,13 +421,7 @@ class GameSource:
         self.check(natures)
 
         rules = self.rules()
-        drivers: dict[str, Policy] = {
-            name: driver_policy(name, seed=0) for name in ("random", "expert")
-        }
-        if self.primitives is not None:
-            library = load_library(self.primitives)
-            library.check_fits(rules, self.name)
-            drivers.update(library.primitives)
+        drivers = self.drivers(rules)
         columns = {name: nature_policy(name) for name in (*CAR_STRATEGIES, *natures)}
         if self.metagame == "exact":
             game = exact_game(drivers, columns, rules, steps=self.steps)
@@ -410,7 +444,10 @@ def exact_refusal(rules: Any, natures: Sequence[str] = ()) -> NatureGameError | 
     """
     for name in (*CAR_STRATEGIES, *natures):
         try:
-            exact.check_model(rules, nature_policy(name))
+            nature = nature_policy(name)
+            if faces_its_driver(nature):  # its model is of its answer: to a driver it can read
+                nature = facing(nature, driver_policy("random", seed=0))
+            exact.check_model(rules, nature)
         except exact.ModelTooLargeError as err:
             return err
         except NatureGameError as err:
@@ -437,10 +474,28 @@ def exact_game(
     per
     step of episodes of ``steps`` steps from row 0, a uniform lane and no cars.
 
+    A nature that answers its driver (:meth:`~nature_game.policies.policy.Policy.face`,
+    ``best_response``) is, in each row, its answer to that row's driver: the column of
+    the exact best-response values.
+
     Returns:
         The zero-sum game, without standard errors.
     """
-    return exact.meta_game(drivers, natures, rules, steps=steps)
+    if not any(faces_its_driver(nature) for nature in natures.values()):
+        return exact.meta_game(drivers, natures, rules, steps=steps)
+    payoff = np.empty((len(drivers), len(natures)))
+    for j, (label, nature) in enumerate(natures.items()):
+        if not faces_its_driver(nature):
+            payoff[:, j] = exact.meta_game(
+                drivers, {label: nature}, rules, steps=steps
+            ).row_payoffs[:, 0]
+            continue
+        for i, (name, driver) in enumerate(drivers.items()):
+            answer = {label: facing(nature, driver)}
+            payoff[i, j] = exact.meta_game({name: driver}, answer, rules, steps=steps).row_payoffs[
+                0, 0
+            ]
+    return MatrixGame.zero_sum(payoff, list(drivers), list(natures))
 
 
 def _read_bytes(path: Path, what: str) -> bytes:
@@ -512,6 +567,9 @@ class Tournament:
             a scenario's matches are cut into as few units as that allows, of equal size
             (the last may be smaller).
         kind: ``"tournament"``, or ``"self-play"`` for one match.
+        budget: nature's class in the leaderboard's ``exploitability`` of the driver
+            entrants (:mod:`analysis.tournaments.exploitability`): cars with probability
+            at most ``budget`` a step; 0.5 by default, the paper's ``p``.
     """
 
     drivers: tuple[str, ...] = DEFAULT_LEARNERS
@@ -524,6 +582,7 @@ class Tournament:
     log_every: int | None = None
     batch: int = DEFAULT_BATCH
     kind: str = "tournament"
+    budget: float = DEFAULT_BUDGET
 
     def __post_init__(self) -> None:
         for side in ("drivers", "natures"):
@@ -558,6 +617,9 @@ class Tournament:
             )
         if self.kind not in ("tournament", "self-play"):
             raise ParameterError(f"kind must be 'tournament' or 'self-play', not {self.kind!r}")
+        object.__setattr__(
+            self, "budget", checks.probability("the exploitability's budget", self.budget)
+        )
 
     # -- identity ------------------------------------------------------------------------------
 
@@ -581,8 +643,16 @@ class Tournament:
     def fingerprint(self) -> str:
         """A hash of the tournament and of what its scenarios read: equal means the same results."""
         data = self.as_dict()
+        if data["budget"] == DEFAULT_BUDGET:  # the fingerprint of a tournament made before it
+            del data["budget"]
         data["scenarios"] = [s.identity() for s in self.scenarios]
         data["digests"] = [s.digest() for s in self.scenarios]
+        files = [text for text in self.natures if _is_file(text)]
+        if files:  # what a nature file entrant plays is the file's contents
+            data["nature_files"] = [
+                hashlib.sha256(_read_bytes(Path(text), "nature policy file")).hexdigest()
+                for text in files
+            ]
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
     # -- the plan ------------------------------------------------------------------------------
