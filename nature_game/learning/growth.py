@@ -177,21 +177,30 @@ def _paper_composite(
     space = library.space
     models = {j: exact.build_model(rules, n, max_states=max_states) for j, n in strategies.items()}
     primitives = library.primitives
+    # one evaluation a pair: its discounted visits, and from them its normalised value
+    # (truncated where gamma^t < 1e-8, as the occupancy is)
+    visits = {
+        (i, j): _discounted_occupancy(models[j], p, gamma)
+        for i, p in primitives.items()
+        for j in strategies
+    }
     payoff = np.array(
         [
-            [exact.normalised_value(models[j], p, gamma=gamma) for j in strategies]
-            for p in primitives.values()
+            [
+                (1 - gamma)
+                * visits[i, j]
+                @ np.sum(exact.action_table(models[j], p) * models[j].reward, axis=1)
+                for j in strategies
+            ]
+            for i, p in primitives.items()
         ]
     )
     meta_value, x, y = solve_zero_sum(payoff)
     occupancy = []
-    for primitive in primitives.values():
-        visits = sum(
-            w * _discounted_occupancy(models[j], primitive, gamma)
-            for w, j in zip(y, strategies, strict=True)
-        )
+    for i in primitives:
+        mixed = sum(w * visits[i, j] for w, j in zip(y, strategies, strict=True))
         index = space.index(models[next(iter(strategies))].observations())
-        occupancy.append(np.bincount(index, weights=visits, minlength=space.n_states))
+        occupancy.append(np.bincount(index, weights=mixed, minlength=space.n_states))
     tables = np.stack([p.table for p in primitives.values()])
     composite = TabularPolicy(mixture_table(tables, x, np.stack(occupancy)), space)
     response = exact.best_response_nature(
