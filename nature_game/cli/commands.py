@@ -855,7 +855,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=_probabilities,
         metavar="P,...",
         help="also each policy's exploitability at these budgets (exact; e.g. 0.5,1): the "
-        "expert, the primitives and the mixture composite, to exploitability.parquet",
+        "expert, the primitives and both composites (the switch one bracketed), to "
+        "exploitability.parquet",
     )
     assess.add_argument("--out", type=Path, metavar="DIR", help="write the table here")
     assess.add_argument("--steps", type=_positive, metavar="N", help="time steps per road and seed")

@@ -3,7 +3,9 @@
 :mod:`~nature_game.exact.model` enumerates a road's states and transitions and solves them
 (value iteration, backward induction, exact feature expectations and meta-games);
 :mod:`~nature_game.exact.best_response` solves nature's side: its exact best response to a
-known driver, and the driver's exploitability; :mod:`~nature_game.exact.minimax` the
+known driver, and the driver's exploitability; :mod:`~nature_game.exact.switching` brackets
+it for the switch composite, whose action depends on a hidden draw;
+:mod:`~nature_game.exact.minimax` the
 zero-sum game's exact value and its optimal policies. Their public names are here too.
 """
 
@@ -13,5 +15,7 @@ from nature_game.exact.minimax import *  # noqa: F403 (its __all__)
 from nature_game.exact.minimax import __all__ as _minimax_all
 from nature_game.exact.model import *  # noqa: F403 (its __all__)
 from nature_game.exact.model import __all__ as _model_all
+from nature_game.exact.switching import *  # noqa: F403 (its __all__)
+from nature_game.exact.switching import __all__ as _switching_all
 
-__all__ = [*_model_all, *_best_response_all, *_minimax_all]
+__all__ = [*_model_all, *_best_response_all, *_switching_all, *_minimax_all]

@@ -91,6 +91,10 @@ __all__ = [
 #: How close to optimal the response is, by default, in units of the normalised value.
 DEFAULT_TOLERANCE = 1e-6
 
+#: The backups of :func:`_sweep`: nature's best set, a given set, a given distribution.
+BEST, CHOSEN, SPREAD = 0, 1, 2
+_NO_SPREAD = np.zeros((1, 1))
+
 
 class AnySpawnSet:
     """The states of a nature that may spawn any legal lane set: the best response's model.
@@ -160,36 +164,61 @@ def _sweep(
     budget: float,
     gamma: float,
     choice: np.ndarray,
+    mode: int,
+    spawn: np.ndarray,
 ) -> float:
     """One backup of every state, cell by cell in ``order``; the largest change of a value.
 
-    State ``c * n + j`` (cell ``c``, configuration ``j`` of ``n``) gets
-    ``r_pi + gamma ((1 - budget) C(no car) + budget min_k C(k))`` with
+    State ``c * n + j`` (cell ``c``, configuration ``j`` of ``n``) gets, with
     ``C(k) = sum_a pi[s, a] source[next_cell[c, a] * n + successors[j, k]]`` over the
-    legal sets (``successors >= 0``), written to ``target`` and its argmin to ``choice``
-    (ties to the lowest ``k``). ``target is source`` is Gauss-Seidel, updating in place.
+    legal sets (``successors >= 0``), by ``mode``:
+
+    * ``BEST`` (0): ``r_pi + gamma ((1 - budget) C(no car) + budget min_k C(k))``, its argmin
+      written to ``choice`` (ties to the lowest ``k``): the optimality equation's backup;
+    * ``CHOSEN`` (1): ``r_pi + gamma ((1 - budget) C(no car) + budget C(choice[s]))``: the
+      backup of the nature that spawns ``choice[s]`` when cars come (policy evaluation);
+    * ``SPREAD`` (2): ``r_pi + gamma sum_k spawn[s % m, k] C(k)`` (``m = len(spawn)``): the
+      backup of a nature with spawn distribution ``spawn`` per state.
+
+    The value is written to ``target``; ``target is source`` is Gauss-Seidel, updating in
+    place.
     """
     n, sets = successors.shape
+    m = len(spawn)
     largest = 0.0
     for c in order:
         for j in range(n):
             s = c * n + j
-            best, best_k, stay = np.inf, 0, 0.0
+            best, best_k, stay, spread = np.inf, 0, 0.0, 0.0
             for k in range(sets):
                 after = successors[j, k]
                 if after < 0:
+                    continue
+                if mode == CHOSEN and k != 0 and k != choice[s]:
+                    continue
+                if mode == SPREAD and spawn[s % m, k] == 0.0:
                     continue
                 total = 0.0
                 for a in range(N_ACTIONS):
                     total += pi[s, a] * source[next_cell[c, a] * n + after]
                 if k == 0:
                     stay = total
-                if total < best:
-                    best, best_k = total, k
-            new = r_pi[s] + gamma * ((1 - budget) * stay + budget * best)
+                if mode == BEST:
+                    if total < best:
+                        best, best_k = total, k
+                elif mode == CHOSEN:
+                    if k == choice[s]:
+                        best = total
+                else:
+                    spread += spawn[s % m, k] * total
+            if mode == SPREAD:
+                new = r_pi[s] + gamma * spread
+            else:
+                new = r_pi[s] + gamma * ((1 - budget) * stay + budget * best)
             largest = max(largest, abs(new - source[s]))
             target[s] = new
-            choice[s] = best_k
+            if mode == BEST:
+                choice[s] = best_k
     return largest
 
 
@@ -219,8 +248,15 @@ class _NatureMDP:
         self.order = np.argsort(-cell_row, kind="stable").astype(np.int64)
         self.budget, self.gamma = budget, gamma
 
-    def sweep(self, source: np.ndarray, target: np.ndarray, choice: np.ndarray) -> float:
-        """:func:`_sweep` of this MDP."""
+    def sweep(
+        self,
+        source: np.ndarray,
+        target: np.ndarray,
+        choice: np.ndarray,
+        mode: int = BEST,
+        spawn: np.ndarray = _NO_SPREAD,
+    ) -> float:
+        """:func:`_sweep` of this MDP, every cell in :attr:`order`."""
         return _sweep(
             source,
             target,
@@ -232,19 +268,37 @@ class _NatureMDP:
             self.budget,
             self.gamma,
             choice,
+            mode,
+            spawn,
         )
 
-    def solve(self, tolerance: float, max_sweeps: int) -> _Solution:
-        """Gauss-Seidel sweeps until a Jacobi backup moves ``v`` by ``rho <= tolerance / 2``."""
+    def solve(
+        self,
+        tolerance: float,
+        max_sweeps: int,
+        *,
+        choice: np.ndarray | None = None,
+        spawn: np.ndarray | None = None,
+    ) -> _Solution:
+        """Gauss-Seidel sweeps until a Jacobi backup moves ``v`` by ``rho <= tolerance / 2``.
+
+        Nature's optimum by default; with ``choice`` (the set spawned when cars come, per
+        state) or ``spawn`` (a spawn distribution per state, :func:`_sweep`'s ``SPREAD``) the
+        values of that nature instead (policy evaluation by the same iteration, Puterman
+        1994, section 6.3.3): then ``||v - V|| <= rho / (1 - gamma)``.
+        """
         values = np.zeros_like(self.r_pi)
         backed = np.empty_like(values)
-        choice = np.zeros(len(values), dtype=np.int64)
+        mode = BEST if choice is None and spawn is None else CHOSEN if spawn is None else SPREAD
+        if choice is None:
+            choice = np.zeros(len(values), dtype=np.int64)
+        spawn = _NO_SPREAD if spawn is None else spawn
         sweeps = 0
         while True:
-            change = self.sweep(values, values, choice)
+            change = self.sweep(values, values, choice, mode, spawn)
             sweeps += 1
             if change <= tolerance / 2 or sweeps >= max_sweeps:
-                rho = self.sweep(values, backed, choice)
+                rho = self.sweep(values, backed, choice, mode, spawn)
                 sweeps += 1
                 if 2 * rho <= tolerance or sweeps >= max_sweeps:
                     return _Solution(choice, values, rho, sweeps)

@@ -18,9 +18,11 @@ import pandas as pd
 from nature_game import exact
 from nature_game.base.errors import ParameterError
 from nature_game.game.rules import Rules
+from nature_game.learning.composition import CompositePolicy
 from nature_game.policies.episodes import Episodes
 from nature_game.policies.policy import Policy
 from nature_game.policies.stacked import Assigned
+from nature_game.policies.tabular import TabularPolicy
 
 __all__ = ["ASSESSMENT_COLUMNS", "EXPLOITABILITY_COLUMNS", "assess", "exploitabilities"]
 
@@ -88,7 +90,49 @@ EXPLOITABILITY_COLUMNS = (
     "value_best_response",
     "exploitability",
     "residual",
+    "exploitability_low",
+    "exploitability_high",
 )
+
+
+def _is_switch(policy: Policy) -> bool:
+    return isinstance(policy, CompositePolicy) and policy.mode == "switch"
+
+
+def _switch_row(
+    composite: CompositePolicy,
+    policies: Mapping[str, Policy],
+    rules: Rules,
+    budget: float,
+    gamma: float,
+) -> tuple[float, ...]:
+    """The switch composite's numbers: the blind nature's, and the bracket.
+
+    :func:`nature_game.exact.switch_exploitability`, its blind nature tried from the
+    responses to the composite's prior mixture and to every mixture composite of the same
+    weights among ``policies``.
+    """
+    primitives = [TabularPolicy(table, composite.space) for table in composite.tables]
+    same = [
+        p
+        for p in policies.values()
+        if isinstance(p, CompositePolicy)
+        and p.mode == "mixture"
+        and np.array_equal(p.weights, composite.weights)
+    ]
+    found = exact.switch_exploitability(
+        rules, primitives, composite.weights, budget=budget, gamma=gamma, start_from=same
+    )
+    return (
+        found.budget,
+        found.gamma,
+        found.value_reference,
+        found.value_blind,
+        found.exploitability_low,
+        found.residual,
+        found.exploitability_low,
+        found.exploitability_high,
+    )
 
 
 def exploitabilities(
@@ -103,11 +147,14 @@ def exploitabilities(
 
     :func:`nature_game.exact.exploitability`: the policy's normalised discounted value
     against the paper's ``mixture`` at ``p = budget`` and against nature's exact best
-    response in the class of that budget, and their difference. A policy needs its
-    action probabilities in every state (the expert, a tabular primitive, the mixture
-    composite, the random driver); the ``switch`` composite has none
-    (:meth:`~nature_game.learning.composition.CompositePolicy.probabilities`) and is
-    left out, by name: ``policies`` should not hold it.
+    response in the class of that budget, and their difference, for a policy with action
+    probabilities in every state (the expert, a tabular primitive, the mixture composite,
+    the random driver); its ``exploitability_low`` and ``exploitability_high`` are its
+    ``exploitability``. The ``switch`` composite has none (what it does depends on the
+    primitive it drew): :func:`nature_game.exact.switch_exploitability` brackets it, its
+    ``value_best_response`` and ``exploitability`` those of the best nature found that sees
+    only the state (``exploitability_low``), ``exploitability_high`` that of nature seeing
+    the draw too, ``residual`` the latter's.
 
     Returns:
         One row per policy and budget (:data:`EXPLOITABILITY_COLUMNS`).
@@ -119,6 +166,9 @@ def exploitabilities(
     rows = []
     for name, policy in policies.items():
         for budget in budgets:
+            if _is_switch(policy):
+                rows.append((road, name, *_switch_row(policy, policies, rules, budget, gamma)))
+                continue
             found = exact.exploitability(rules, policy, budget=budget, gamma=gamma)
             rows.append(
                 (
@@ -130,6 +180,8 @@ def exploitabilities(
                     found.value_best_response,
                     found.exploitability,
                     found.residual,
+                    found.exploitability,
+                    found.exploitability,
                 )
             )
     return pd.DataFrame(rows, columns=list(EXPLOITABILITY_COLUMNS))

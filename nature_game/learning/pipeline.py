@@ -568,6 +568,7 @@ def _exploit_one(
     library: Library = shared["library"]
     policies = {"expert": Expert(), **library.primitives}
     policies["composite (mixture)"] = composition.policy(library.primitives, mode="mixture")
+    policies["composite (switch)"] = composition.policy(library.primitives, mode="switch")
     return exploitabilities(
         policies,
         settings.game_rules(road),
@@ -587,11 +588,11 @@ def exploit_roads(
     jobs: int = 1,
     progress: Progress | None = None,
 ) -> pd.DataFrame:
-    """The exploitability of the expert, the primitives and the mixture composite, per road.
+    """The exploitability of the expert, the primitives and both composites, per road.
 
     :func:`~nature_game.learning.assessment.exploitabilities` at each budget, with the
-    run's ``gamma``, on each road's exact model; the ``switch`` composite has no action
-    probabilities per state and is not among them (``docs/exact.md``).
+    run's ``gamma``, on each road's exact model; the ``switch`` composite, which has no
+    action probabilities per state, bracketed (``docs/exact.md``).
     """
     return _per_composed_road(
         _exploit_one,
