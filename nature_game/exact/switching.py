@@ -89,8 +89,9 @@ __all__ = ["EVALUATION_TOLERANCE", "SwitchExploitability", "switch_exploitabilit
 
 #: How far (``2 rho``) the iteration that evaluates a fixed nature may leave a value.
 EVALUATION_TOLERANCE = 1e-9
-#: The posterior's occupancy is summed until ``gamma^t`` falls below this.
-_OCCUPANCY_TAIL = 1e-8
+#: The posterior's occupancy is summed until ``gamma^t`` falls below this (it only guides
+#: the choice of a blind nature, whose value is then computed exactly).
+_OCCUPANCY_TAIL = 1e-4
 _MAX_SWEEPS = 10_000
 
 
@@ -176,7 +177,7 @@ class _SwitchMDP(_NatureMDP):
 
         ``sum_t gamma^t P(s_t = s, i_t = i)`` from the start, propagated a step at a time
         (the mass of step ``t`` lies on row ``t mod L``) until ``gamma^t`` is below
-        ``1e-8``; ``weights`` are each state's region weights, ``(S, N)``.
+        :data:`_OCCUPANCY_TAIL`; ``weights`` are each state's region weights, ``(S, N)``.
         """
         model, budget = self.model, self.budget
         n_configs, length = model.n_configs, model.rules.road.length
@@ -189,15 +190,16 @@ class _SwitchMDP(_NatureMDP):
         discount, t = 1.0, 0
         while discount >= _OCCUPANCY_TAIL:
             row, after = t % length, (t + 1) % length
-            here = np.arange(row * width, (row + 1) * width)
+            here = slice(row * width, (row + 1) * width)
             occupancy[:, here] += discount * mass
-            cell, config = np.divmod(here, n_configs)
+            cell, config = np.divmod(np.arange(here.start, here.stop), n_configs)
             moved = np.zeros(self.draws * width)
-            for k, chance in ((np.zeros_like(here), 1 - budget), (choice[here], budget)):
+            for k, chance in ((np.zeros_like(cell), 1 - budget), (choice[here], budget)):
+                spawned = self.successors[config, k] - after * width
                 for a in range(N_ACTIONS):
-                    to = step_cell[cell, a] * n_configs + self.successors[config, k] - after * width
-                    flow = (mass * tables[:, here, a] * chance).ravel()
-                    moved += np.bincount((draw + to).ravel(), flow, minlength=len(moved))
+                    to = draw + (step_cell[cell, a] * n_configs + spawned)
+                    flow = mass * tables[:, here, a]
+                    moved += chance * np.bincount(to.ravel(), flow.ravel(), minlength=len(moved))
             moved = moved.reshape(self.draws, width)
             if after % model.rules.road.region_length == 0:  # the draw renewed
                 moved = weights[after * width : (after + 1) * width].T * moved.sum(axis=0)
@@ -266,10 +268,14 @@ def _spawn_table(model: ExactModel, nature: NatureSpec, p: float) -> np.ndarray:
     return out
 
 
-def _blend(tables: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """``sum_i w[i, s] tables[i, s] / sum_i w[i, s]`` per state: an average action table."""
+def _blend(tables: np.ndarray, weights: np.ndarray, prior: np.ndarray) -> np.ndarray:
+    """``sum_i w[i, s] tables[i, s] / sum_i w[i, s]`` per state: an average action table.
+
+    With ``prior`` (each state's region weights, ``(N, S)``) where ``w`` has no mass.
+    """
     total = weights.sum(axis=0)
-    return np.einsum("is,isa->sa", weights, tables) / np.where(total > 0, total, 1)[:, None]
+    weights = np.where(total > 0, weights / np.where(total > 0, total, 1), prior)
+    return np.einsum("is,isa->sa", weights, tables)
 
 
 def switch_exploitability(
@@ -328,13 +334,14 @@ def switch_exploitability(
         return _NatureMDP(model, table, budget, gamma).solve(tolerance, _MAX_SWEEPS).choice
 
     state_weights = weights[model.row // rules.road.region_length]  # (S, N)
-    answered = [_blend(tables, state_weights.T)]
+    prior = state_weights.T
+    answered = [_blend(tables, prior, prior)]
     answered += [action_table(model, _driver(d)) for d in start_from]
     choices = [respond(table) for table in answered]
     values = [mdp.evaluate(choice=mdp.blind(c)) for c in choices]
     for _ in range(rounds):
         best = choices[int(np.argmin(values))]
-        answered.append(_blend(tables, mdp.occupancy(tables, state_weights, best)))
+        answered.append(_blend(tables, mdp.occupancy(tables, state_weights, best), prior))
         choices.append(respond(answered[-1]))
         values.append(mdp.evaluate(choice=mdp.blind(choices[-1])))
     best = int(np.argmin(values))
