@@ -9,6 +9,7 @@ from support import z_bound
 import scenarios
 from nature_game import Rules, exact
 from nature_game.base.errors import ParameterError
+from nature_game.learning.assessment import exploitabilities
 from nature_game.learning.composition import CompositePolicy
 from nature_game.policies.episodes import Episodes
 from nature_game.policies.tabular import StateSpace, TabularPolicy
@@ -126,6 +127,33 @@ def test_the_posterior_rounds_only_improve_the_blind_nature():
         for r in (0, 2)
     ]
     assert values[1] <= values[0]
+
+
+def test_the_assessment_brackets_the_switch_composite_and_closes_the_others():
+    """Guards the switch composite's row in exploitability.parquet: the bracket of
+    switch_exploitability (its blind nature tried from the mixture composite of the same
+    weights too), and ``exploitability_low == exploitability_high == exploitability`` for
+    a composite with probabilities."""
+    rules = Rules(scenarios.get("fig4"), horizon=2)
+    primitives = _primitives(rules, 2, seed=8)
+    weights = np.array([[0.3, 0.7], [0.8, 0.2], [0.5, 0.5]])
+    occupancy = np.random.default_rng(9).random((3, 2, primitives[0].space.n_states))
+    policies = {
+        "composite (mixture)": CompositePolicy(
+            primitives, weights, mode="mixture", occupancy=occupancy
+        ),
+        "composite (switch)": CompositePolicy(primitives, weights, mode="switch"),
+    }
+    table = exploitabilities(policies, rules, road="fig4", budgets=(0.5,)).set_index("policy")
+    mixture, switch = table.loc["composite (mixture)"], table.loc["composite (switch)"]
+    assert mixture.exploitability_low == mixture.exploitability == mixture.exploitability_high
+    found = exact.switch_exploitability(
+        rules, primitives, weights, budget=0.5, start_from=[policies["composite (mixture)"]]
+    )
+    assert switch.exploitability_low == switch.exploitability == found.exploitability_low
+    assert switch.exploitability_high == found.exploitability_high
+    assert switch.value_best_response == found.value_blind
+    assert switch.exploitability_low <= switch.exploitability_high + switch.residual
 
 
 def test_weights_that_do_not_fit_are_refused():

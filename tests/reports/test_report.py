@@ -1242,7 +1242,7 @@ def test_a_learning_natures_weights_are_drawn_and_a_fixed_nature_needs_none(tmp_
 def test_the_exploitability_table_shows_each_policys_difference(tmp_path):
     directory = write_tables(tmp_path / "results", skip=("primitives", "mwal"))
     rows = [
-        ("a", policy, budget, 0.9, -0.1, -0.1 - gap, gap, 1e-7)
+        ("a", policy, budget, 0.9, -0.1, -0.1 - gap, gap, 1e-7, gap, gap)
         for policy, gap in (("R1", 0.25), ("expert", 0.0625))
         for budget in (0.5, 1.0)
     ]
