@@ -11,6 +11,7 @@ from scipy.stats import norm
 
 from nature_game import Road
 from nature_game.game.features import truncation_steps
+from nature_game.policies.episodes import Episodes
 
 #: The repository's root (the tests sit in folders that mirror the packages).
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,6 +29,23 @@ def z_bound(comparisons: int, false_alarm: float = FALSE_ALARM) -> float:
     ``false_alarm`` (for 1 comparison 3.29, 10: 3.89, 100: 4.42, 1,000: 4.89).
     """
     return float(norm.isf(false_alarm / (2 * comparisons)))
+
+
+def rollout_z(rules, nature, driver, value: float, *, gamma: float = 0.9, seed: int = 7) -> float:
+    """How many standard errors sampled games put an exact normalised value off.
+
+    4,000 games of 150 steps (``gamma^150 < 2e-7``: the truncation is far below the error)
+    of ``driver`` against ``nature`` in the batched engine; ``z`` of their mean normalised
+    discounted return ``(1 - gamma) sum_t gamma^t r_t`` against ``value``.
+    """
+    games, steps = 4000, 150
+    episodes = Episodes(rules, nature, driver, games=games, seed=seed)
+    total, discount = np.zeros(games), 1.0
+    for turn in episodes.play(steps):
+        total += discount * turn.step.reward
+        discount *= gamma
+    sample = (1 - gamma) * total
+    return float((sample.mean() - value) / (sample.std(ddof=1) / np.sqrt(games)))
 
 
 def mwal_delta(k: int, iterations: int) -> float:

@@ -246,7 +246,11 @@ class _NatureMDP:
         # Gauss-Seidel order: each row after the row it moves to (the last row first)
         cell_row = model.row[::n_configs]
         self.order = np.argsort(-cell_row, kind="stable").astype(np.int64)
+        self.groups = [self.order]  # the cells a sweep backs up, group by group
         self.budget, self.gamma = budget, gamma
+
+    def settle(self, values: np.ndarray, group: int) -> None:
+        """What a sweep does to ``values`` after backing up group ``group``: nothing here."""
 
     def sweep(
         self,
@@ -256,21 +260,26 @@ class _NatureMDP:
         mode: int = BEST,
         spawn: np.ndarray = _NO_SPREAD,
     ) -> float:
-        """:func:`_sweep` of this MDP, every cell in :attr:`order`."""
-        return _sweep(
-            source,
-            target,
-            self.order,
-            self.next_cell,
-            self.successors,
-            self.pi,
-            self.r_pi,
-            self.budget,
-            self.gamma,
-            choice,
-            mode,
-            spawn,
-        )
+        """:func:`_sweep` of this MDP over each of :attr:`groups` in turn, then :meth:`settle`."""
+        largest = 0.0
+        for group, order in enumerate(self.groups):
+            change = _sweep(
+                source,
+                target,
+                order,
+                self.next_cell,
+                self.successors,
+                self.pi,
+                self.r_pi,
+                self.budget,
+                self.gamma,
+                choice,
+                mode,
+                spawn,
+            )
+            largest = max(largest, change)
+            self.settle(target, group)
+        return largest
 
     def solve(
         self,

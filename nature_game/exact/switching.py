@@ -59,8 +59,6 @@ import numpy as np
 
 from nature_game.base.errors import ParameterError
 from nature_game.exact.best_response import (
-    _NO_SPREAD,
-    BEST,
     DEFAULT_TOLERANCE,
     AnySpawnSet,
     BestResponseNature,
@@ -134,30 +132,20 @@ class _SwitchMDP(_NatureMDP):
         )
         self.draws, self.states, self.model = draws, states, model
         width = states // model.rules.road.length  # a row's states, numbered together
-        self.rows = []
+        self.groups, self.pools = [], []
         for row in range(model.rules.road.length - 1, -1, -1):
             row_cells = np.flatnonzero(cell_row == row)
             order = np.concatenate([i * cells + row_cells for i in range(draws)])
+            self.groups.append(order.astype(np.int64))
             pool = weights[row // region_length] if row % region_length == 0 else None
-            self.rows.append((order.astype(np.int64), slice(row * width, (row + 1) * width), pool))
+            self.pools.append((slice(row * width, (row + 1) * width), pool))
 
-    def sweep(
-        self,
-        source: np.ndarray,
-        target: np.ndarray,
-        choice: np.ndarray,
-        mode: int = BEST,
-        spawn: np.ndarray = _NO_SPREAD,
-    ) -> float:
-        """:meth:`_NatureMDP.sweep` a row at a time, each region's first row pooled after it."""
-        largest = 0.0
-        drawn = target[: self.draws * self.states].reshape(self.draws, self.states)
-        for order, states, pool in self.rows:
-            self.order = order
-            largest = max(largest, super().sweep(source, target, choice, mode, spawn))
-            if pool is not None:
-                target[self.draws * self.states :][states] = pool @ drawn[:, states]
-        return largest
+    def settle(self, values: np.ndarray, group: int) -> None:
+        """After a region's first row: its renewal, ``sum_i w_i V(i * S + s)``, pooled."""
+        states, pool = self.pools[group]
+        if pool is not None:
+            drawn = values[: self.draws * self.states].reshape(self.draws, self.states)
+            values[self.draws * self.states :][states] = pool @ drawn[:, states]
 
     def start_value(self, values: np.ndarray) -> float:
         """The normalised value from the start (row 0, a region's first: pooled)."""

@@ -9,13 +9,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from support import ROOT, roads, z_bound
+from support import ROOT, roads, rollout_z, z_bound
 
 import scenarios
 from nature_game import Engine, Road, Rules, exact, nature_policy
 from nature_game.base.errors import ParameterError
 from nature_game.cli import main
-from nature_game.policies.episodes import Episodes
 from nature_game.policies.expert import Expert
 from nature_game.policies.policy import RandomDriver
 from nature_game.policies.tabular import StateSpace, TabularPolicy
@@ -246,15 +245,7 @@ def test_the_value_is_that_of_rollouts_in_the_batched_engine(road, horizon, budg
     """
     rules = Rules(scenarios.get(road), horizon=horizon)
     response = exact.best_response_nature(rules, Expert(), budget=budget)
-    games, steps = 4000, 150
-    episodes = Episodes(rules, response, Expert(), games=games, seed=7)
-    total, discount = np.zeros(games), 1.0
-    for turn in episodes.play(steps):
-        total += discount * turn.step.reward
-        discount *= GAMMA
-    sample = (1 - GAMMA) * total
-    z = (sample.mean() - response.value) / (sample.std(ddof=1) / np.sqrt(games))
-    assert abs(z) < z_bound(4)
+    assert abs(rollout_z(rules, response, Expert(), response.value, gamma=GAMMA)) < z_bound(4)
 
 
 def test_the_response_keeps_to_the_engines_mask():

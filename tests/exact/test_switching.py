@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support import z_bound
+from support import rollout_z, z_bound
 
 import scenarios
 from nature_game import Rules, exact
 from nature_game.base.errors import ParameterError
 from nature_game.learning.assessment import exploitabilities
 from nature_game.learning.composition import CompositePolicy
-from nature_game.policies.episodes import Episodes
 from nature_game.policies.tabular import StateSpace, TabularPolicy
 
 GAMMA = 0.9
@@ -106,15 +105,7 @@ def test_the_blind_value_is_that_of_rollouts_of_the_switch_composite(budget):
     weights = np.array([[0.3, 0.7], [0.8, 0.2], [0.5, 0.5]])
     found = exact.switch_exploitability(rules, primitives, weights, budget=budget)
     composite = CompositePolicy(primitives, weights, mode="switch", seed=5)
-    games, steps = 4000, 150
-    episodes = Episodes(rules, found.nature, composite, games=games, seed=7)
-    total, discount = np.zeros(games), 1.0
-    for turn in episodes.play(steps):
-        total += discount * turn.step.reward
-        discount *= GAMMA
-    sample = (1 - GAMMA) * total
-    z = (sample.mean() - found.value_blind) / (sample.std(ddof=1) / np.sqrt(games))
-    assert abs(z) < z_bound(2)
+    assert abs(rollout_z(rules, found.nature, composite, found.value_blind)) < z_bound(2)
 
 
 def test_the_posterior_rounds_only_improve_the_blind_nature():
