@@ -197,7 +197,7 @@ def test_the_seeds_on_a_dask_cluster_give_the_same_claims(finished, tmp_path):
 
     claims, out = finished
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, dashboard_address=None, processes=True
+        n_workers=2, threads_per_worker=1, dashboard_address=":0", processes=True
     ) as cluster:
         dask = run_claims(
             tmp_path / "dask", TINY, 2, roads=ROADS, scheduler=cluster.scheduler_address

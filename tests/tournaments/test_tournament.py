@@ -264,7 +264,7 @@ def test_the_three_engines_give_the_same_tables(payoffs, tmp_path):
     serial = run_tournament(tournament, tmp_path / "serial")
     processes = run_tournament(tournament, tmp_path / "jobs2", jobs=2)
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, dashboard_address=None, processes=True
+        n_workers=2, threads_per_worker=1, dashboard_address=":0", processes=True
     ) as cluster:
         dask = run_tournament(tournament, tmp_path / "dask", scheduler=cluster.scheduler_address)
     for other in (processes, dask):
@@ -478,7 +478,7 @@ def test_a_scheduler_without_workers_is_a_clear_error(payoffs, tmp_path):
     import distributed  # the test extra installs it (nature-game[cluster])
 
     with (
-        distributed.LocalCluster(n_workers=0, dashboard_address=None) as cluster,
+        distributed.LocalCluster(n_workers=0, dashboard_address=":0") as cluster,
         pytest.raises(SchedulerError, match="has no workers"),
     ):
         run_tournament(
