@@ -8,6 +8,7 @@ import shutil
 import numpy as np
 import pandas as pd
 import pytest
+from runs_support import TINY
 
 import scenarios
 from nature_game.base.errors import NatureGameError
@@ -63,6 +64,14 @@ def quick_run(tmp_path_factory):
     return out
 
 
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """The whole pipeline at runs_support's TINY size (seed 3): for the properties that do
+    not depend on the run's size (the same tables on one or two jobs, reused primitives,
+    another seed), a few seconds where the quick run takes a minute."""
+    return reproduce(tmp_path_factory.mktemp("runs") / "tiny", TINY.replace(seed=3))
+
+
 def read(run, name):
     return pd.read_parquet(run / name)
 
@@ -105,45 +114,30 @@ def test_the_tables_hold_what_the_docs_say(quick_run):
     np.testing.assert_allclose(primitives.groupby(["primitive", "driver"])["lane_use"].sum(), 1)
 
 
-def test_same_seed_same_tables_with_one_or_two_jobs(quick_run, tmp_path):
+def test_same_seed_same_tables_with_one_or_two_jobs(tiny_run, tmp_path):
     again = tmp_path / "jobs2"
-    assert (
-        main(
-            [
-                "reproduce",
-                "--out",
-                str(again),
-                "--quick",
-                "--seed",
-                "3",
-                "--jobs",
-                "2",
-                "--no-progress",
-            ]
-        )
-        == 0
-    )
+    reproduce(again, TINY.replace(seed=3), jobs=2)
     for name in TABLES:
-        pd.testing.assert_frame_equal(read(quick_run, name), read(again, name), check_exact=True)
+        pd.testing.assert_frame_equal(read(tiny_run, name), read(again, name), check_exact=True)
 
 
-def test_reusing_the_primitives_gives_the_same_later_stages(quick_run, tmp_path):
+def test_reusing_the_primitives_gives_the_same_later_stages(tiny_run, tmp_path):
     reused = tmp_path / "reused"
-    reproduce(reused, QUICK.replace(seed=3), primitives=quick_run / "primitives")
+    reproduce(reused, TINY.replace(seed=3), primitives=tiny_run / "primitives")
     for name in ("composition.parquet", "assessment.parquet", "primitives.parquet"):
-        pd.testing.assert_frame_equal(read(quick_run, name), read(reused, name))
+        pd.testing.assert_frame_equal(read(tiny_run, name), read(reused, name))
 
 
-def test_another_seed_gives_other_results(quick_run, tmp_path):
+def test_another_seed_gives_other_results(tiny_run, tmp_path):
     other = tmp_path / "other"
-    reproduce(other, QUICK.replace(seed=4), primitives=quick_run / "primitives")
-    a, b = read(quick_run, "assessment.parquet"), read(other, "assessment.parquet")
+    reproduce(other, TINY.replace(seed=4), primitives=tiny_run / "primitives")
+    a, b = read(tiny_run, "assessment.parquet"), read(other, "assessment.parquet")
     assert not a["deviations_per_step"].equals(b["deviations_per_step"])
 
 
-def test_an_out_directory_holding_a_run_is_refused_unless_forced(quick_run, tmp_path, capsys):
+def test_an_out_directory_holding_a_run_is_refused_unless_forced(tiny_run, tmp_path, capsys):
     out = tmp_path / "taken"
-    shutil.copytree(quick_run, out)
+    shutil.copytree(tiny_run, out)
     before = sorted(p.name for p in out.iterdir())
     assert (
         main(
@@ -154,30 +148,14 @@ def test_an_out_directory_holding_a_run_is_refused_unless_forced(quick_run, tmp_
                 "--quick",
                 "--no-progress",
                 "--primitives",
-                str(quick_run / "primitives"),
+                str(tiny_run / "primitives"),
             ]
         )
         == 2
     )
     assert "already holds a run" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == before
-    assert (
-        main(
-            [
-                "reproduce",
-                "--out",
-                str(out),
-                "--quick",
-                "--no-progress",
-                "--force",
-                "--primitives",
-                str(quick_run / "primitives"),
-                "--seed",
-                "9",
-            ]
-        )
-        == 0
-    )
+    reproduce(out, TINY.replace(seed=9), primitives=tiny_run / "primitives", force=True)
     assert json.loads((out / "run.json").read_text())["seed"] == 9
 
 
