@@ -196,10 +196,10 @@ def _paper_composite(
         ]
     )
     meta_value, x, y = solve_zero_sum(payoff)
+    index = space.index(models[next(iter(strategies))].observations())
     occupancy = []
     for i in primitives:
         mixed = sum(w * visits[i, j] for w, j in zip(y, strategies, strict=True))
-        index = space.index(models[next(iter(strategies))].observations())
         occupancy.append(np.bincount(index, weights=mixed, minlength=space.n_states))
     tables = np.stack([p.table for p in primitives.values()])
     composite = TabularPolicy(mixture_table(tables, x, np.stack(occupancy)), space)
