@@ -16,20 +16,27 @@ made by :func:`process_pool`:
   without waiting for the ones in flight. A normal exit waits for them.
 
 Processes are started with ``spawn`` (fresh interpreters, the same on every
-platform, and no fork of a threaded process).
+platform, and no fork of a threaded process). A spawned worker imports the project
+before its first task, which takes seconds (numba's kernels, pandas, scipy), so a run
+of several stages keeps one pool for all of them: :func:`task_pool`, whose batches of
+tasks each share a payload (the settings, a library) sent to each worker once.
 """
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing
+import pickle
 import signal
+import tempfile
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
-__all__ = ["process_pool"]
+__all__ = ["TaskPool", "process_pool", "task_pool"]
 
 _CAN_BLOCK = hasattr(signal, "pthread_sigmask")
 
@@ -115,3 +122,64 @@ def process_pool(
         pool.stop()
         raise
     pool.shutdown(wait=True)
+
+
+#: In a worker of a :class:`TaskPool`: the payload of the batch it last ran a task of, by file.
+_PAYLOAD: dict[str, Any] = {}
+
+
+def _with_payload(function: Callable[..., Any], path: str, args: tuple[Any, ...]) -> Any:
+    """``function(payload, *args)``, the payload read from ``path`` once per worker and batch."""
+    if _PAYLOAD.get("path") != path:
+        _PAYLOAD.clear()  # the previous batch's payload goes before the next one is read
+        with open(path, "rb") as file:
+            _PAYLOAD["payload"] = pickle.load(file)
+        _PAYLOAD["path"] = path
+    return function(_PAYLOAD["payload"], *args)
+
+
+class TaskPool:
+    """Worker processes for several batches of tasks, each batch with a payload of its own.
+
+    Made by :func:`task_pool`. A batch's payload (read-only data every task of the batch
+    needs: settings, demonstrations, a library) is pickled once to a file of the pool's
+    scratch directory, and each worker reads it once, at its first task of the batch,
+    instead of receiving it with every task.
+    """
+
+    def __init__(self, pool: ProcessPoolExecutor, scratch: Path) -> None:
+        self._pool = pool
+        self._scratch = scratch
+        self._batches = itertools.count()
+
+    def map(
+        self, function: Callable[..., Any], payload: Any, arguments: Iterable[tuple[Any, ...]]
+    ) -> Iterator[Any]:
+        """``function(payload, *args)`` for every ``args`` of ``arguments``, in their order.
+
+        The tasks are all submitted at once and run on the pool's workers; the results are
+        yielded in the order of ``arguments`` as they come. An exception of a task is raised
+        here, when its result is reached.
+        """
+        path = self._scratch / f"batch-{next(self._batches)}.pickle"
+        with open(path, "wb") as file:
+            pickle.dump(payload, file, protocol=pickle.HIGHEST_PROTOCOL)
+        futures = [
+            self._pool.submit(_with_payload, function, str(path), args) for args in arguments
+        ]
+        for future in futures:
+            yield future.result()
+
+
+@contextmanager
+def task_pool(workers: int) -> Iterator[TaskPool]:
+    """A :class:`TaskPool` of ``workers`` processes made by :func:`process_pool`.
+
+    The payload files live in a temporary directory removed when the block is left; the
+    workers are ended first, as :func:`process_pool` ends them.
+    """
+    with (
+        tempfile.TemporaryDirectory(prefix="nature-game-tasks-") as scratch,
+        process_pool(workers) as pool,
+    ):
+        yield TaskPool(pool, Path(scratch))

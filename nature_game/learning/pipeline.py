@@ -24,7 +24,9 @@ import dataclasses
 import json
 import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +39,7 @@ from agents import learner_class
 from nature_game import __version__
 from nature_game.base.errors import ParameterError
 from nature_game.base.rundir import Layout, ResultsDirectoryError, writing
-from nature_game.base.workers import process_pool
+from nature_game.base.workers import TaskPool, task_pool
 from nature_game.game.features import feature_map
 from nature_game.game.rules import Rules
 from nature_game.learning import demonstrations as demos
@@ -229,17 +231,30 @@ def _rules(road: str | Any) -> Rules:
 
 # -- running tasks, here or in processes ----------------------------------------------
 
-_SHARED: dict[str, Any] = {}
+#: The worker processes of the stages run inside :func:`workers` (none: each stage starts its own).
+_WORKERS: ContextVar[TaskPool | None] = ContextVar("nature_game_workers", default=None)
 
 
-def _share(shared: dict[str, Any]) -> None:
-    _SHARED.clear()
-    _SHARED.update(shared)
+@contextmanager
+def workers(jobs: int) -> Iterator[TaskPool | None]:
+    """One pool of ``jobs`` worker processes for every stage run inside the block (it yields it).
 
-
-def _call(task: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
-    function, args = task
-    return function(_SHARED, *args)
+    A spawned worker takes seconds to import the project, so :func:`reproduce` runs its
+    four stages on one pool rather than a pool each (which cost 12 s a stage on this
+    project's 2-core machine). Outside such a block a parallel stage starts its own pool.
+    Inside one the block's pool is used (and yielded), whatever the stage's ``jobs`` (above
+    1); with ``jobs`` 1 and no pool around, it yields ``None``.
+    """
+    around = _WORKERS.get()
+    if jobs <= 1 or around is not None:
+        yield around
+        return
+    with task_pool(jobs) as pool:
+        token = _WORKERS.set(pool)
+        try:
+            yield pool
+        finally:
+            _WORKERS.reset(token)
 
 
 def _run(
@@ -256,21 +271,22 @@ def _run(
     if progress:
         progress(stage, 0, total)
     if jobs <= 1 or total <= 1:
-        _share(shared)
-        results = []
-        for done, args in enumerate(arguments, start=1):
-            results.append(function(shared, *args))
-            if progress:
-                progress(stage, done, total)
-        return results
-    with process_pool(min(jobs, total), initializer=_share, initargs=(shared,)) as pool:
-        futures = [pool.submit(_call, (function, args)) for args in arguments]
-        results = []
-        for done, future in enumerate(futures, start=1):
-            results.append(future.result())
-            if progress:
-                progress(stage, done, total)
-        return results
+        tasks: Iterator[Any] = (function(shared, *args) for args in arguments)
+        return _collect(tasks, stage, total, progress)
+    with workers(min(jobs, total)) as pool:
+        return _collect(pool.map(function, shared, arguments), stage, total, progress)
+
+
+def _collect(
+    results: Iterator[Any], stage: str, total: int, progress: Progress | None
+) -> list[Any]:
+    """The ``total`` results of a stage's tasks, reported to ``progress`` as each comes."""
+    collected = []
+    for done, result in enumerate(results, start=1):
+        collected.append(result)
+        if progress:
+            progress(stage, done, total)
+    return collected
 
 
 # -- the stages -----------------------------------------------------------------------
@@ -706,41 +722,44 @@ def reproduce(
     with writing(out, RUN, force=force) as output:
         tmp = output.staging
         timings: dict[str, float] = {}
-        started = time.perf_counter()
-        frame = given if given is not None else demonstrate(settings, jobs=jobs, progress=progress)
-        timings["demonstrate"] = time.perf_counter() - started
-        demos.save(frame, tmp / "demonstrations.parquet")
-        started = time.perf_counter()
-        if library is None:
-            library = train(
-                settings,
-                frame,
-                source=str(demonstrations or "the expert's demonstrations"),
-                jobs=jobs,
-                progress=progress,
+        with workers(jobs):  # one pool for the four stages (see workers)
+            started = time.perf_counter()
+            frame = (
+                given if given is not None else demonstrate(settings, jobs=jobs, progress=progress)
             )
-        timings["train"] = time.perf_counter() - started
-        library.save(tmp / "primitives")
-        for name in ("primitives.parquet", "mwal.parquet", "features.parquet"):
-            if name in library.tables:
-                _write_parquet(library.tables[name], tmp / name)
-        started = time.perf_counter()
-        compositions = compose_roads(settings, library, jobs=jobs, progress=progress)
-        timings["compose"] = time.perf_counter() - started
-        _write_parquet(
-            pd.concat([c.log for c in compositions.values()], ignore_index=True),
-            tmp / "composition.parquet",
-        )
-        _write_parquet(final_weights(compositions.values()), tmp / "composites.parquet")
-        nature_logs = [c.nature_log for c in compositions.values() if c.nature_log is not None]
-        if nature_logs:
+            timings["demonstrate"] = time.perf_counter() - started
+            demos.save(frame, tmp / "demonstrations.parquet")
+            started = time.perf_counter()
+            if library is None:
+                library = train(
+                    settings,
+                    frame,
+                    source=str(demonstrations or "the expert's demonstrations"),
+                    jobs=jobs,
+                    progress=progress,
+                )
+            timings["train"] = time.perf_counter() - started
+            library.save(tmp / "primitives")
+            for name in ("primitives.parquet", "mwal.parquet", "features.parquet"):
+                if name in library.tables:
+                    _write_parquet(library.tables[name], tmp / name)
+            started = time.perf_counter()
+            compositions = compose_roads(settings, library, jobs=jobs, progress=progress)
+            timings["compose"] = time.perf_counter() - started
             _write_parquet(
-                pd.concat(nature_logs, ignore_index=True), tmp / "composition_nature.parquet"
+                pd.concat([c.log for c in compositions.values()], ignore_index=True),
+                tmp / "composition.parquet",
             )
-        started = time.perf_counter()
-        assessment = assess_roads(settings, library, compositions, jobs=jobs, progress=progress)
-        timings["assess"] = time.perf_counter() - started
-        _write_parquet(assessment, tmp / "assessment.parquet")
+            _write_parquet(final_weights(compositions.values()), tmp / "composites.parquet")
+            nature_logs = [c.nature_log for c in compositions.values() if c.nature_log is not None]
+            if nature_logs:
+                _write_parquet(
+                    pd.concat(nature_logs, ignore_index=True), tmp / "composition_nature.parquet"
+                )
+            started = time.perf_counter()
+            assessment = assess_roads(settings, library, compositions, jobs=jobs, progress=progress)
+            timings["assess"] = time.perf_counter() - started
+            _write_parquet(assessment, tmp / "assessment.parquet")
 
         run = {
             "seed": settings.seed,
