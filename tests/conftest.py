@@ -33,3 +33,27 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+def _shares_a_module_fixture(item: pytest.Item) -> bool:
+    """Whether ``item`` uses a module- or session-scoped fixture defined in its own module."""
+    module = item.nodeid.split("::")[0]
+    info = getattr(item, "_fixtureinfo", None)
+    return info is not None and any(
+        definitions[-1].scope in ("module", "session") and definitions[-1].baseid == module
+        for definitions in info.name2fixturedefs.values()
+        if definitions
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The tests that share a module's fixture run in one worker process (``--dist loadgroup``).
+
+    A module-scoped fixture is built once per worker that runs a test using it; pytest-xdist's
+    default distribution spreads a module's tests over both workers, so a fixture that runs a
+    tournament and writes its report (two minutes on a loaded 2-core machine) was built
+    twice. Tests that use no such fixture are spread freely.
+    """
+    for item in items:
+        if _shares_a_module_fixture(item):
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
