@@ -58,7 +58,7 @@ from matplotlib import ticker
 from matplotlib.axes import Axes
 from matplotlib.axis import Axis
 
-from analysis.reports.plots import _half_widths, _require
+from analysis.reports.plots import _half_widths, _require, grid_legend
 from analysis.tournaments.leaderboard import payoff_table
 
 __all__ = [
@@ -302,7 +302,7 @@ def _time_grid(
         _plain_log_ticks(ax.xaxis)
     grid.set_titles("{col_name}", size=9)
     grid.set_axis_labels("t (log scale)", ylabel)
-    grid.add_legend(title=legend)
+    grid_legend(grid, legend, [str(level) for level in hue_order])
     grid.figure.suptitle(title, y=1.02)
     return grid
 

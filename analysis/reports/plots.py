@@ -51,6 +51,7 @@ import seaborn as sns
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
 from analysis.stats import confidence_interval, t_quantile
@@ -70,6 +71,7 @@ __all__ = [
     "confidence_interval",
     "game_value_plot",
     "game_value_window",
+    "grid_legend",
     "is_composite",
     "lane_use_plot",
     "mwal_plot",
@@ -198,6 +200,40 @@ def _legend_outside(ax: Axes, title: str, **options: object) -> None:
     ax.legend(title=title, loc="upper left", bbox_to_anchor=(1.01, 1.0), **options)
 
 
+def grid_legend(
+    grid: sns.FacetGrid,
+    title: str,
+    order: Sequence[str] | None = None,
+    *,
+    colours: Mapping[str, object] | None = None,
+) -> None:
+    """A faceted figure's legend to the right of its panels, as ``FacetGrid.add_legend`` puts it.
+
+    ``add_legend`` makes room for the legend by drawing the whole figure twice and laying it
+    out again (about a third of a faceted figure's time in a report); the reports crop each
+    PNG to what was drawn (:func:`analysis.reports.document.draw_figure`), so a legend placed
+    just right of the panels is kept without that. Its entries are the grid's hue levels
+    (in ``order`` when given) with the artists the grid drew them with; ``grid.legend`` is the
+    legend, as after ``add_legend``. ``colours`` (level -> colour) gives bars' entries
+    instead, a patch each: seaborn records no artist for the bars of a ``catplot``
+    drawn without its own legend.
+    """
+    if colours is not None:
+        drawn = {label: Patch(facecolor=colour) for label, colour in colours.items()}
+    else:
+        drawn = grid._legend_data  # seaborn's own record of each hue level's artist
+    labels = [label for label in (order if order is not None else drawn) if label in drawn]
+    legend = grid.figure.legend(
+        [drawn[label] for label in labels],
+        labels,
+        title=title,
+        loc="center left",
+        bbox_to_anchor=(1.0, 0.5),
+        frameon=False,
+    )
+    grid._legend = legend  # what FacetGrid.legend returns
+
+
 def composite_label(mode: str | None) -> str:
     """The label of the run's composite, ``composite`` in the assessment table, by its mode.
 
@@ -300,6 +336,7 @@ def lane_use_plot(primitives: pd.DataFrame) -> sns.FacetGrid:
     drivers = [name for name in _DRIVERS if name in set(data["driver"])]
     drivers += _natural_order(set(data["driver"]) - set(_DRIVERS))
     lanes = sorted(set(data["lane"]))
+    palette = dict(zip(drivers, sns.color_palette("deep", len(drivers)), strict=True))
     with sns.axes_style(_STYLE):
         grid = sns.catplot(
             data=data,
@@ -312,12 +349,13 @@ def lane_use_plot(primitives: pd.DataFrame) -> sns.FacetGrid:
             col_wrap=min(4, len(order)),
             order=lanes,
             hue_order=drivers,
-            palette=dict(zip(drivers, sns.color_palette("deep", len(drivers)), strict=True)),
+            palette=palette,
             errorbar=None,
             height=2.3,
             aspect=1.15,
-            legend_out=True,
+            legend=False,
         )
+    grid_legend(grid, "driver", drivers, colours=palette)
     collisions = data.groupby(["primitive", "driver"])["collisions_per_step"].first()
     for name, ax in grid.axes_dict.items():
         parts = [
@@ -328,7 +366,7 @@ def lane_use_plot(primitives: pd.DataFrame) -> sns.FacetGrid:
         ax.set_title(f"{name}: collisions/step\n{', '.join(parts)}", fontsize=8)
         ax.set_ylim(0.0, 1.0)
     grid.set_axis_labels("lane", "share of steps")
-    grid.figure.suptitle("Lane use per primitive, expert vs apprentice (after figure 3)", y=1.03)
+    grid.figure.suptitle("Lane use per primitive, expert vs apprentice (after figure 3)", y=1.06)
     return grid
 
 
