@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -138,3 +140,22 @@ class ReferenceGame:
 
     def distances(self):
         return [self.cars.get(lane, self.horizon + 1) for lane in range(self.lanes)]
+
+
+def start_as_a_terminal_would(argv: list[str], **options) -> subprocess.Popen:
+    """``subprocess.Popen(argv, **options)`` with SIGINT as a terminal's foreground job has it.
+
+    A shell without job control starts a background job (``pytest ... &``, a CI runner's
+    step) with SIGINT ignored, and an ignored signal stays ignored across ``exec``: a
+    command started from there rightly ignores Ctrl-C, and a test that sends it one would
+    see it run to the end (status 0). A handled signal, unlike an ignored one, is reset to
+    its default by ``exec``, so Python's own handler is installed (and SIGINT unblocked) in
+    this process while the command is started.
+    """
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    try:
+        return subprocess.Popen(argv, **options)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        signal.signal(signal.SIGINT, previous)

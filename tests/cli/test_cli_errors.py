@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from support import start_as_a_terminal_would
 
 from nature_game.base.errors import ParameterError
 from nature_game.cli import build_parser, main
@@ -289,7 +290,7 @@ def _workers(pid: int) -> int:
 
 def _interrupt_when_working(argv: list[str], cwd: Path, ready) -> subprocess.CompletedProcess:
     """Start ``nature-game argv`` in its own group, Ctrl-C the group once ``ready(pid)``."""
-    process = subprocess.Popen(
+    process = start_as_a_terminal_would(
         [sys.executable, "-m", "nature_game.cli", *argv],
         cwd=cwd,
         stdout=subprocess.PIPE,

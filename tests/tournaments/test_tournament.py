@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from support import start_as_a_terminal_would
 
 import scenarios
 from agents import learner
@@ -369,7 +370,7 @@ def test_ctrl_c_saves_the_finished_matches_and_says_how_to_resume(payoffs, tmp_p
         "--out",
         str(out),
     ]
-    process = subprocess.Popen(
+    process = start_as_a_terminal_would(
         _nature_game(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     deadline = time.monotonic() + 120
