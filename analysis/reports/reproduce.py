@@ -76,8 +76,10 @@ from analysis.reports.document import (
     Paragraph,
     ReportError,
     Table,
+    check_column,
     draw_figure,
     format_floats,
+    number,
     read_json_object,
     read_table,
     with_ci,
@@ -698,8 +700,12 @@ def _assessment_blocks(results: Results) -> list[Block]:
         )
     exploited = results.exploitability
     if exploited is not None and not exploited.empty:
-        wide = exploited.pivot_table(
-            index=["road", "budget"], columns="policy", values="exploitability", sort=False
+        wide = exploited.assign(exploitability=_exploitability_cells(exploited)).pivot_table(
+            index=["road", "budget"],
+            columns="policy",
+            values="exploitability",
+            aggfunc="first",
+            sort=False,
         )
         wide = wide[sorted(wide.columns, key=natural_key)].reset_index()
         blocks.append(
@@ -709,11 +715,35 @@ def _assessment_blocks(results: Results) -> list[Block]:
                 "policy's normalised discounted value (gamma "
                 f"{', '.join(map(str, sorted(set(exploited['gamma']))))}) against the paper's "
                 "mixture at p = budget, less its value against nature's exact best response "
-                "in the class of that budget. The switch composite has no action "
-                "probabilities per state and is not among them.",
+                "in the class of that budget. The switch composite, whose action depends on "
+                "the primitive it drew, is bracketed (low to high): a nature that sees only "
+                "the state takes at least the low end, and none takes more than the high end "
+                "(a nature that also sees the draw).",
             )
         )
     return blocks
+
+
+def _exploitability_cells(exploited: pd.DataFrame) -> pd.Series:
+    """Each row's exploitability as the report shows it: its number, or a bracket.
+
+    Where ``exploitability_low`` and ``exploitability_high`` differ (the switch composite:
+    :func:`nature_game.learning.assessment.exploitabilities`), the cell is "low to high";
+    a table written before the bracket has neither column, and shows the numbers alone.
+    """
+    cells = exploited["exploitability"].map(lambda value: number(value, 4))
+    ends = ("exploitability_low", "exploitability_high")
+    if not set(ends) <= set(exploited.columns):
+        return cells
+    low, high = (
+        check_column("exploitability.parquet", end, NUMBER, exploited[end]).map(
+            lambda value: number(value, 4)
+        )
+        for end in ends
+    )
+    bracket = low != high
+    cells[bracket] = low[bracket] + " to " + high[bracket]
+    return cells
 
 
 def _composite_name(label: str) -> str:

@@ -1242,15 +1242,26 @@ def test_a_learning_natures_weights_are_drawn_and_a_fixed_nature_needs_none(tmp_
 def test_the_exploitability_table_shows_each_policys_difference(tmp_path):
     directory = write_tables(tmp_path / "results", skip=("primitives", "mwal"))
     rows = [
-        ("a", policy, budget, 0.9, -0.1, -0.1 - gap, gap, 1e-7, gap, gap)
-        for policy, gap in (("R1", 0.25), ("expert", 0.0625))
+        ("a", policy, budget, 0.9, -0.1, -0.1 - gap, gap, 1e-7, gap, high)
+        for policy, gap, high in (
+            ("R1", 0.25, 0.25),
+            ("expert", 0.0625, 0.0625),
+            ("composite (switch)", 0.125, 0.1875),  # bracketed: what it does depends on a draw
+        )
         for budget in (0.5, 1.0)
     ]
     columns = list(EXPLOITABILITY_COLUMNS)
-    pd.DataFrame(rows, columns=columns).to_parquet(directory / "exploitability.parquet")
+    table = pd.DataFrame(rows, columns=columns)
+    table.to_parquet(directory / "exploitability.parquet")
     markdown = (write_report(directory).with_suffix(".md")).read_text(encoding="utf-8")
     assert "Exploitability per road and budget" in markdown
-    assert "| a | 0.5000 | 0.2500 | 0.0625 |" in markdown
+    assert "| a | 0.5000 | 0.2500 | 0.1250 to 0.1875 | 0.0625 |" in markdown
+    # a table written before the bracket: the numbers alone
+    table.drop(columns=["exploitability_low", "exploitability_high"]).to_parquet(
+        directory / "exploitability.parquet"
+    )
+    markdown = (write_report(directory).with_suffix(".md")).read_text(encoding="utf-8")
+    assert "| a | 0.5000 | 0.2500 | 0.1250 | 0.0625 |" in markdown
     (directory / "exploitability.parquet").unlink()
     markdown = (write_report(directory).with_suffix(".md")).read_text(encoding="utf-8")
     assert "Exploitability" not in markdown and "exploitability.parquet" not in markdown
