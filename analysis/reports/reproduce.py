@@ -508,15 +508,15 @@ def _composition_blocks(results: Results) -> list[Block]:
         blocks.append(Paragraph(f"The composite's weights (`composites.parquet`): {_NOT_IN_RUN}."))
     whose = _weights_whose(results)
     played = _played_weights(results)
-    for road, number in _FIGURE_ROADS.items():
-        blocks.append(Heading(3, f"Road {road} (figure {number})", f"road-{road}"))
+    for road, figure in _FIGURE_ROADS.items():
+        blocks.append(Heading(3, f"Road {road} (figure {figure})", f"road-{road}"))
         if road not in set(table["road"]):
             blocks.append(Paragraph(f"Road {road}: {_NOT_IN_RUN}."))
             continue
         blocks.append(
             draw_figure(
-                f"fig{number}b_game_value_{road}",
-                f"After the paper's figure {number}(b): the game value of {whose} in each "
+                f"fig{figure}b_game_value_{road}",
+                f"After the paper's figure {figure}(b): the game value of {whose} in each "
                 f"region of road {road} over the iterations of the game against nature, "
                 f"{_running_mean_text(game_value_window(table, road))}",
                 lambda road=road: game_value_plot(table, road),
@@ -526,8 +526,8 @@ def _composition_blocks(results: Results) -> list[Block]:
             continue
         blocks.append(
             draw_figure(
-                f"fig{number}d_weights_{road}",
-                f"After the paper's figure {number}(d): the weight of each primitive in "
+                f"fig{figure}d_weights_{road}",
+                f"After the paper's figure {figure}(d): the weight of each primitive in "
                 f"{whose} in each region of road {road}, the weights it plays "
                 f"(`composites.parquet`): {played}.",
                 lambda road=road: weights_plot(composites, road),
@@ -537,7 +537,7 @@ def _composition_blocks(results: Results) -> list[Block]:
         if nature is not None and road in set(nature["road"]):
             blocks.append(
                 draw_figure(
-                    f"fig{number}e_nature_{road}",
+                    f"fig{figure}e_nature_{road}",
                     f"Nature's weights in each region of road {road}, when it learns "
                     f"(`composition_nature.parquet`): each of its strategies' weight "
                     "averaged over the iterations, the mixture nature plays against the "
@@ -671,14 +671,14 @@ def _assessment_blocks(results: Results) -> list[Block]:
         if is_composite(name)
     ]
     blocks.append(Paragraph(_assessed_composites(composites)))
-    for metric, (number, name) in {
+    for metric, (figure, name) in {
         "deviations_per_step": ("7", "deviations from the paved road"),
         "collisions_per_step": ("8", "collisions"),
     }.items():
         blocks.append(
             draw_figure(
-                f"fig{number}_{metric.removesuffix('_per_step')}",
-                f"After the paper's figure {number}: {name} per step ({steps} steps per "
+                f"fig{figure}_{metric.removesuffix('_per_step')}",
+                f"After the paper's figure {figure}: {name} per step ({steps} steps per "
                 "road, policy and seed) on the assessment roads, sorted by increasing length: "
                 f"one panel per primitive, each beside {_drawn_composites(composites)}the "
                 f"primitive average (dashed grey). Points are means over {seeds} seed(s); "
