@@ -35,8 +35,9 @@ Where a region's games are played (:data:`CONTEXTS`):
   built-in natures are), the road before a region is driven once per pass and the
   ``N`` primitives' games start the region from where it left the driver
   (:func:`_arrivals`: the same distribution, ``N`` times fewer steps before the region,
-  and common random numbers across the primitives); a nature with a memory of the game
-  drives the road before in each primitive's game.
+  and common random numbers across the primitives); a nature with a memory of the game,
+  or one that answers its driver (each primitive's games against its own answer, bound to
+  the whole road: :func:`sample_payoffs`), drives the road before in each primitive's game.
 * ``"isolated"``: the region as a road of its own, which repeats
   (:func:`region_rules`), driven for ``steps`` steps in each game. A region whose
   top row does not join its bottom row (``MEANDER_L``, ``R7``...) then forces
@@ -246,9 +247,13 @@ def sample_payoffs(
         rewards ``(T, N)`` for one nature policy, ``(T, N, M)`` for several.
 
     A nature that answers its driver (:meth:`~nature_game.policies.policy.Policy.face`)
-    plays each primitive's games as its answer to that primitive, on a region isolated;
-    in context it is refused (:class:`ParameterError`, one line): the composite drives
-    the road before the region and the primitive the region, no one driver.
+    plays each primitive's games as its answer to that primitive, bound to ``rules``: on a
+    region isolated, the region's road; in context, the whole road, where it answers the
+    primitive as if it drove the whole road. On the rows before the region, where the
+    composite drives, it plays that same policy, and the game is paid for the region's rows
+    only, so it is nature's best response to the game's primitive, not to the in-context
+    driver (which in the ``switch`` mode has no action probabilities per state). Its games
+    are not forked: the road before is driven against each primitive's own answer.
     """
     single = isinstance(nature, Policy)
     natures = [nature] if single else list(nature)
@@ -266,13 +271,6 @@ def sample_payoffs(
     answering = any(faces_its_driver(p) for p in natures)
     if context is None:
         driver = AssignedTables(tables, space, which)
-    elif answering:
-        raise ParameterError(
-            "a nature that answers its driver (best_response) plays composition's games on "
-            "a region isolated, not in context: there the composite drives the road before "
-            "the region and a primitive the region, so no one driver faces it "
-            "(--regions isolated)"
-        )
     else:
         length = rules.road.region_length
         if steps != length:
@@ -280,7 +278,7 @@ def sample_payoffs(
                 f"in context a game is paid for the region's {length} rows: steps must be "
                 f"{length}, not {steps}"
             )
-        if context.region and _forks(natures):
+        if context.region and _forks(natures) and not answering:
             arrival_seed, seed = children(seed, 2)
             arrivals = _arrivals(
                 primitives, rules, context, natures, passes=iterations * games, seed=arrival_seed

@@ -4,7 +4,8 @@
 assessment and composition it was refused ("answers one driver"), though the issue says it
 plays "computing its response to the driver it faces". These tests guard the protocol: the
 response answers the driver of its games, one answer per pairing, an explicit ``driver=``
-wins, a driver without probabilities and in-context composition are refused in one line, and
+wins, a driver without probabilities is refused in one line, composition in context plays
+each primitive against the answer to it, and
 a user's nature that uses the protocol (docs/nature_agents.md) plays as documented.
 """
 
@@ -18,7 +19,7 @@ from support import ROOT, z_bound
 
 import nature_game
 import scenarios
-from nature_game import Rules, exact, nature_policy
+from nature_game import Road, Rules, exact, nature_policy
 from nature_game.base.errors import ParameterError
 from nature_game.cli import main
 from nature_game.learning.composition import Context, sample_payoffs
@@ -119,11 +120,10 @@ def _primitives(rules: Rules) -> list[TabularPolicy]:
     return [TabularPolicy.uniform(space), TabularPolicy(stay, space)]
 
 
-def test_composition_answers_each_primitive_isolated_and_refuses_in_context():
-    """Guards composition's games: isolated, each primitive against its own response."""
+def test_composition_answers_each_primitive_isolated():
+    """Guards composition's games on a region alone: each primitive against its own response."""
     rules = Rules(scenarios.get("R1"), horizon=2)
     primitives = _primitives(rules)
-    seed = np.random.SeedSequence(0)
     payoffs = sample_payoffs(
         primitives,
         rules,
@@ -131,23 +131,50 @@ def test_composition_answers_each_primitive_isolated_and_refuses_in_context():
         iterations=1,
         games=8,
         steps=10,
-        seed=seed,
+        seed=np.random.SeedSequence(0),
     )
     assert payoffs.rewards.shape == (1, 2)
-    road = Rules(scenarios.get("fig4"), horizon=2)
-    primitives = _primitives(road)
-    with pytest.raises(ParameterError, match="region isolated, not in context") as caught:
-        sample_payoffs(
+
+
+def test_in_context_each_primitive_plays_against_natures_answer_to_it():
+    """In context (the default), primitive i's games face the best response to primitive i.
+
+    A road of two regions of two rows, three lanes; the composite of the region before is
+    the uniform primitive alone. Region 1's payoffs against ``best_response`` (each game's
+    answer found by ``Policy.face``) equal, within sampling, those against
+    ``BestResponseNature(driver=primitive i)`` given explicitly, for each ``i``; and the two
+    answers differ enough that games answering the wrong primitive would fail. A payoff is
+    a mean of ``G`` games' scaled rewards in ``[0, 1]``, so its standard error is at most
+    ``0.5 / sqrt(G)``.
+    """
+    road = Road(np.array([[1, 1, 0], [1, 1, 0], [0, 1, 1], [0, 1, 1]], dtype=float), 2)
+    rules = Rules(road, horizon=2)
+    primitives = _primitives(rules)
+    context = Context(1, np.array([[1.0, 0.0]]))
+    games = 16000
+
+    def region_1(nature, seed):
+        return sample_payoffs(
             primitives,
-            road,
-            nature_policy("best_response"),
+            rules,
+            nature,
             iterations=1,
-            games=2,
-            steps=road.road.region_length,
-            seed=seed,
-            context=Context(1, np.full((1, 2), 0.5)),
-        )
-    assert "\n" not in str(caught.value)
+            games=games,
+            steps=2,
+            seed=np.random.SeedSequence(seed),
+            context=context,
+        ).rewards[0]
+
+    faced_each = region_1(nature_policy("best_response"), 1)
+    answering = [
+        region_1(exact.BestResponseNature(driver=p), 2 + i) for i, p in enumerate(primitives)
+    ]
+    tolerance = z_bound(2) * np.sqrt(2) * 0.5 / np.sqrt(games)
+    for i in range(2):
+        assert abs(faced_each[i] - answering[i][i]) <= tolerance, (i, faced_each, answering)
+    # the wrong answer is told apart: the staying primitive against the answer to the other
+    assert abs(answering[0][1] - answering[1][1]) > 2 * tolerance, answering
+    assert abs(answering[1][0] - answering[0][0]) > 2 * tolerance, answering
 
 
 # -- docs/nature_agents.md's nature that uses the protocol -----------------------------------
