@@ -108,6 +108,9 @@ _PIVOT = 1e-9
 _HARRIS = 1e-9
 #: A reduced cost counts as negative (the entering column) below minus this.
 _REDUCED = 1e-12
+#: How far below the value (a share of the game's range, at least 1) a pure strategy may
+#: guarantee where rounding lost the mixed one (:func:`_pure_strategy`).
+_LOST = 1e-7
 
 
 @njit(cache=True, nogil=True)
@@ -180,20 +183,69 @@ def _solve_game(
                         tableau[i, j] -= factor * tableau[leave, j]
         basis[leave] = enter
     total = tableau[rows, last]
+    value = (1.0 / total - 1.0) * scale + low
     mass = 0.0
     for a in range(rows):
         x[a] = max(tableau[rows, columns + a], 0.0)
         mass += x[a]
+    if mass > 0.0:
+        for a in range(rows):
+            x[a] /= mass
+    else:  # rounding left no dual mass: a game of near-duplicate rows (met on fig5)
+        _pure_strategy(payoff, rows, columns, value, True, x)
+    return value
+
+
+@njit(cache=True, nogil=True)
+def _pure_strategy(
+    payoff: np.ndarray, rows: int, columns: int, value: float, by_rows: bool, strategy: np.ndarray
+) -> None:
+    """A pure optimal strategy where the simplex's rounding lost the mixed one.
+
+    In a game whose rows (or columns) differ by about 1e-9, as nearly alike basis drivers
+    make them, every dual of the final tableau can round to zero or below, leaving no
+    strategy to read. The row of the best guarantee (``max_a min_k payoff[a, k]``; for the
+    column player, ``min_k max_a``) is then taken, and only if it guarantees ``value``
+    within :data:`_LOST` of the game's range: an optimal strategy up to that, never a
+    guess (else :class:`ArithmeticError`).
+    """
+    low = high = payoff[0, 0]
     for a in range(rows):
-        x[a] /= mass
-    return (1.0 / total - 1.0) * scale + low
+        for k in range(columns):
+            low = min(low, payoff[a, k])
+            high = max(high, payoff[a, k])
+    lines, length = (rows, columns) if by_rows else (columns, rows)
+    best, guarantee = 0, 0.0
+    for i in range(lines):
+        worst = _entry(payoff, i, 0, by_rows)
+        for k in range(1, length):
+            entry = _entry(payoff, i, k, by_rows)
+            worst = min(worst, entry) if by_rows else max(worst, entry)
+        if i == 0 or (worst > guarantee if by_rows else worst < guarantee):
+            best, guarantee = i, worst
+    shortfall = value - guarantee if by_rows else guarantee - value
+    if shortfall > _LOST * max(high - low, 1.0):
+        raise ArithmeticError("the matrix game's simplex lost its optimal strategy (rounding)")
+    for i in range(lines):
+        strategy[i] = 0.0
+    strategy[best] = 1.0
 
 
 @njit(cache=True, nogil=True)
 def _column_strategy(
-    tableau: np.ndarray, basis: np.ndarray, rows: int, columns: int, y: np.ndarray
+    tableau: np.ndarray,
+    basis: np.ndarray,
+    payoff: np.ndarray,
+    rows: int,
+    columns: int,
+    value: float,
+    y: np.ndarray,
 ) -> None:
-    """The column player's optimal strategy ``y`` from :func:`_solve_game`'s final tableau."""
+    """The column player's optimal strategy ``y`` from :func:`_solve_game`'s final tableau.
+
+    ``payoff`` and ``value`` are the game and its value, for :func:`_pure_strategy` where
+    rounding left no mass on the basis's columns.
+    """
     last = columns + rows
     for k in range(columns):
         y[k] = 0.0
@@ -202,8 +254,11 @@ def _column_strategy(
         if basis[i] < columns:
             y[basis[i]] = max(tableau[i, last], 0.0)
             mass += y[basis[i]]
-    for k in range(columns):
-        y[k] /= mass
+    if mass > 0.0:
+        for k in range(columns):
+            y[k] /= mass
+    else:
+        _pure_strategy(payoff, rows, columns, value, False, y)
 
 
 @njit(cache=True, nogil=True)
@@ -254,7 +309,7 @@ def _shapley_sweep(
             largest = max(largest, abs(new - source[s]))
             target[s] = new
             if record:
-                _column_strategy(tableau, basis, N_ACTIONS, columns, y)
+                _column_strategy(tableau, basis, payoff, N_ACTIONS, columns, new, y)
                 for a in range(N_ACTIONS):
                     driver[s, a] = x[a]
                 for k in range(sets):
@@ -286,7 +341,7 @@ def matrix_game_value(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray
     basis = np.empty(rows, dtype=np.int64)
     x, y = np.empty(rows), np.empty(columns)
     value = _solve_game(payoff, rows, columns, tableau, basis, x)
-    _column_strategy(tableau, basis, rows, columns, y)
+    _column_strategy(tableau, basis, payoff, rows, columns, value, y)
     return float(value), x, y
 
 
@@ -582,7 +637,7 @@ def _restricted_sweep(
             largest = max(largest, abs(new - source[s]))
             target[s] = new
             if record:
-                _column_strategy(tableau, basis, unique, distinct, y)
+                _column_strategy(tableau, basis, payoff, unique, distinct, new, y)
                 for i in range(rows):
                     driver_weights[s, i] = 0.0
                 for t in range(unique):

@@ -55,6 +55,37 @@ def test_the_matrix_game_solver_agrees_with_an_lp_and_certifies_its_strategies()
         assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
 
 
+#: A state's game of the restricted game on fig5 (round 7 of a growth from seed 0's library,
+#: its alike rows and columns merged): seven basis drivers within 2e-9 of each other in the
+#: second column, the column every row's worst. The simplex's duals all rounded to zero or
+#: below, and normalising them divided by zero (``nature-game grow fig5`` stopped with a
+#: ZeroDivisionError from the compiled sweep).
+NEAR_DUPLICATES = [
+    [-0.6779711380387573, -0.7278000637806394, -0.68026820176222, -0.7073940349139431],
+    [-0.6779711380387573, -0.7278000637870985, -0.68026820176222, -0.7073940349139431],
+    [-0.6779711380387572, -0.7278000642657958, -0.6802682017622199, -0.7073940349139431],
+    [-0.6779711380387573, -0.7278000655999755, -0.6802682017622199, -0.7073940349139431],
+    [-0.6779711380387574, -0.7278000639625732, -0.68026820176222, -0.7073940349139433],
+    [-0.6779711380387573, -0.7278000637132567, -0.6802682017622199, -0.7073940349139431],
+    [-0.6779711380387573, -0.7278000647239988, -0.6802682017622199, -0.7073940349139431],
+]
+
+
+def test_a_game_of_near_duplicate_strategies_gets_certified_strategies():
+    """Where rounding leaves the simplex no dual mass, a pure optimal strategy is given.
+
+    The value agrees with scipy's LP; each strategy guarantees it within the solver's
+    ``1e-9`` (the row player's: the pure row of the best guarantee).
+    """
+    payoff = np.array(NEAR_DUPLICATES)
+    value, x, y = exact.matrix_game_value(payoff)
+    assert value == pytest.approx(_lp_value(payoff), abs=1e-9)
+    assert x.min() >= 0 and y.min() >= 0
+    assert x.sum() == pytest.approx(1) and y.sum() == pytest.approx(1)
+    assert (x @ payoff).min() == pytest.approx(value, abs=1e-9)
+    assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
+
+
 def _games(rules: Rules, model: exact.ExactModel, values: np.ndarray, budget: float):
     """Each state's matrix game ``M_s`` from the engine itself, stepped for every set.
 
