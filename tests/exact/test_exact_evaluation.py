@@ -7,6 +7,8 @@ those left. The road is ``.#.`` (one row, horizon 2, no cars): a uniform driver 
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -72,3 +74,83 @@ def test_backward_induction_steps_onto_the_paved_lane_first(model):
     _, first = exact.backward_induction(model)
     assert model.n_states == 3  # one state a lane
     np.testing.assert_array_equal(first, [2, 1, 0])
+
+
+#: on ``.#.`` the driver that steps onto the paved middle lane: right, stay, left
+CENTRE = np.array([2, 1, 0])
+
+
+def test_the_occupancy_discounts_each_step_by_gamma(model):
+    """From the uniform start the centring driver is in the middle lane from the first step on.
+
+    ``x_0 = (1, 1, 1) / 3`` and ``x_1 = x_2 = (0, 1, 0)``: over 3 steps at ``gamma = 0.5`` the
+    occupancy is ``x_0 + x_1 / 2 + x_2 / 4 = (1/3, 1/3 + 3/4, 1/3)``.
+    """
+    result = exact.evaluate(model, exact.greedy_table(CENTRE), steps=3, gamma=0.5)
+    np.testing.assert_allclose(result.occupancy, [1 / 3, 1 / 3 + 3 / 4, 1 / 3])
+    assert result.gamma == 0.5
+    np.testing.assert_allclose(result.lane_use, [0.0, 1.0, 0.0])
+
+
+def test_the_occupancy_counts_the_expected_visits_by_default(model):
+    """``gamma = 1`` by default: over 3 steps the middle lane is visited ``1/3 + 2`` times."""
+    result = exact.evaluate(model, exact.greedy_table(CENTRE), steps=3)
+    np.testing.assert_allclose(result.occupancy, [1 / 3, 1 / 3 + 2, 1 / 3])
+    assert result.gamma == 1.0
+
+
+def _sweeps(gamma: float, tolerance: float) -> int:
+    """The sweeps value iteration makes on a reward of -1 everywhere, worked by hand.
+
+    ``V_n = -(1 + gamma + ... + gamma^(n-1))``, so sweep ``n`` changes ``V`` by
+    ``gamma^(n-1)``; it stops at the first ``n`` with ``gamma^(n-1) < tolerance (1 - gamma)
+    / (2 gamma)``.
+    """
+    threshold = tolerance * (1 - gamma) / (2 * gamma)
+    return 1 + next(k for k in itertools.count() if gamma**k < threshold)
+
+
+def test_value_iteration_discounts_at_0_9_by_default_and_stops_by_puterman_s_rule(model):
+    """A reward of -1 everywhere: ``V* = -1 / (1 - 0.9) = -10``, after 204 sweeps at 1e-8."""
+    result = exact.value_iteration(model, -np.ones((model.n_states, 3)))
+    assert result.gamma == 0.9
+    assert _sweeps(0.9, 1e-8) == 204
+    assert result.iterations == 204
+    np.testing.assert_allclose(result.values, -10.0, atol=1e-7)
+
+
+@pytest.mark.parametrize(("gamma", "tolerance"), [(0.5, 1e-6), (0.8, 1e-3), (0.95, 1e-10)])
+def test_value_iteration_sweeps_until_the_change_is_below_the_bound(model, gamma, tolerance):
+    result = exact.value_iteration(
+        model, -np.ones((model.n_states, 3)), gamma=gamma, tolerance=tolerance
+    )
+    assert result.iterations == _sweeps(gamma, tolerance)
+
+
+def test_value_iteration_at_gamma_0_is_one_sweep_of_the_best_reward(model):
+    """``gamma = 0``: ``V* = max_a r(., a)`` after one sweep; the paved lane's step pays 0."""
+    result = exact.value_iteration(model, gamma=0.0)
+    assert result.iterations == 1
+    np.testing.assert_array_equal(result.values, [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(result.policy, CENTRE)
+
+
+def test_value_iteration_stops_after_max_iterations_sweeps(model):
+    result = exact.value_iteration(
+        model, -np.ones((model.n_states, 3)), gamma=0.9, max_iterations=5
+    )
+    assert result.iterations == 5
+    np.testing.assert_allclose(result.values, -(1 - 0.9**6) / (1 - 0.9))  # the q of sweep 6
+
+
+@pytest.mark.parametrize("gamma", [1.0, 1.5, -0.1])
+def test_value_iteration_names_the_discount_it_refuses(model, gamma):
+    with pytest.raises(
+        ParameterError, match=rf"^value iteration needs gamma in \[0, 1\), not {gamma}$"
+    ):
+        exact.value_iteration(model, gamma=gamma)
+
+
+def test_value_iteration_names_the_reward_shape_it_refuses(model):
+    with pytest.raises(ParameterError, match=r"^the reward must have shape \(3, 3\), not \(3, 2\)$"):
+        exact.value_iteration(model, np.zeros((3, 2)))
