@@ -131,6 +131,7 @@ def test_value_iteration_at_gamma_0_is_one_sweep_of_the_best_reward(model):
     """``gamma = 0``: ``V* = max_a r(., a)`` after one sweep; the paved lane's step pays 0."""
     result = exact.value_iteration(model, gamma=0.0)
     assert result.iterations == 1
+    np.testing.assert_array_equal(result.q, model.reward)  # r + 0 * P V
     np.testing.assert_array_equal(result.values, [0.0, 0.0, 0.0])
     np.testing.assert_array_equal(result.policy, CENTRE)
 
@@ -154,3 +155,22 @@ def test_value_iteration_names_the_discount_it_refuses(model, gamma):
 def test_value_iteration_names_the_reward_shape_it_refuses(model):
     with pytest.raises(ParameterError, match=r"^the reward must have shape \(3, 3\), not \(3, 2\)$"):
         exact.value_iteration(model, np.zeros((3, 2)))
+
+
+def test_policy_values_discount_at_0_9_by_default(model, uniform):
+    """The uniform driver loses 2/3 a step in every lane: ``V = -(2/3) / (1 - 0.9) = -20/3``."""
+    np.testing.assert_allclose(exact.policy_values(model, uniform), -20 / 3, atol=1e-8)
+
+
+def test_policy_values_over_a_horizon_sum_its_discounted_rewards(model, uniform):
+    """Three steps of -1 at ``gamma = 0.5``: ``-(1 + 1/2 + 1/4)``, exactly."""
+    values = exact.policy_values(model, uniform, -np.ones((3, 3)), gamma=0.5, steps=3)
+    np.testing.assert_array_equal(values, np.full(3, -1.75))
+
+
+@pytest.mark.parametrize("gamma", [1.0, -0.5])
+def test_policy_values_name_the_discount_they_refuse(model, uniform, gamma):
+    with pytest.raises(
+        ParameterError, match=rf"^an infinite-horizon value needs gamma in \[0, 1\), not {gamma}$"
+    ):
+        exact.policy_values(model, uniform, gamma=gamma)
