@@ -212,6 +212,40 @@ def test_a_column_strategy_in_the_wrong_order_is_repaired():
     np.testing.assert_allclose(repaired.row, truth.row, atol=1e-12)
 
 
+SADDLE = MatrixGame.zero_sum([[3, 1, 4], [1, 0, 2]])  # value 1 at (row 0, column 1)
+
+
+def test_a_zero_sum_profile_that_is_no_equilibrium_is_refused_word_for_word():
+    """Row 1 against column 0 in the game scaled by 4: the row player gains 3/4 - 1/4 by row 0,
+    the column player 0 - (-1/4) by column 1, NashConv 3/4; neither half can be completed
+    (the value 1 needs row 0 and column 1), and the LP is what to use."""
+    with pytest.raises(equilibrium.EquilibriumError) as caught:
+        equilibrium.verify_equilibrium(SADDLE, [0.0, 1.0], [1.0, 0.0, 0.0], method="test")
+    assert str(caught.value) == (
+        "test's answer is not an equilibrium of this 2 x 3 game (NashConv 0.75 in the game "
+        "scaled to payoffs in [-1, 1], more than the tolerance 1e-06) and could not be "
+        "repaired; use lp instead"
+    )
+
+
+@pytest.mark.parametrize(
+    ("row", "col"),
+    [
+        ([np.nan, 1.0], [1.0, 0.0, 0.0]),  # column 0 is no optimal column: not completed
+        ([1.5, -0.5], [1.0, 0.0, 0.0]),
+        ([0.0, 0.0], [0.0, 0.0, 0.0]),
+    ],
+)
+def test_a_profile_that_is_no_strategy_is_refused_word_for_word(row, col):
+    with pytest.raises(equilibrium.EquilibriumError) as caught:
+        equilibrium.verify_equilibrium(SADDLE, row, col, method="test")
+    assert str(caught.value) == (
+        "test's answer is not an equilibrium of this 2 x 3 game (its strategies are not "
+        "probabilities in the game scaled to payoffs in [-1, 1], more than the tolerance "
+        "1e-06) and could not be repaired; use lp instead"
+    )
+
+
 def test_a_wrong_linear_program_answer_is_caught(monkeypatch):
     game = MatrixGame.zero_sum([[0, -1, 1], [1, 0, -1], [-1, 1, 0]])  # rock-paper-scissors
     monkeypatch.setattr(equilibrium, "_maximin", lambda a: (0.0, np.eye(a.shape[0])[0]))
