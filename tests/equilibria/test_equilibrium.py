@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import warnings
 
 import nashpy
@@ -22,6 +23,7 @@ from analysis.equilibrium import (
     solve_zero_sum,
 )
 from nature_game import Expert, RandomDriver, Rules, nature_policy
+from nature_game.base.errors import ParameterError
 from nature_game.base.matrix_game import MatrixGame, PayoffFileError, parse_payoffs, read_payoffs
 from nature_game.cli import main
 from nature_game.policies.metagame import estimate
@@ -74,6 +76,36 @@ def test_known_values():
     np.testing.assert_allclose(saddle.col, [0, 1, 0], atol=1e-9)
     biased = solve_zero_sum([[0, -25, 50], [25, 0, -5], [-50, 5, 0]])
     np.testing.assert_allclose(biased.row, [1 / 16, 10 / 16, 5 / 16], atol=1e-9)
+
+
+def test_a_one_by_one_game_is_solved():
+    eq = solve_zero_sum([[2.0]])
+    assert (eq.value, eq.row.tolist(), eq.col.tolist()) == (2.0, [1.0], [1.0])
+
+
+@pytest.mark.parametrize(
+    ("matrix", "shape"),
+    [
+        ([1.0, 2.0], "(2,)"),  # one row
+        (np.zeros((0, 3)), "(0, 3)"),  # no strategy
+        ([[1.0, np.inf]], "(1, 2)"),
+        ([[1.0, None]], "(1, 2)"),  # a missing payoff is NaN, not a Python object
+    ],
+)
+def test_a_payoff_matrix_that_is_no_finite_2d_array_is_refused_in_its_words(matrix, shape):
+    with pytest.raises(
+        ParameterError,
+        match=rf"^a payoff matrix must be a finite 2-D array, not shape {re.escape(shape)}$",
+    ):
+        solve_zero_sum(matrix)
+
+
+def test_a_general_sum_game_is_refused_by_the_lp_in_its_words():
+    game = MatrixGame(np.stack([[[3, 0], [0, 2]], [[2, 0], [0, 3]]]), None, None)
+    with pytest.raises(
+        ParameterError, match=r"^solve_zero_sum needs a zero-sum game; use nash_equilibria$"
+    ):
+        solve_zero_sum(game)
 
 
 def test_nash_conv_and_exploitability_of_known_profiles():
