@@ -249,8 +249,45 @@ def test_a_profile_that_is_no_strategy_is_refused_word_for_word(row, col):
 def test_a_wrong_linear_program_answer_is_caught(monkeypatch):
     game = MatrixGame.zero_sum([[0, -1, 1], [1, 0, -1], [-1, 1, 0]])  # rock-paper-scissors
     monkeypatch.setattr(equilibrium, "_maximin", lambda a: (0.0, np.eye(a.shape[0])[0]))
-    with pytest.raises(NatureGameError, match=r"not an equilibrium"):
+    # rock against rock: each player gains 1 by paper; neither rock is half of an equilibrium
+    with pytest.raises(
+        NatureGameError,
+        match=r"^the linear program \(lp\)'s answer is not an equilibrium of this 3 x 3 game "
+        r"\(NashConv 2 in",
+    ):
         solve_zero_sum(game)
+
+
+def _misreport(monkeypatch, which: int, shift: float) -> None:
+    """Make the ``which``-th call of ``_maximin`` (0: the row player's, 1: the column player's)
+    report its value ``shift`` too high; its strategy stays right."""
+    solve, calls = equilibrium._maximin, []
+
+    def maximin(a):
+        value, strategy = solve(a)
+        calls.append(a)
+        return value + (shift if len(calls) - 1 == which else 0.0), strategy
+
+    monkeypatch.setattr(equilibrium, "_maximin", maximin)
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_a_linear_program_value_its_strategies_do_not_earn_is_refused(monkeypatch, which):
+    """Rock-paper-scissors' value is 0: a row LP that says 0.5 (its uniform strategy guarantees
+    0), or a column LP that says it concedes -0.5, is refused, each alone."""
+    game = MatrixGame.zero_sum([[0, -1, 1], [1, 0, -1], [-1, 1, 0]])
+    _misreport(monkeypatch, which, 0.5)
+    with pytest.raises(NatureGameError, match=r"^the linear program \(lp\) gave the value "):
+        solve_zero_sum(game)
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_a_linear_program_value_off_by_the_tolerance_is_accepted(monkeypatch, which):
+    """The game ``[[0]]``: its strategies guarantee and concede exactly 0, and a value
+    :data:`~analysis.equilibrium.TOLERANCE` off is still within it (the bound is inclusive)."""
+    _misreport(monkeypatch, which, equilibrium.TOLERANCE)
+    eq = solve_zero_sum([[0.0]])
+    assert eq.value == (equilibrium.TOLERANCE if which == 0 else 0.0)
 
 
 def test_the_report_shows_a_verified_equilibrium_of_a_large_general_sum_game():
