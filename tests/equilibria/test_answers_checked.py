@@ -246,6 +246,36 @@ def test_a_profile_that_is_no_strategy_is_refused_word_for_word(row, col):
     )
 
 
+def test_the_row_strategy_given_is_kept_and_the_column_completed_from_it():
+    """Row 0 of ``A = [[0, 0, 0], [1, 1, -1]]`` (the column player indifferent everywhere) is
+    a best response to ``y`` exactly when ``y_0 + y_1 - y_2 <= 0``: the column 0 given is not
+    (row 1 gains 1), and the completion must keep row 1 from doing better, which leaves only
+    column 2 among the pure columns. (Row 1 against column 0 is an equilibrium too, the one a
+    completion of the column strategy would give: the row strategy comes first.)"""
+    game = MatrixGame(np.stack([[[0, 0, 0], [1, 1, -1]], np.zeros((2, 3))]), None, None)
+    got = equilibrium.verify_equilibrium(game, [1.0, 0.0], [1.0, 0.0, 0.0], method="test")
+    np.testing.assert_array_equal(got.row, [1.0, 0.0])
+    assert got.col[2] >= 0.5 and got.value == 0.0
+
+
+def test_a_column_strategy_is_completed_where_the_row_earns_its_least_payoff():
+    """``A = -1`` everywhere (the row player's payoff is the scaled game's lowest, -1) and
+    ``B = I``: against row 0 the column player must play column 0; ``(0.5, 0.5)`` given is
+    completed to it, though ``(0.5, 0.5)`` against ``(0.5, 0.5)`` is an equilibrium too."""
+    game = MatrixGame(np.stack([-np.ones((2, 2)), np.eye(2)]), None, None)
+    got = equilibrium.verify_equilibrium(game, [1.0, 0.0], [0.5, 0.5], method="test")
+    np.testing.assert_array_equal(got.row, [1.0, 0.0])
+    np.testing.assert_allclose(got.col, [1.0, 0.0], atol=1e-12)
+    assert got.value == -1.0
+
+
+def test_the_lp_reports_a_value_of_zero_without_a_sign():
+    """HiGHS gives rock-paper-scissors and ``[[0]]`` the value -0.0; the answer (and so the
+    JSON and the tables) says 0.0."""
+    for matrix in ([[0.0]], [[0, -1, 1], [1, 0, -1], [-1, 1, 0]]):
+        assert repr(solve_zero_sum(matrix).value) == "0.0"
+
+
 def test_a_wrong_linear_program_answer_is_caught(monkeypatch):
     game = MatrixGame.zero_sum([[0, -1, 1], [1, 0, -1], [-1, 1, 0]])  # rock-paper-scissors
     monkeypatch.setattr(equilibrium, "_maximin", lambda a: (0.0, np.eye(a.shape[0])[0]))
@@ -279,6 +309,18 @@ def test_a_linear_program_value_its_strategies_do_not_earn_is_refused(monkeypatc
     _misreport(monkeypatch, which, 0.5)
     with pytest.raises(NatureGameError, match=r"^the linear program \(lp\) gave the value "):
         solve_zero_sum(game)
+
+
+def test_a_wrong_linear_program_value_is_refused_in_the_game_s_units(monkeypatch):
+    """The saddle game over its scale 4: value 1/4, guaranteed and conceded by row 0 and
+    column 1; a row LP that says 1/4 + 1/2 is refused with the values times 4."""
+    _misreport(monkeypatch, 0, 0.5)
+    with pytest.raises(equilibrium.EquilibriumError) as caught:
+        solve_zero_sum(SADDLE)
+    assert str(caught.value) == (
+        "the linear program (lp) gave the value 3 but its strategies guarantee 1 and concede 1 "
+        "on this 2 x 3 game: not the game's value"
+    )
 
 
 @pytest.mark.parametrize("which", [0, 1])

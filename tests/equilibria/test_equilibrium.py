@@ -118,6 +118,37 @@ def test_nash_conv_and_exploitability_of_known_profiles():
     assert nash_conv(game, np.array([0.5, 0.5]), np.array([0.5, 0.5])).nash_conv == pytest.approx(0)
 
 
+@pytest.mark.parametrize(
+    ("row", "col"), [([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]), ([1.0, 0.0], [1.0, 0.0])]
+)
+def test_nash_conv_names_the_shapes_it_needs(row, col):
+    game = MatrixGame.zero_sum([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])
+    with pytest.raises(ParameterError, match=r"^strategies must have shapes \(2,\) and \(3,\)$"):
+        nash_conv(game, row, col)
+
+
+@pytest.mark.parametrize(
+    ("payoff", "row", "col", "gains"),
+    [
+        (1000.0, [1.001], [1.0], r"-0\.99999+\d*, 0\.0"),  # 1000 (1 - 1.001): the row's
+        (1000.0, [1.0], [0.999], r"0\.0, -1\.0"),  # 1000 (0.999 - 1): the column's
+        (1.0, [1 + 1.5e-12], [1.0], r"-1\.4999\d*e-12, 0\.0"),  # past 1e-12 with payoffs of 1
+    ],
+)
+def test_nash_conv_refuses_a_best_response_that_does_worse(payoff, row, col, gains):
+    """In the 1 x 1 game ``[[payoff]]`` a strategy of mass above 1 is no distribution, and its
+    "best response" (the pure strategy, mass 1) earns less than it: refused beyond rounding,
+    1e-12 times the largest payoff (at least 1)."""
+    with pytest.raises(RuntimeError, match=rf"^a negative best-response improvement: {gains}$"):
+        nash_conv(MatrixGame.zero_sum([[payoff]]), row, col)
+
+
+def test_nash_conv_clips_a_negative_improvement_of_rounding_to_zero():
+    """``1000 (1 - (1 + 1e-13)) = -1e-10``: within 1e-12 times the largest payoff, 1000."""
+    conv = nash_conv(MatrixGame.zero_sum([[1000.0]]), [1 + 1e-13], [1.0])
+    assert (conv.nash_conv, conv.row_improvement, conv.col_improvement) == (0.0, 0.0, 0.0)
+
+
 @given(games, st.data())
 def test_property_nash_conv_is_never_negative(matrix, data):
     m, n = matrix.shape
