@@ -232,8 +232,10 @@ def test_a_zero_sum_profile_that_is_no_equilibrium_is_refused_word_for_word():
     ("row", "col"),
     [
         ([np.nan, 1.0], [1.0, 0.0, 0.0]),  # column 0 is no optimal column: not completed
-        ([1.5, -0.5], [1.0, 0.0, 0.0]),
+        ([1.5, -0.5], [1.0, 0.0, 0.0]),  # -0.5 is no rounding to clip
         ([0.0, 0.0], [0.0, 0.0, 0.0]),
+        ([None, 1.0], [1.0, 0.0, 0.0]),  # a missing probability
+        ([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),  # three rows' probabilities in a game of two
     ],
 )
 def test_a_profile_that_is_no_strategy_is_refused_word_for_word(row, col):
@@ -244,6 +246,20 @@ def test_a_profile_that_is_no_strategy_is_refused_word_for_word(row, col):
         "probabilities in the game scaled to payoffs in [-1, 1], more than the tolerance "
         "1e-06) and could not be repaired; use lp instead"
     )
+
+
+@pytest.mark.parametrize(
+    ("row", "col"),
+    [
+        ([2.0, 0.0], [0.0, 2.0, 0.0]),  # renormalised
+        ([1 + 1e-7, -1e-7], [0.0, 1.0, 0.0]),  # a negative of rounding clipped
+        ([1 + 1e-6, -1e-6], [-1e-6, 1 + 1e-6, 0.0]),  # down to -TOLERANCE itself, both sides
+    ],
+)
+def test_a_strategy_is_renormalised_and_its_rounding_negatives_clipped(row, col):
+    """The saddle game's equilibrium is row 0 against column 1, exactly."""
+    got = equilibrium.verify_equilibrium(SADDLE, row, col, method="test")
+    assert got.row.tolist() == [1.0, 0.0] and got.col.tolist() == [0.0, 1.0, 0.0]
 
 
 def test_the_row_strategy_given_is_kept_and_the_column_completed_from_it():
