@@ -249,3 +249,30 @@ def test_the_step_kernel_refuses_a_group_in_another_groups_place():
         game.step(state=out, out=state, **groups)
     with pytest.raises(TypeError):  # a strided array where the kernel reads contiguous ones
         game.step(state=state._replace(lane=np.arange(4)[::2]), out=out, **groups)
+
+
+@pytest.mark.parametrize(
+    ("bad_row", "status"),
+    [
+        (None, 0),  # every row a distribution, greedy rows (zeros) among them
+        ([0.5, 0.6, -0.1], 1),  # sums to 1, one probability negative
+        ([np.nan, 0.5, 0.5], 1),
+        ([np.inf, 0.0, 0.0], 1),
+        ([0.5, 0.5, 0.1], 2),  # no probability wrong, the sum 1.1
+        ([0.5, 0.5, 2e-9], 2),  # the sum past the tolerance of 1e-9
+        ([0.5, 0.5, 5e-10], 0),  # within it
+    ],
+)
+def test_check_table_reads_every_row_of_a_table(bad_row, status):
+    """Five rows, the last one the row tested: a table longer than its three actions."""
+    table = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.2, 0.3, 0.5]] * 2)
+    table = np.ascontiguousarray(table[:5])
+    if bad_row is not None:
+        table[4] = bad_row
+    assert game.check_table(table, 1e-9) == status
+
+
+def test_check_table_says_a_bad_probability_before_a_bad_sum():
+    """Status 1 wins over 2 whichever row comes first: a bad sum, then a negative probability."""
+    table = np.array([[0.5, 0.5, 0.5], [1.0, 0.0, 0.0], [1.5, -0.5, 0.0]])
+    assert game.check_table(table, 1e-9) == 1
