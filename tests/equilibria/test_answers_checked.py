@@ -274,6 +274,14 @@ def test_the_row_strategy_given_is_kept_and_the_column_completed_from_it():
     assert got.col[2] >= 0.5 and got.value == 0.0
 
 
+def test_the_row_strategy_is_completed_from_a_right_column_strategy():
+    """The saddle game: row 1 is wrong and no column completes it; column 1 is right, and
+    row 0 is completed from it."""
+    got = equilibrium.verify_equilibrium(SADDLE, [0.0, 1.0], [0.0, 1.0, 0.0], method="test")
+    np.testing.assert_allclose(got.row, [1.0, 0.0], atol=1e-12)
+    assert got.col.tolist() == [0.0, 1.0, 0.0] and got.value == pytest.approx(1.0)
+
+
 def test_a_column_strategy_is_completed_where_the_row_earns_its_least_payoff():
     """``A = -1`` everywhere (the row player's payoff is the scaled game's lowest, -1) and
     ``B = I``: against row 0 the column player must play column 0; ``(0.5, 0.5)`` given is
