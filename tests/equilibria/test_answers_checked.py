@@ -274,6 +274,21 @@ def test_the_row_strategy_given_is_kept_and_the_column_completed_from_it():
     assert got.col[2] >= 0.5 and got.value == 0.0
 
 
+def test_a_profile_within_the_tolerance_itself_is_taken_as_given():
+    """One row, ``B = [[-1, 1e-6, 0]]`` (largest payoff 1: scaled as it is): column 2 leaves
+    the column player exactly :data:`~analysis.equilibrium.TOLERANCE` to gain by column 1,
+    which is within it; the profile is kept, not replaced by column 1."""
+    assert 1e-6 == equilibrium.TOLERANCE
+    game = MatrixGame(np.stack([[[1.0, 1.0, 1.0]], [[-1.0, 1e-6, 0.0]]]), None, None)
+    got = equilibrium.verify_equilibrium(game, [1.0], [0.0, 0.0, 1.0])
+    assert got.col.tolist() == [0.0, 0.0, 1.0]
+
+
+def test_an_answer_is_the_solver_s_by_default():
+    with pytest.raises(equilibrium.EquilibriumError, match=r"^the solver's answer is not an "):
+        equilibrium.verify_equilibrium(SADDLE, [0.0, 1.0], [1.0, 0.0, 0.0])
+
+
 def test_the_row_strategy_is_completed_from_a_right_column_strategy():
     """The saddle game: row 1 is wrong and no column completes it; column 1 is right, and
     row 0 is completed from it."""
