@@ -272,6 +272,13 @@ def test_check_table_reads_every_row_of_a_table(bad_row, status):
     assert game.check_table(table, 1e-9) == status
 
 
+def test_check_table_takes_a_sum_off_by_the_tolerance_itself():
+    """Dyadic numbers, so every sum is exact: ``1 + 2^-20`` is within a tolerance of ``2^-20``."""
+    table = np.array([[0.5, 0.25, 0.25 + 2.0**-20], [0.5, 0.25, 0.25 + 2.0**-19]])
+    assert game.check_table(table[:1].copy(), 2.0**-20) == 0
+    assert game.check_table(table, 2.0**-20) == 2
+
+
 def test_check_table_says_a_bad_probability_before_a_bad_sum():
     """Status 1 wins over 2 whichever row comes first: a bad sum, then a negative probability."""
     table = np.array([[0.5, 0.5, 0.5], [1.0, 0.0, 0.0], [1.5, -0.5, 0.0]])
