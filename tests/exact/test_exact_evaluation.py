@@ -45,7 +45,7 @@ def test_feature_expectations_are_of_the_lanes_at_gamma_0_9_by_default_and_sampl
     assert got.gamma == 0.9
 
 
-@pytest.mark.parametrize("what", ["feature_expectations", "evaluate"])
+@pytest.mark.parametrize("what", ["feature_expectations", "evaluate", "policy_values"])
 def test_the_evaluations_name_the_steps_they_refuse(model, uniform, what):
     with pytest.raises(ParameterError, match=r"^steps must be a positive integer, not 0$"):
         getattr(exact, what)(model, uniform, steps=0)
@@ -174,3 +174,7 @@ def test_policy_values_name_the_discount_they_refuse(model, uniform, gamma):
         ParameterError, match=rf"^an infinite-horizon value needs gamma in \[0, 1\), not {gamma}$"
     ):
         exact.policy_values(model, uniform, gamma=gamma)
+
+
+def test_policy_values_at_gamma_0_are_the_expected_reward_of_a_step(model, uniform):
+    np.testing.assert_array_equal(exact.policy_values(model, uniform, gamma=0.0), np.full(3, -2 / 3))
