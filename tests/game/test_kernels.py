@@ -283,3 +283,22 @@ def test_check_table_says_a_bad_probability_before_a_bad_sum():
     """Status 1 wins over 2 whichever row comes first: a bad sum, then a negative probability."""
     table = np.array([[0.5, 0.5, 0.5], [1.0, 0.0, 0.0], [1.5, -0.5, 0.0]])
     assert game.check_table(table, 1e-9) == 1
+
+
+def test_sample_rows_draws_each_action_on_its_half_open_interval():
+    """``[0, p_0)`` is action 0, ``[p_0, p_0 + p_1)`` action 1, the rest action 2 (dyadic
+    probabilities, so the partial sums are exact): ``u`` on a partial sum takes the next
+    action, and an action of probability 0 is never drawn, not even at ``u = 0``."""
+    table = np.array([[0.5, 0.25, 0.25], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    rows = np.array([0, 0, 0, 0, 0, 1, 1, 2, 2], dtype=np.int64)
+    u = np.array([0.0, 0.5 - 2**-53, 0.5, 0.75 - 2**-53, 0.75, 0.0, 1 - 2**-53, 0.0, 0.5])
+    out = np.empty(rows.size, dtype=np.int64)
+    game.sample_rows(table, rows, u, out)
+    np.testing.assert_array_equal(out, [0, 0, 1, 1, 2, 1, 1, 2, 2])
+
+
+@pytest.mark.parametrize("row", [-1, 3])
+def test_sample_rows_refuses_a_row_outside_the_table_in_its_words(row):
+    table, out = np.full((3, 3), 1 / 3), np.empty(1, dtype=np.int64)
+    with pytest.raises(IndexError, match=r"^a state index outside the policy's table$"):
+        game.sample_rows(table, np.array([row], dtype=np.int64), np.array([0.5]), out)
