@@ -168,12 +168,13 @@ def test_policy_values_over_a_horizon_sum_its_discounted_rewards(model, uniform)
     np.testing.assert_array_equal(values, np.full(3, -1.75))
 
 
-@pytest.mark.parametrize("gamma", [1.0, -0.5])
+@pytest.mark.parametrize("gamma", [1.0, 1.5, -0.5])
 def test_policy_values_name_the_discount_they_refuse(model, uniform, gamma):
+    """On a reward of 0 (so that an iteration let through would stop at once, at 0)."""
     with pytest.raises(
         ParameterError, match=rf"^an infinite-horizon value needs gamma in \[0, 1\), not {gamma}$"
     ):
-        exact.policy_values(model, uniform, gamma=gamma)
+        exact.policy_values(model, uniform, np.zeros((3, 3)), gamma=gamma)
 
 
 def test_policy_values_at_gamma_0_are_the_expected_reward_of_a_step(model, uniform):
