@@ -161,6 +161,30 @@ def test_the_enumerations_find_exactly_the_brute_force_equilibria_of_small_games
     assert as_set([(one.row, one.col)]) <= oracle
 
 
+def test_support_enumeration_solves_the_other_systems_beside_a_singular_one():
+    """The battle of the sexes with column 1 repeated as column 2: of the column supports
+    of size 2 against rows {0, 1}, {1, 2} gives a singular system (two equal columns), and
+    the others are solved one by one beside it. The five equilibria of equal supports, by
+    hand: the three pure ones (row 0 with column 0, row 1 with column 1 or 2) and the
+    battle's mixed one, ``(3/5, 2/5)`` against ``(2/5, 3/5)`` on columns {0, 1} or {0, 2};
+    the brute force (the oracle above) finds the same."""
+    game = MatrixGame(
+        np.array([[[3, 0, 0], [0, 2, 2]], [[2, 0, 0], [0, 3, 3]]], dtype=float), None, None
+    )
+    found = nash_equilibria(game, "support_enumeration")
+    expected = [
+        ([1, 0], [1, 0, 0]),
+        ([0, 1], [0, 1, 0]),
+        ([0, 1], [0, 0, 1]),
+        ([0.6, 0.4], [0.4, 0.6, 0]),
+        ([0.6, 0.4], [0.4, 0, 0.6]),
+    ]
+    assert as_set((e.row, e.col) for e in found) == as_set(
+        (np.array(x, float), np.array(y, float)) for x, y in expected
+    )
+    assert as_set(brute_force_equilibria(game)) == as_set((e.row, e.col) for e in found)
+
+
 @settings(max_examples=40, deadline=None)
 @given(seeds, st.integers(1, 6), st.integers(1, 6))
 def test_every_method_gives_the_value_of_a_zero_sum_game(seed, m, n):
