@@ -161,6 +161,24 @@ def test_the_enumerations_find_exactly_the_brute_force_equilibria_of_small_games
     assert as_set([(one.row, one.col)]) <= oracle
 
 
+@pytest.mark.parametrize(
+    "solver", [equilibrium._vertex_enumeration, equilibrium._support_enumeration]
+)
+def test_the_enumerations_own_answers_are_the_equilibria_before_any_repair(solver):
+    """The battle of the sexes' three equilibria, by hand: both pure ones on the diagonal and
+    ``(3/5, 2/5)`` against ``(2/5, 3/5)``, as the enumeration yields them (the verification's
+    repair would hide a wrong half)."""
+    game = MatrixGame(np.stack([[[3, 0], [0, 2]], [[2, 0], [0, 3]]]).astype(float), None, None)
+    scaled, _ = equilibrium._scaled(game)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        found = list(solver(*scaled))
+    assert all(x.shape == (2,) and y.shape == (2,) for x, y in found)
+    expected = [([1.0, 0.0], [1.0, 0.0]), ([0.0, 1.0], [0.0, 1.0]), ([0.6, 0.4], [0.4, 0.6])]
+    assert as_set(found) == as_set((np.array(x), np.array(y)) for x, y in expected)
+    assert len(found) == 3
+
+
 def test_support_enumeration_solves_the_other_systems_beside_a_singular_one():
     """The battle of the sexes with column 1 repeated as column 2: of the column supports
     of size 2 against rows {0, 1}, {1, 2} gives a singular system (two equal columns), and
