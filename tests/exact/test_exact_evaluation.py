@@ -153,7 +153,9 @@ def test_value_iteration_names_the_discount_it_refuses(model, gamma):
 
 
 def test_value_iteration_names_the_reward_shape_it_refuses(model):
-    with pytest.raises(ParameterError, match=r"^the reward must have shape \(3, 3\), not \(3, 2\)$"):
+    with pytest.raises(
+        ParameterError, match=r"^the reward must have shape \(3, 3\), not \(3, 2\)$"
+    ):
         exact.value_iteration(model, np.zeros((3, 2)))
 
 
@@ -178,4 +180,6 @@ def test_policy_values_name_the_discount_they_refuse(model, uniform, gamma):
 
 
 def test_policy_values_at_gamma_0_are_the_expected_reward_of_a_step(model, uniform):
-    np.testing.assert_array_equal(exact.policy_values(model, uniform, gamma=0.0), np.full(3, -2 / 3))
+    np.testing.assert_array_equal(
+        exact.policy_values(model, uniform, gamma=0.0), np.full(3, -2 / 3)
+    )

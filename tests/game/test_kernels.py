@@ -302,3 +302,26 @@ def test_sample_rows_refuses_a_row_outside_the_table_in_its_words(row):
     table, out = np.full((3, 3), 1 / 3), np.empty(1, dtype=np.int64)
     with pytest.raises(IndexError, match=r"^a state index outside the policy's table$"):
         game.sample_rows(table, np.array([row], dtype=np.int64), np.array([0.5]), out)
+
+
+@pytest.mark.parametrize(
+    ("p", "u_on", "spawned"), [(0.5, 0.5, 0), (0.5, 0.5 - 2**-53, 1), (0.0, 0.0, 0)]
+)
+def test_a_car_comes_when_the_draw_is_below_p(p, u_on, spawned):
+    """``random_lane`` on three free lanes: a car when ``u < p`` (so never at ``p = 0``, not even
+    at ``u = 0``), in the lane ``floor(3 u_lane)``: lane 0 (bit 1) for ``u_lane = 0.2``."""
+    count, nth = game.lane_tables(3)
+    out = np.empty(1, dtype=np.int64)
+    game.spawn_bits(
+        np.array([game.RANDOM_LANE], dtype=np.int64),
+        np.array([p]),
+        np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+        np.array([[u_on], [0.2]]),
+        np.array([0b111], dtype=np.int64),
+        np.array([0b111], dtype=np.int64),
+        count,
+        nth,
+        out,
+    )
+    assert out[0] == spawned
