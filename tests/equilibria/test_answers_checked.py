@@ -320,7 +320,7 @@ def test_a_profile_within_the_tolerance_itself_is_taken_as_given():
     """One row, ``B = [[-1, 1e-6, 0]]`` (largest payoff 1: scaled as it is): column 2 leaves
     the column player exactly :data:`~analysis.equilibrium.TOLERANCE` to gain by column 1,
     which is within it; the profile is kept, not replaced by column 1."""
-    assert 1e-6 == equilibrium.TOLERANCE
+    assert equilibrium.TOLERANCE == 1e-6
     game = MatrixGame(np.stack([[[1.0, 1.0, 1.0]], [[-1.0, 1e-6, 0.0]]]), None, None)
     got = equilibrium.verify_equilibrium(game, [1.0], [0.0, 0.0, 1.0])
     assert got.col.tolist() == [0.0, 0.0, 1.0]
