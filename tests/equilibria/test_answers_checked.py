@@ -470,6 +470,37 @@ def test_the_support_estimate_counts_the_pairs_of_equal_size(m, n):
     assert equilibrium.support_pairs(m, n) == pairs
 
 
+@pytest.mark.parametrize(
+    ("m", "n", "bounds"),
+    [
+        (1, 4, (2, 5)),  # a segment; a 4-simplex (5 facets, 5 vertices)
+        (2, 3, (5, 6)),  # a pentagon; a 3-polytope of 5 facets, 2 k - 4 = 6 vertices
+        (4, 4, (20, 20)),  # 4-polytopes of 8 facets: k (k - 3) / 2 = 20
+        (3, 5, (12, 20)),  # 2 * 8 - 4; a 5-polytope of 8 facets: 2 C(k - 3, 2) = 20
+    ],
+)
+def test_the_vertex_bound_is_mcmullens_worked_by_hand(m, n, bounds):
+    """The upper bound theorem's counts for the simple polytopes of dimension 1 to 5, each
+    with ``m + n`` facets (the duals of cyclic polytopes; Ziegler 1995, section 8.4)."""
+    assert equilibrium.vertex_bound(m, n) == bounds
+    rows, cols = bounds
+    assert equilibrium.vertex_work(m, n) == rows * m * m + cols * n * n
+
+
+@pytest.mark.parametrize("shape", [(1, 3), (3, 1)])
+def test_lemke_howson_answers_a_side_of_one_strategy_with_a_best_response(shape):
+    """No pivoting: the lone strategy against the other side's best response to it, the
+    second strategy (payoffs ``(0, 3, 1)`` for the side that chooses), as the solver yields
+    it."""
+    chooser = np.array([0.0, 3.0, 1.0]).reshape(shape)
+    a, b = (chooser, np.zeros(shape)) if shape[1] == 1 else (np.zeros(shape), chooser)
+    game = MatrixGame(np.stack([a, b]), None, None)
+    scaled, _ = equilibrium._scaled(game)
+    ((x, y),) = list(equilibrium._lemke_howson(*scaled))
+    lone, chosen = (x, y) if shape[0] == 1 else (y, x)
+    assert lone.tolist() == [1.0] and chosen.tolist() == [0.0, 1.0, 0.0]
+
+
 @settings(max_examples=20, deadline=None)
 @given(seeds, st.integers(2, 7), st.integers(2, 7))
 def test_the_vertex_bound_bounds_the_vertices_found(seed, m, n):
