@@ -161,6 +161,48 @@ def test_the_enumerations_find_exactly_the_brute_force_equilibria_of_small_games
     assert as_set([(one.row, one.col)]) <= oracle
 
 
+@pytest.mark.parametrize(
+    "solver", [equilibrium._vertex_enumeration, equilibrium._support_enumeration]
+)
+def test_the_enumerations_own_answers_are_the_equilibria_before_any_repair(solver):
+    """The battle of the sexes' three equilibria, by hand: both pure ones on the diagonal and
+    ``(3/5, 2/5)`` against ``(2/5, 3/5)``, as the enumeration yields them (the verification's
+    repair would hide a wrong half)."""
+    game = MatrixGame(np.stack([[[3, 0], [0, 2]], [[2, 0], [0, 3]]]).astype(float), None, None)
+    scaled, _ = equilibrium._scaled(game)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        found = list(solver(*scaled))
+    assert all(x.shape == (2,) and y.shape == (2,) for x, y in found)
+    expected = [([1.0, 0.0], [1.0, 0.0]), ([0.0, 1.0], [0.0, 1.0]), ([0.6, 0.4], [0.4, 0.6])]
+    assert as_set(found) == as_set((np.array(x), np.array(y)) for x, y in expected)
+    assert len(found) == 3
+
+
+def test_support_enumeration_solves_the_other_systems_beside_a_singular_one():
+    """The battle of the sexes with column 1 repeated as column 2: of the column supports
+    of size 2 against rows {0, 1}, {1, 2} gives a singular system (two equal columns), and
+    the others are solved one by one beside it. The five equilibria of equal supports, by
+    hand: the three pure ones (row 0 with column 0, row 1 with column 1 or 2) and the
+    battle's mixed one, ``(3/5, 2/5)`` against ``(2/5, 3/5)`` on columns {0, 1} or {0, 2};
+    the brute force (the oracle above) finds the same."""
+    game = MatrixGame(
+        np.array([[[3, 0, 0], [0, 2, 2]], [[2, 0, 0], [0, 3, 3]]], dtype=float), None, None
+    )
+    found = nash_equilibria(game, "support_enumeration")
+    expected = [
+        ([1, 0], [1, 0, 0]),
+        ([0, 1], [0, 1, 0]),
+        ([0, 1], [0, 0, 1]),
+        ([0.6, 0.4], [0.4, 0.6, 0]),
+        ([0.6, 0.4], [0.4, 0, 0.6]),
+    ]
+    assert as_set((e.row, e.col) for e in found) == as_set(
+        (np.array(x, float), np.array(y, float)) for x, y in expected
+    )
+    assert as_set(brute_force_equilibria(game)) == as_set((e.row, e.col) for e in found)
+
+
 @settings(max_examples=40, deadline=None)
 @given(seeds, st.integers(1, 6), st.integers(1, 6))
 def test_every_method_gives_the_value_of_a_zero_sum_game(seed, m, n):
@@ -212,11 +254,163 @@ def test_a_column_strategy_in_the_wrong_order_is_repaired():
     np.testing.assert_allclose(repaired.row, truth.row, atol=1e-12)
 
 
+SADDLE = MatrixGame.zero_sum([[3, 1, 4], [1, 0, 2]])  # value 1 at (row 0, column 1)
+
+
+def test_a_zero_sum_profile_that_is_no_equilibrium_is_refused_word_for_word():
+    """Row 1 against column 0 in the game scaled by 4: the row player gains 3/4 - 1/4 by row 0,
+    the column player 0 - (-1/4) by column 1, NashConv 3/4; neither half can be completed
+    (the value 1 needs row 0 and column 1), and the LP is what to use."""
+    with pytest.raises(equilibrium.EquilibriumError) as caught:
+        equilibrium.verify_equilibrium(SADDLE, [0.0, 1.0], [1.0, 0.0, 0.0], method="test")
+    assert str(caught.value) == (
+        "test's answer is not an equilibrium of this 2 x 3 game (NashConv 0.75 in the game "
+        "scaled to payoffs in [-1, 1], more than the tolerance 1e-06) and could not be "
+        "repaired; use lp instead"
+    )
+
+
+@pytest.mark.parametrize(
+    ("row", "col"),
+    [
+        ([np.nan, 1.0], [1.0, 0.0, 0.0]),  # column 0 is no optimal column: not completed
+        ([1.5, -0.5], [1.0, 0.0, 0.0]),  # -0.5 is no rounding to clip
+        ([0.0, 0.0], [0.0, 0.0, 0.0]),
+        ([None, 1.0], [1.0, 0.0, 0.0]),  # a missing probability
+        ([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),  # three rows' probabilities in a game of two
+    ],
+)
+def test_a_profile_that_is_no_strategy_is_refused_word_for_word(row, col):
+    with pytest.raises(equilibrium.EquilibriumError) as caught:
+        equilibrium.verify_equilibrium(SADDLE, row, col, method="test")
+    assert str(caught.value) == (
+        "test's answer is not an equilibrium of this 2 x 3 game (its strategies are not "
+        "probabilities in the game scaled to payoffs in [-1, 1], more than the tolerance "
+        "1e-06) and could not be repaired; use lp instead"
+    )
+
+
+@pytest.mark.parametrize(
+    ("row", "col"),
+    [
+        ([2.0, 0.0], [0.0, 2.0, 0.0]),  # renormalised
+        ([1 + 1e-7, -1e-7], [0.0, 1.0, 0.0]),  # a negative of rounding clipped
+        ([1 + 1e-6, -1e-6], [-1e-6, 1 + 1e-6, 0.0]),  # down to -TOLERANCE itself, both sides
+    ],
+)
+def test_a_strategy_is_renormalised_and_its_rounding_negatives_clipped(row, col):
+    """The saddle game's equilibrium is row 0 against column 1, exactly."""
+    got = equilibrium.verify_equilibrium(SADDLE, row, col, method="test")
+    assert got.row.tolist() == [1.0, 0.0] and got.col.tolist() == [0.0, 1.0, 0.0]
+
+
+def test_the_row_strategy_given_is_kept_and_the_column_completed_from_it():
+    """Row 0 of ``A = [[0, 0, 0], [1, 1, -1]]`` (the column player indifferent everywhere) is
+    a best response to ``y`` exactly when ``y_0 + y_1 - y_2 <= 0``: the column 0 given is not
+    (row 1 gains 1), and the completion must keep row 1 from doing better, which leaves only
+    column 2 among the pure columns. (Row 1 against column 0 is an equilibrium too, the one a
+    completion of the column strategy would give: the row strategy comes first.)"""
+    game = MatrixGame(np.stack([[[0, 0, 0], [1, 1, -1]], np.zeros((2, 3))]), None, None)
+    got = equilibrium.verify_equilibrium(game, [1.0, 0.0], [1.0, 0.0, 0.0], method="test")
+    np.testing.assert_array_equal(got.row, [1.0, 0.0])
+    assert got.col[2] >= 0.5 and got.value == 0.0
+
+
+def test_a_profile_within_the_tolerance_itself_is_taken_as_given():
+    """One row, ``B = [[-1, 1e-6, 0]]`` (largest payoff 1: scaled as it is): column 2 leaves
+    the column player exactly :data:`~analysis.equilibrium.TOLERANCE` to gain by column 1,
+    which is within it; the profile is kept, not replaced by column 1."""
+    assert equilibrium.TOLERANCE == 1e-6
+    game = MatrixGame(np.stack([[[1.0, 1.0, 1.0]], [[-1.0, 1e-6, 0.0]]]), None, None)
+    got = equilibrium.verify_equilibrium(game, [1.0], [0.0, 0.0, 1.0])
+    assert got.col.tolist() == [0.0, 0.0, 1.0]
+
+
+def test_an_answer_is_the_solver_s_by_default():
+    with pytest.raises(equilibrium.EquilibriumError, match=r"^the solver's answer is not an "):
+        equilibrium.verify_equilibrium(SADDLE, [0.0, 1.0], [1.0, 0.0, 0.0])
+
+
+def test_the_row_strategy_is_completed_from_a_right_column_strategy():
+    """The saddle game: row 1 is wrong and no column completes it; column 1 is right, and
+    row 0 is completed from it."""
+    got = equilibrium.verify_equilibrium(SADDLE, [0.0, 1.0], [0.0, 1.0, 0.0], method="test")
+    np.testing.assert_allclose(got.row, [1.0, 0.0], atol=1e-12)
+    assert got.col.tolist() == [0.0, 1.0, 0.0] and got.value == pytest.approx(1.0)
+
+
+def test_a_column_strategy_is_completed_where_the_row_earns_its_least_payoff():
+    """``A = -1`` everywhere (the row player's payoff is the scaled game's lowest, -1) and
+    ``B = I``: against row 0 the column player must play column 0; ``(0.5, 0.5)`` given is
+    completed to it, though ``(0.5, 0.5)`` against ``(0.5, 0.5)`` is an equilibrium too."""
+    game = MatrixGame(np.stack([-np.ones((2, 2)), np.eye(2)]), None, None)
+    got = equilibrium.verify_equilibrium(game, [1.0, 0.0], [0.5, 0.5], method="test")
+    np.testing.assert_array_equal(got.row, [1.0, 0.0])
+    np.testing.assert_allclose(got.col, [1.0, 0.0], atol=1e-12)
+    assert got.value == -1.0
+
+
+def test_the_lp_reports_a_value_of_zero_without_a_sign():
+    """HiGHS gives rock-paper-scissors and ``[[0]]`` the value -0.0; the answer (and so the
+    JSON and the tables) says 0.0."""
+    for matrix in ([[0.0]], [[0, -1, 1], [1, 0, -1], [-1, 1, 0]]):
+        assert repr(solve_zero_sum(matrix).value) == "0.0"
+
+
 def test_a_wrong_linear_program_answer_is_caught(monkeypatch):
     game = MatrixGame.zero_sum([[0, -1, 1], [1, 0, -1], [-1, 1, 0]])  # rock-paper-scissors
     monkeypatch.setattr(equilibrium, "_maximin", lambda a: (0.0, np.eye(a.shape[0])[0]))
-    with pytest.raises(NatureGameError, match=r"not an equilibrium"):
+    # rock against rock: each player gains 1 by paper; neither rock is half of an equilibrium
+    with pytest.raises(
+        NatureGameError,
+        match=r"^the linear program \(lp\)'s answer is not an equilibrium of this 3 x 3 game "
+        r"\(NashConv 2 in",
+    ):
         solve_zero_sum(game)
+
+
+def _misreport(monkeypatch, which: int, shift: float) -> None:
+    """Make the ``which``-th call of ``_maximin`` (0: the row player's, 1: the column player's)
+    report its value ``shift`` too high; its strategy stays right."""
+    solve, calls = equilibrium._maximin, []
+
+    def maximin(a):
+        value, strategy = solve(a)
+        calls.append(a)
+        return value + (shift if len(calls) - 1 == which else 0.0), strategy
+
+    monkeypatch.setattr(equilibrium, "_maximin", maximin)
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_a_linear_program_value_its_strategies_do_not_earn_is_refused(monkeypatch, which):
+    """Rock-paper-scissors' value is 0: a row LP that says 0.5 (its uniform strategy guarantees
+    0), or a column LP that says it concedes -0.5, is refused, each alone."""
+    game = MatrixGame.zero_sum([[0, -1, 1], [1, 0, -1], [-1, 1, 0]])
+    _misreport(monkeypatch, which, 0.5)
+    with pytest.raises(NatureGameError, match=r"^the linear program \(lp\) gave the value "):
+        solve_zero_sum(game)
+
+
+def test_a_wrong_linear_program_value_is_refused_in_the_game_s_units(monkeypatch):
+    """The saddle game over its scale 4: value 1/4, guaranteed and conceded by row 0 and
+    column 1; a row LP that says 1/4 + 1/2 is refused with the values times 4."""
+    _misreport(monkeypatch, 0, 0.5)
+    with pytest.raises(equilibrium.EquilibriumError) as caught:
+        solve_zero_sum(SADDLE)
+    assert str(caught.value) == (
+        "the linear program (lp) gave the value 3 but its strategies guarantee 1 and concede 1 "
+        "on this 2 x 3 game: not the game's value"
+    )
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_a_linear_program_value_off_by_the_tolerance_is_accepted(monkeypatch, which):
+    """The game ``[[0]]``: its strategies guarantee and concede exactly 0, and a value
+    :data:`~analysis.equilibrium.TOLERANCE` off is still within it (the bound is inclusive)."""
+    _misreport(monkeypatch, which, equilibrium.TOLERANCE)
+    eq = solve_zero_sum([[0.0]])
+    assert eq.value == (equilibrium.TOLERANCE if which == 0 else 0.0)
 
 
 def test_the_report_shows_a_verified_equilibrium_of_a_large_general_sum_game():
@@ -274,6 +468,37 @@ def test_the_support_estimate_counts_the_pairs_of_equal_size(m, n):
         for _ in combinations(range(n), k)
     )
     assert equilibrium.support_pairs(m, n) == pairs
+
+
+@pytest.mark.parametrize(
+    ("m", "n", "bounds"),
+    [
+        (1, 4, (2, 5)),  # a segment; a 4-simplex (5 facets, 5 vertices)
+        (2, 3, (5, 6)),  # a pentagon; a 3-polytope of 5 facets, 2 k - 4 = 6 vertices
+        (4, 4, (20, 20)),  # 4-polytopes of 8 facets: k (k - 3) / 2 = 20
+        (3, 5, (12, 20)),  # 2 * 8 - 4; a 5-polytope of 8 facets: 2 C(k - 3, 2) = 20
+    ],
+)
+def test_the_vertex_bound_is_mcmullens_worked_by_hand(m, n, bounds):
+    """The upper bound theorem's counts for the simple polytopes of dimension 1 to 5, each
+    with ``m + n`` facets (the duals of cyclic polytopes; Ziegler 1995, section 8.4)."""
+    assert equilibrium.vertex_bound(m, n) == bounds
+    rows, cols = bounds
+    assert equilibrium.vertex_work(m, n) == rows * m * m + cols * n * n
+
+
+@pytest.mark.parametrize("shape", [(1, 3), (3, 1)])
+def test_lemke_howson_answers_a_side_of_one_strategy_with_a_best_response(shape):
+    """No pivoting: the lone strategy against the other side's best response to it, the
+    second strategy (payoffs ``(0, 3, 1)`` for the side that chooses), as the solver yields
+    it."""
+    chooser = np.array([0.0, 3.0, 1.0]).reshape(shape)
+    a, b = (chooser, np.zeros(shape)) if shape[1] == 1 else (np.zeros(shape), chooser)
+    game = MatrixGame(np.stack([a, b]), None, None)
+    scaled, _ = equilibrium._scaled(game)
+    ((x, y),) = list(equilibrium._lemke_howson(*scaled))
+    lone, chosen = (x, y) if shape[0] == 1 else (y, x)
+    assert lone.tolist() == [1.0] and chosen.tolist() == [0.0, 1.0, 0.0]
 
 
 @settings(max_examples=20, deadline=None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import warnings
 
 import nashpy
@@ -22,6 +23,7 @@ from analysis.equilibrium import (
     solve_zero_sum,
 )
 from nature_game import Expert, RandomDriver, Rules, nature_policy
+from nature_game.base.errors import ParameterError
 from nature_game.base.matrix_game import MatrixGame, PayoffFileError, parse_payoffs, read_payoffs
 from nature_game.cli import main
 from nature_game.policies.metagame import estimate
@@ -76,6 +78,36 @@ def test_known_values():
     np.testing.assert_allclose(biased.row, [1 / 16, 10 / 16, 5 / 16], atol=1e-9)
 
 
+def test_a_one_by_one_game_is_solved():
+    eq = solve_zero_sum([[2.0]])
+    assert (eq.value, eq.row.tolist(), eq.col.tolist()) == (2.0, [1.0], [1.0])
+
+
+@pytest.mark.parametrize(
+    ("matrix", "shape"),
+    [
+        ([1.0, 2.0], "(2,)"),  # one row
+        (np.zeros((0, 3)), "(0, 3)"),  # no strategy
+        ([[1.0, np.inf]], "(1, 2)"),
+        ([[1.0, None]], "(1, 2)"),  # a missing payoff is NaN, not a Python object
+    ],
+)
+def test_a_payoff_matrix_that_is_no_finite_2d_array_is_refused_in_its_words(matrix, shape):
+    with pytest.raises(
+        ParameterError,
+        match=rf"^a payoff matrix must be a finite 2-D array, not shape {re.escape(shape)}$",
+    ):
+        solve_zero_sum(matrix)
+
+
+def test_a_general_sum_game_is_refused_by_the_lp_in_its_words():
+    game = MatrixGame(np.stack([[[3, 0], [0, 2]], [[2, 0], [0, 3]]]), None, None)
+    with pytest.raises(
+        ParameterError, match=r"^solve_zero_sum needs a zero-sum game; use nash_equilibria$"
+    ):
+        solve_zero_sum(game)
+
+
 def test_nash_conv_and_exploitability_of_known_profiles():
     game = MatrixGame.zero_sum([[1, -1], [-1, 1]])  # matching pennies
     # playing heads always: the opponent gains 1 by tails, and the row player nothing
@@ -84,6 +116,37 @@ def test_nash_conv_and_exploitability_of_known_profiles():
     assert conv.nash_conv == pytest.approx(1)
     assert exploitability(game, np.array([1.0, 0.0]), np.array([0.5, 0.5])) == pytest.approx(0.5)
     assert nash_conv(game, np.array([0.5, 0.5]), np.array([0.5, 0.5])).nash_conv == pytest.approx(0)
+
+
+@pytest.mark.parametrize(
+    ("row", "col"), [([1.0, 0.0, 0.0], [1.0, 0.0, 0.0]), ([1.0, 0.0], [1.0, 0.0])]
+)
+def test_nash_conv_names_the_shapes_it_needs(row, col):
+    game = MatrixGame.zero_sum([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])
+    with pytest.raises(ParameterError, match=r"^strategies must have shapes \(2,\) and \(3,\)$"):
+        nash_conv(game, row, col)
+
+
+@pytest.mark.parametrize(
+    ("payoff", "row", "col", "gains"),
+    [
+        (1000.0, [1.001], [1.0], r"-0\.99999+\d*, 0\.0"),  # 1000 (1 - 1.001): the row's
+        (1000.0, [1.0], [0.999], r"0\.0, -1\.0"),  # 1000 (0.999 - 1): the column's
+        (1.0, [1 + 1.5e-12], [1.0], r"-1\.4999\d*e-12, 0\.0"),  # past 1e-12 with payoffs of 1
+    ],
+)
+def test_nash_conv_refuses_a_best_response_that_does_worse(payoff, row, col, gains):
+    """In the 1 x 1 game ``[[payoff]]`` a strategy of mass above 1 is no distribution, and its
+    "best response" (the pure strategy, mass 1) earns less than it: refused beyond rounding,
+    1e-12 times the largest payoff (at least 1)."""
+    with pytest.raises(RuntimeError, match=rf"^a negative best-response improvement: {gains}$"):
+        nash_conv(MatrixGame.zero_sum([[payoff]]), row, col)
+
+
+def test_nash_conv_clips_a_negative_improvement_of_rounding_to_zero():
+    """``1000 (1 - (1 + 1e-13)) = -1e-10``: within 1e-12 times the largest payoff, 1000."""
+    conv = nash_conv(MatrixGame.zero_sum([[1000.0]]), [1 + 1e-13], [1.0])
+    assert (conv.nash_conv, conv.row_improvement, conv.col_improvement) == (0.0, 0.0, 0.0)
 
 
 @given(games, st.data())

@@ -249,3 +249,79 @@ def test_the_step_kernel_refuses_a_group_in_another_groups_place():
         game.step(state=out, out=state, **groups)
     with pytest.raises(TypeError):  # a strided array where the kernel reads contiguous ones
         game.step(state=state._replace(lane=np.arange(4)[::2]), out=out, **groups)
+
+
+@pytest.mark.parametrize(
+    ("bad_row", "status"),
+    [
+        (None, 0),  # every row a distribution, greedy rows (zeros) among them
+        ([0.5, 0.6, -0.1], 1),  # sums to 1, one probability negative
+        ([np.nan, 0.5, 0.5], 1),
+        ([np.inf, 0.0, 0.0], 1),
+        ([0.5, 0.5, 0.1], 2),  # no probability wrong, the sum 1.1
+        ([0.5, 0.5, 2e-9], 2),  # the sum past the tolerance of 1e-9
+        ([0.5, 0.5, 5e-10], 0),  # within it
+    ],
+)
+def test_check_table_reads_every_row_of_a_table(bad_row, status):
+    """Five rows, the last one the row tested: a table longer than its three actions."""
+    table = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.2, 0.3, 0.5]] * 2)
+    table = np.ascontiguousarray(table[:5])
+    if bad_row is not None:
+        table[4] = bad_row
+    assert game.check_table(table, 1e-9) == status
+
+
+def test_check_table_takes_a_sum_off_by_the_tolerance_itself():
+    """Dyadic numbers, so every sum is exact: ``1 + 2^-20`` is within a tolerance of ``2^-20``."""
+    table = np.array([[0.5, 0.25, 0.25 + 2.0**-20], [0.5, 0.25, 0.25 + 2.0**-19]])
+    assert game.check_table(table[:1].copy(), 2.0**-20) == 0
+    assert game.check_table(table, 2.0**-20) == 2
+
+
+def test_check_table_says_a_bad_probability_before_a_bad_sum():
+    """Status 1 wins over 2 whichever row comes first: a bad sum, then a negative probability."""
+    table = np.array([[0.5, 0.5, 0.5], [1.0, 0.0, 0.0], [1.5, -0.5, 0.0]])
+    assert game.check_table(table, 1e-9) == 1
+
+
+def test_sample_rows_draws_each_action_on_its_half_open_interval():
+    """``[0, p_0)`` is action 0, ``[p_0, p_0 + p_1)`` action 1, the rest action 2 (dyadic
+    probabilities, so the partial sums are exact): ``u`` on a partial sum takes the next
+    action, and an action of probability 0 is never drawn, not even at ``u = 0``."""
+    table = np.array([[0.5, 0.25, 0.25], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    rows = np.array([0, 0, 0, 0, 0, 1, 1, 2, 2], dtype=np.int64)
+    u = np.array([0.0, 0.5 - 2**-53, 0.5, 0.75 - 2**-53, 0.75, 0.0, 1 - 2**-53, 0.0, 0.5])
+    out = np.empty(rows.size, dtype=np.int64)
+    game.sample_rows(table, rows, u, out)
+    np.testing.assert_array_equal(out, [0, 0, 1, 1, 2, 1, 1, 2, 2])
+
+
+@pytest.mark.parametrize("row", [-1, 3])
+def test_sample_rows_refuses_a_row_outside_the_table_in_its_words(row):
+    table, out = np.full((3, 3), 1 / 3), np.empty(1, dtype=np.int64)
+    with pytest.raises(IndexError, match=r"^a state index outside the policy's table$"):
+        game.sample_rows(table, np.array([row], dtype=np.int64), np.array([0.5]), out)
+
+
+@pytest.mark.parametrize(
+    ("p", "u_on", "spawned"), [(0.5, 0.5, 0), (0.5, 0.5 - 2**-53, 1), (0.0, 0.0, 0)]
+)
+def test_a_car_comes_when_the_draw_is_below_p(p, u_on, spawned):
+    """``random_lane`` on three free lanes: a car when ``u < p`` (so never at ``p = 0``, not even
+    at ``u = 0``), in the lane ``floor(3 u_lane)``: lane 0 (bit 1) for ``u_lane = 0.2``."""
+    count, nth = game.lane_tables(3)
+    out = np.empty(1, dtype=np.int64)
+    game.spawn_bits(
+        np.array([game.RANDOM_LANE], dtype=np.int64),
+        np.array([p]),
+        np.zeros(1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+        np.array([[u_on], [0.2]]),
+        np.array([0b111], dtype=np.int64),
+        np.array([0b111], dtype=np.int64),
+        count,
+        nth,
+        out,
+    )
+    assert out[0] == spawned
