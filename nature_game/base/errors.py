@@ -17,6 +17,7 @@ __all__ = [
     "NatureGameError",
     "ParameterError",
     "RoadFormatError",
+    "SolverError",
     "UnknownNameError",
 ]
 
@@ -46,6 +47,15 @@ class RoadFormatError(NatureGameError, ValueError):
         self.source = source
         where = f"{source}, " if source is not None else ""
         super().__init__(f"{where}line {line}, column {column}: {problem}")
+
+
+class SolverError(NatureGameError, ArithmeticError):
+    """An exact solver that could not answer: its own check failed (rounding, not a guess).
+
+    Raised where a computation on a valid input stops rather than give an answer it cannot
+    stand behind (the simplex of a state's matrix game that lost its pivot row to rounding,
+    say); the message says where. Not bad input, but said in one line all the same.
+    """
 
 
 class IllegalActionError(NatureGameError, ValueError):

@@ -71,7 +71,7 @@ import numpy as np
 from numba import njit
 
 from nature_game.base import checks
-from nature_game.base.errors import ParameterError
+from nature_game.base.errors import ParameterError, SolverError
 from nature_game.exact.best_response import (
     DEFAULT_TOLERANCE,
     AnySpawnSet,
@@ -452,11 +452,21 @@ def _iterate(
     values = np.zeros(n_states)
     backed = np.empty_like(values)
     sweeps = 0
+
+    def checked(source: np.ndarray, target: np.ndarray, record: bool) -> float:
+        try:
+            return sweep(source, target, record)
+        except ArithmeticError as err:  # the compiled simplex's own check, or a division
+            raise SolverError(
+                f"the exact solver stopped in sweep {sweeps + 1}: {err}; a state's matrix "
+                "game of nearly alike strategies defeated the simplex, and no answer is given"
+            ) from err
+
     while True:
-        change = sweep(values, values, False)
+        change = checked(values, values, False)
         sweeps += 1
         if change <= tolerance / 2 or sweeps >= max_sweeps:
-            rho = sweep(values, backed, True)
+            rho = checked(values, backed, True)
             sweeps += 1
             if 2 * rho <= tolerance or sweeps >= max_sweeps:
                 return values, rho, sweeps
@@ -491,6 +501,7 @@ def minimax(
         ParameterError: terrain control on, a budget out of ``[0, 1]``, ``gamma`` out of
             ``[0, 1)``.
         ModelTooLargeError: where the model has more than ``max_states`` states.
+        SolverError: where a state's matrix game defeats the simplex (rounding).
     """
     budget, gamma = _budget(budget), _gamma(gamma)
     tolerance = checks.positive("the minimax tolerance", tolerance)
@@ -710,6 +721,8 @@ def restricted_game(
     Raises:
         ParameterError: tables of the wrong shape, not distributions, or a nature
             strategy that spawns a set its state does not allow.
+        SolverError: where a state's matrix game defeats the simplex (rounding: nearly
+            alike basis strategies).
     """
     gamma = _gamma(gamma)
     tolerance = checks.positive("the restricted game's tolerance", tolerance)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import json
 import math
@@ -13,6 +14,7 @@ from support import z_bound
 
 import scenarios
 from nature_game import Engine, Rules, exact
+from nature_game.base.errors import NatureGameError, SolverError
 from nature_game.cli import main
 from nature_game.policies.expert import Expert
 from nature_game.policies.policy import RandomDriver
@@ -84,6 +86,30 @@ def test_a_game_of_near_duplicate_strategies_gets_certified_strategies():
     assert x.sum() == pytest.approx(1) and y.sum() == pytest.approx(1)
     assert (x @ payoff).min() == pytest.approx(value, abs=1e-9)
     assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
+
+
+def test_a_simplex_that_stops_is_one_line_naming_the_sweep():
+    """Where a state's matrix game defeats the simplex, the solver says so and gives nothing.
+
+    The compiled simplex raises ``ArithmeticError`` where rounding lost its pivot row (met
+    in the growth on road ``c``); the iteration turns it into a ``SolverError`` (a
+    ``NatureGameError``: the command line prints it in one line) naming the sweep.
+    """
+    minimax_module = importlib.import_module("nature_game.exact.minimax")
+    calls = []
+
+    def sweep(source, target, record):
+        calls.append(record)
+        if len(calls) == 3:
+            raise ArithmeticError("the matrix game's simplex found no pivot row (rounding)")
+        target[:] = source + 1.0 / len(calls)
+        return 1.0 / len(calls)
+
+    with pytest.raises(SolverError) as caught:
+        minimax_module._iterate(sweep, 4, 1e-9, 100)
+    message = str(caught.value)
+    assert message.startswith("the exact solver stopped in sweep 3: the matrix game's simplex")
+    assert "\n" not in message and isinstance(caught.value, NatureGameError)
 
 
 def _games(rules: Rules, model: exact.ExactModel, values: np.ndarray, budget: float):
