@@ -88,6 +88,115 @@ def test_a_game_of_near_duplicate_strategies_gets_certified_strategies():
     assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
 
 
+#: A state's game of the restricted game on road ``c`` (in a growth from seed 0's library,
+#: its alike rows and columns merged): eleven basis drivers alike to 1e-6.
+#: The compiled simplex's tableau degenerates on it (a slack column enters with a reduced
+#: cost of -4 and no positive entry) and it stops with "no pivot row"; scipy's LP solves it.
+DEGENERATE_ON_C = [
+    [
+        -0.3269057369454066,
+        -0.2864751524390312,
+        -0.3664898611165726,
+        -0.3665344556234626,
+        -0.2475866367931045,
+        -0.36661566438229426,
+    ],
+    [
+        -0.32690514449273167,
+        -0.28649962607415613,
+        -0.3664914459851021,
+        -0.3665352480577273,
+        -0.2475832736339973,
+        -0.36661645774911433,
+    ],
+    [
+        -0.3269057368562682,
+        -0.2864677648405407,
+        -0.3664898611165726,
+        -0.3665344556234626,
+        -0.24758663679310444,
+        -0.36661566411505864,
+    ],
+    [
+        -0.3269057370616201,
+        -0.2864847839768526,
+        -0.3664898611165726,
+        -0.36653445562346254,
+        -0.2475866367931045,
+        -0.36661566473070106,
+    ],
+    [
+        -0.32690573702621706,
+        -0.28648184983577607,
+        -0.36648986111657267,
+        -0.3665344556234626,
+        -0.24758663679310455,
+        -0.36661566462456285,
+    ],
+    [
+        -0.3269057370678955,
+        -0.28648530406151335,
+        -0.36648986111657267,
+        -0.3665344556234626,
+        -0.24758663679310453,
+        -0.3666156647495144,
+    ],
+    [
+        -0.32690573706389886,
+        -0.2864849728285454,
+        -0.36648986111657267,
+        -0.3665344556234626,
+        -0.24758663679310453,
+        -0.36661566473753254,
+    ],
+    [
+        -0.32690573694093333,
+        -0.2864747817005506,
+        -0.3664898611165727,
+        -0.36653445562346265,
+        -0.24758663679310453,
+        -0.36661566436888343,
+    ],
+    [
+        -0.3269058151977457,
+        -0.2864833640142586,
+        -0.3664896521531582,
+        -0.36653435114175537,
+        -0.24758708022244733,
+        -0.36661556019139796,
+    ],
+    [
+        -0.326905815080175,
+        -0.2864736200026072,
+        -0.3664896521531582,
+        -0.36653435114175537,
+        -0.2475870802224473,
+        -0.3666155598389226,
+    ],
+    [
+        -0.3269058149626062,
+        -0.2864638761429458,
+        -0.3664896521531582,
+        -0.36653435114175537,
+        -0.2475870802224473,
+        -0.3666155594864527,
+    ],
+]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=ArithmeticError,
+    reason="known: the compiled simplex stops on this near-degenerate game (growth on c)",
+)
+def test_the_near_degenerate_game_of_road_c_is_solved():
+    payoff = np.array(DEGENERATE_ON_C)
+    value, x, y = exact.matrix_game_value(payoff)
+    assert value == pytest.approx(_lp_value(payoff), abs=1e-9)
+    assert (x @ payoff).min() == pytest.approx(value, abs=1e-9)
+    assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
+
+
 def test_a_simplex_that_stops_is_one_line_naming_the_sweep():
     """Where a state's matrix game defeats the simplex, the solver says so and gives nothing.
 
