@@ -212,7 +212,19 @@ class Entrant:
         ``metagame --out`` wrote name its strategies back (``docs/tournaments.md``).
         """
         if self._learner_name():
-            return make(self.name, self.params, entrant=self.label)
+            try:
+                return make(self.name, self.params, entrant=self.label)
+            except NatureGameError as err:
+                shadowed = side == "nature" and plugins.entry_point_value(
+                    NATURE_ENTRY_POINTS, self.name
+                )
+                if not shadowed:
+                    raise
+                raise TournamentError(
+                    f"{err}: {self.name!r} names the learner here (rule 1 of "
+                    f"docs/tournaments.md); the per-step nature of that name is spelled "
+                    f"{shadowed}, with its keyword arguments"
+                ) from err
         name = self.strategy_in(strategies)
         if name is not None:
             pure = [float(s == name) for s in strategies]

@@ -84,6 +84,14 @@ def entry_point(group: str, name: str, what: str) -> Any | None:
     return None
 
 
+def entry_point_value(group: str, name: str) -> str | None:
+    """Where the installed plugin ``name`` of entry-point ``group`` lives (``module:Attr``)."""
+    for point in metadata.entry_points(group=group):
+        if point.name == name:
+            return point.value
+    return None
+
+
 def entry_point_names(group: str) -> list[str]:
     """The names of the installed plugins of entry-point ``group``."""
     return sorted(point.name for point in metadata.entry_points(group=group))

@@ -13,6 +13,7 @@ import pytest
 
 from analysis.tournaments.spec import GameSource, Tournament, TournamentError, parse_entrant
 from nature_game import exact
+from nature_game.base.errors import NatureGameError
 from nature_game.cli import main
 from nature_game.policies.nature import CAR_STRATEGIES, nature_policy
 from nature_game.policies.rollout import driver_policy
@@ -179,3 +180,20 @@ def test_a_position_name_for_a_labelled_file_is_refused_with_its_labels(tmp_path
 def test_a_per_step_nature_that_a_file_does_not_label_is_refused(blocker, tmp_path):
     with pytest.raises(TournamentError, match="is a per-step nature, which plays as a column"):
         parse_entrant("blocker:Blocker").make(("mixture", "none"), "nature")
+
+
+def test_a_nature_entrant_shadowed_by_a_learner_says_how_to_spell_the_nature():
+    """``best_response(budget=0.5)`` among the natures is the learner (rule 1), which takes no
+    budget: the refusal says so and names the per-step nature's spelling, which works."""
+    with pytest.raises(TournamentError) as caught:
+        parse_entrant("best_response(budget=0.5)").make(["left", "right"], "nature")
+    message = str(caught.value)
+    assert message.startswith("learner 'best_response' takes seed; not budget")
+    assert "nature_game.exact.best_response:BestResponseNature" in message
+    assert "\n" not in message
+    nature = parse_entrant("nature_game.exact.best_response:BestResponseNature(budget=0.5)")
+    assert nature.is_nature_policy and not nature.is_learner
+    # on the driver side, or where no nature has the name, the learner's own refusal stands
+    with pytest.raises(NatureGameError) as plain:
+        parse_entrant("best_response(budget=0.5)").make(["up", "down"], "driver")
+    assert str(plain.value) == "learner 'best_response' takes seed; not budget"
