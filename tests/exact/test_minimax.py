@@ -39,6 +39,17 @@ def _lp_value(payoff: np.ndarray) -> float:
     return -result.fun
 
 
+def _assert_solved(payoff: np.ndarray) -> None:
+    """``matrix_game_value`` agrees with scipy's LP and its strategies certify the value."""
+    value, x, y = exact.matrix_game_value(payoff)
+    assert value == pytest.approx(_lp_value(payoff), abs=1e-9)
+    assert x.min() >= 0 and y.min() >= 0
+    assert x.sum() == pytest.approx(1) and y.sum() == pytest.approx(1)
+    # each strategy guarantees the value: a certificate of optimality
+    assert (x @ payoff).min() == pytest.approx(value, abs=1e-9)
+    assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
+
+
 def test_the_matrix_game_solver_agrees_with_an_lp_and_certifies_its_strategies():
     """Guards the compiled simplex (a wrong pivot, a cycle on ties, the dual misread)."""
     rng = np.random.default_rng(1)
@@ -48,17 +59,11 @@ def test_the_matrix_game_solver_agrees_with_an_lp_and_certifies_its_strategies()
             payoff = np.round(payoff / 5)  # many ties: degenerate games
         if trial % 7 == 0:
             payoff[:] = payoff[:, :1]  # every column the same
-        value, x, y = exact.matrix_game_value(payoff)
-        assert value == pytest.approx(_lp_value(payoff), abs=1e-9)
-        assert x.min() >= 0 and y.min() >= 0
-        assert x.sum() == pytest.approx(1) and y.sum() == pytest.approx(1)
-        # each strategy guarantees the value: a certificate of optimality
-        assert (x @ payoff).min() == pytest.approx(value, abs=1e-9)
-        assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
+        _assert_solved(payoff)
 
 
-#: A state's game of the restricted game on fig5 (round 7 of a growth from seed 0's library,
-#: its alike rows and columns merged): seven basis drivers within 2e-9 of each other in the
+#: A state's game of the restricted game on fig5 (in a growth from seed 0's library, its
+#: alike rows and columns merged): seven basis drivers within 2e-9 of each other in the
 #: second column, the column every row's worst. The simplex's duals all rounded to zero or
 #: below, and normalising them divided by zero (``nature-game grow fig5`` stopped with a
 #: ZeroDivisionError from the compiled sweep).
@@ -79,13 +84,7 @@ def test_a_game_of_near_duplicate_strategies_gets_certified_strategies():
     The value agrees with scipy's LP; each strategy guarantees it within the solver's
     ``1e-9`` (the row player's: the pure row of the best guarantee).
     """
-    payoff = np.array(NEAR_DUPLICATES)
-    value, x, y = exact.matrix_game_value(payoff)
-    assert value == pytest.approx(_lp_value(payoff), abs=1e-9)
-    assert x.min() >= 0 and y.min() >= 0
-    assert x.sum() == pytest.approx(1) and y.sum() == pytest.approx(1)
-    assert (x @ payoff).min() == pytest.approx(value, abs=1e-9)
-    assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
+    _assert_solved(np.array(NEAR_DUPLICATES))
 
 
 #: A state's game of the restricted game on road ``c`` (in a growth from seed 0's library,
@@ -190,11 +189,7 @@ DEGENERATE_ON_C = [
     reason="known: the compiled simplex stops on this near-degenerate game (growth on c)",
 )
 def test_the_near_degenerate_game_of_road_c_is_solved():
-    payoff = np.array(DEGENERATE_ON_C)
-    value, x, y = exact.matrix_game_value(payoff)
-    assert value == pytest.approx(_lp_value(payoff), abs=1e-9)
-    assert (x @ payoff).min() == pytest.approx(value, abs=1e-9)
-    assert (payoff @ y).max() == pytest.approx(value, abs=1e-9)
+    _assert_solved(np.array(DEGENERATE_ON_C))
 
 
 def test_a_simplex_that_stops_is_one_line_naming_the_sweep():
