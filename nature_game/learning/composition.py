@@ -278,7 +278,7 @@ def sample_payoffs(
                 f"in context a game is paid for the region's {length} rows: steps must be "
                 f"{length}, not {steps}"
             )
-        if context.region and _forks(natures) and not answering:
+        if context.region and _forks(natures):
             arrival_seed, seed = children(seed, 2)
             arrivals = _arrivals(
                 primitives, rules, context, natures, passes=iterations * games, seed=arrival_seed
@@ -322,9 +322,11 @@ def _forks(natures: Sequence[Policy]) -> bool:
     """Whether games may be forked where a region begins: when the state is the engine's.
 
     So when every nature policy is Markov (:attr:`Policy.markov`); the fork copies the
-    engine's state, the terrain included under terrain control.
+    engine's state, the terrain included under terrain control. Not when one answers its
+    driver: each primitive's games then face a nature of their own, so the road before is
+    not the same drive for every primitive.
     """
-    return all(p.markov for p in natures)
+    return all(p.markov and not faces_its_driver(p) for p in natures)
 
 
 def _arrivals(
