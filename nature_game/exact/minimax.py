@@ -32,16 +32,10 @@ nature that plays a minmax strategy of every ``M_s(v)``. In normalised units
 ``residual = 2 rho`` bounds the value's error and how far either policy is from
 optimal.
 
-Each ``M_s`` is solved exactly by the simplex method (Dantzig; the textbook reduction
-of a matrix game to a linear programme, e.g. Thie & Keough 2008, section 9.3): with
-``M' = (M - min M) / (max M - min M) + 1``, in ``[1, 2]`` (scaled so that a game whose
-payoffs differ by ``1e-4`` is as well conditioned as one whose payoffs differ by 1),
-nature's LP ``max 1.w`` s.t. ``M' w <= 1``, ``w >= 0`` has 3 constraints, so its tableau
-is 4 rows by ``K + 4`` columns; Bland's rule keeps it from cycling, and a pivot lost to
-rounding raises ``ArithmeticError`` rather than return a wrong value. Its optimum is
-``1 / val(M')``, nature's strategy is ``w / 1.w`` and the driver's the dual prices of the
-three constraints, normalised. The sweep is compiled (numba): a state's game costs a few
-pivots of that small tableau.
+Each ``M_s`` is solved exactly by a compiled simplex (3 constraints: a state's game
+costs a few pivots of a 4-row tableau), and where rounding defeats it by HiGHS, certified
+(:mod:`nature_game.exact.matrix_game`): the sweep stops at that state, the state's game
+is solved in Python, and the sweep resumes after it.
 
 **The driver's information.** The model's state holds the driver's row, so the
 minimax driver is a full-state policy (:class:`~nature_game.exact.model.FullStatePolicy`).
@@ -79,6 +73,12 @@ from nature_game.exact.best_response import (
     _gamma,
     _NatureMDP,
 )
+from nature_game.exact.matrix_game import (
+    _column_strategy,
+    _solve_game,
+    _unique_lines,
+    lp_game,
+)
 from nature_game.exact.model import (
     DEFAULT_MAX_STATES,
     ExactModel,
@@ -95,170 +95,43 @@ __all__ = [
     "MinimaxResult",
     "RestrictedGame",
     "TableNature",
-    "matrix_game_value",
     "minimax",
     "restricted_game",
 ]
 
-#: The smallest tableau entry the simplex pivots on. The scaled payoffs are in [1, 2], so
-#: an entry below this is rounding of an exact zero: pivoting on one (3.9e-12, met in a
-#: restricted game of near-duplicate strategies) blows the tableau up to 1e16.
-_PIVOT = 1e-9
-#: Harris's tolerance of the ratio test (its first pass), on right-hand sides of order 1.
-_HARRIS = 1e-9
-#: A reduced cost counts as negative (the entering column) below minus this.
-_REDUCED = 1e-12
-#: How far below the value (a share of the game's range, at least 1) a pure strategy may
-#: guarantee where rounding lost the mixed one (:func:`_pure_strategy`).
-_LOST = 1e-7
-
 
 @njit(cache=True, nogil=True)
-def _solve_game(
+def _shapley_game(
+    s: int,
+    source: np.ndarray,
+    next_cell: np.ndarray,
+    successors: np.ndarray,
+    reward: np.ndarray,
+    budget: float,
+    gamma: float,
     payoff: np.ndarray,
-    rows: int,
-    columns: int,
-    tableau: np.ndarray,
-    basis: np.ndarray,
-    x: np.ndarray,
-) -> float:
-    """The value of the matrix game ``payoff[:rows, :columns]`` (the row player maximises).
+    legal: np.ndarray,
+) -> int:
+    """State ``s``'s game ``M_s`` of the module docstring into ``payoff[:, :columns]``.
 
-    The simplex method on the column player's LP (see the module docstring) in
-    ``tableau`` ``(rows + 1, >= columns + rows + 1)`` with Bland's rule; ``x`` gets the
-    row player's optimal strategy and ``tableau[:rows, -1]`` with ``basis`` the column
-    player's (read by :func:`_column_strategy`).
+    ``W(a, k) = source[next_cell[c, a] * n + successors[j, k]]`` (``s = c * n + j``)
+    over the legal sets (``successors[j] >= 0``), whose indices go to ``legal``;
+    returns how many there are.
     """
-    low = high = payoff[0, 0]
-    for a in range(rows):
-        for k in range(columns):
-            low = min(low, payoff[a, k])
-            high = max(high, payoff[a, k])
-    # M' = (M - low) / scale + 1 in [1, 2]: positive, and as well conditioned as the game
-    scale = high - low if high > low else 1.0
-    width = columns + rows + 1
-    last = width - 1
-    for i in range(rows + 1):
-        for j in range(width):
-            tableau[i, j] = 0.0
-    for a in range(rows):
-        for k in range(columns):
-            tableau[a, k] = (payoff[a, k] - low) / scale + 1.0
-        tableau[a, columns + a] = 1.0
-        tableau[a, last] = 1.0
-        basis[a] = columns + a
-    for k in range(columns):
-        tableau[rows, k] = -1.0
-    while True:
-        enter = -1
-        for j in range(last):
-            if tableau[rows, j] < -_REDUCED:
-                enter = j
-                break
-        if enter < 0:
-            break
-        # Harris's two-pass ratio test: the rows whose ratio is within the tolerance of
-        # the least, then of those the largest pivot (the least ratio alone may sit on
-        # a pivot of rounding size, which blows the tableau up)
-        bound = np.inf
-        for i in range(rows):
-            if tableau[i, enter] > _PIVOT:
-                bound = min(bound, (max(tableau[i, last], 0.0) + _HARRIS) / tableau[i, enter])
-        leave = -1
-        largest = 0.0
-        for i in range(rows):
-            entry = tableau[i, enter]
-            if entry > _PIVOT and max(tableau[i, last], 0.0) / entry <= bound and entry > largest:
-                leave, largest = i, entry
-        if leave < 0:  # a bounded LP always has one; rounding lost it: say so, never guess
-            raise ArithmeticError("the matrix game's simplex found no pivot row (rounding)")
-        pivot = tableau[leave, enter]
-        for j in range(width):
-            tableau[leave, j] /= pivot
-        for i in range(rows + 1):
-            if i != leave:
-                factor = tableau[i, enter]
-                if factor != 0.0:
-                    for j in range(width):
-                        tableau[i, j] -= factor * tableau[leave, j]
-        basis[leave] = enter
-    total = tableau[rows, last]
-    value = (1.0 / total - 1.0) * scale + low
-    mass = 0.0
-    for a in range(rows):
-        x[a] = max(tableau[rows, columns + a], 0.0)
-        mass += x[a]
-    if mass > 0.0:
-        for a in range(rows):
-            x[a] /= mass
-    else:  # rounding left no dual mass: a game of near-duplicate rows (met on fig5)
-        _pure_strategy(payoff, rows, columns, value, True, x)
-    return value
-
-
-@njit(cache=True, nogil=True)
-def _pure_strategy(
-    payoff: np.ndarray, rows: int, columns: int, value: float, by_rows: bool, strategy: np.ndarray
-) -> None:
-    """A pure optimal strategy where the simplex's rounding lost the mixed one.
-
-    In a game whose rows (or columns) differ by about 1e-9, as nearly alike basis drivers
-    make them, every dual of the final tableau can round to zero or below, leaving no
-    strategy to read. The row of the best guarantee (``max_a min_k payoff[a, k]``; for the
-    column player, ``min_k max_a``) is then taken, and only if it guarantees ``value``
-    within :data:`_LOST` of the game's range: an optimal strategy up to that, never a
-    guess (else :class:`ArithmeticError`).
-    """
-    low = high = payoff[0, 0]
-    for a in range(rows):
-        for k in range(columns):
-            low = min(low, payoff[a, k])
-            high = max(high, payoff[a, k])
-    lines, length = (rows, columns) if by_rows else (columns, rows)
-    best, guarantee = 0, 0.0
-    for i in range(lines):
-        worst = _entry(payoff, i, 0, by_rows)
-        for k in range(1, length):
-            entry = _entry(payoff, i, k, by_rows)
-            worst = min(worst, entry) if by_rows else max(worst, entry)
-        if i == 0 or (worst > guarantee if by_rows else worst < guarantee):
-            best, guarantee = i, worst
-    shortfall = value - guarantee if by_rows else guarantee - value
-    if shortfall > _LOST * max(high - low, 1.0):
-        raise ArithmeticError("the matrix game's simplex lost its optimal strategy (rounding)")
-    for i in range(lines):
-        strategy[i] = 0.0
-    strategy[best] = 1.0
-
-
-@njit(cache=True, nogil=True)
-def _column_strategy(
-    tableau: np.ndarray,
-    basis: np.ndarray,
-    payoff: np.ndarray,
-    rows: int,
-    columns: int,
-    value: float,
-    y: np.ndarray,
-) -> None:
-    """The column player's optimal strategy ``y`` from :func:`_solve_game`'s final tableau.
-
-    ``payoff`` and ``value`` are the game and its value, for :func:`_pure_strategy` where
-    rounding left no mass on the basis's columns.
-    """
-    last = columns + rows
-    for k in range(columns):
-        y[k] = 0.0
-    mass = 0.0
-    for i in range(rows):
-        if basis[i] < columns:
-            y[basis[i]] = max(tableau[i, last], 0.0)
-            mass += y[basis[i]]
-    if mass > 0.0:
-        for k in range(columns):
-            y[k] /= mass
-    else:
-        _pure_strategy(payoff, rows, columns, value, False, y)
+    n, sets = successors.shape
+    c, j = s // n, s % n
+    columns = 0
+    for k in range(sets):
+        if successors[j, k] >= 0:
+            legal[columns] = k
+            columns += 1
+    for a in range(N_ACTIONS):
+        base = next_cell[c, a] * n
+        stay = source[base + successors[j, 0]]
+        for i in range(columns):
+            after = source[base + successors[j, legal[i]]]
+            payoff[a, i] = reward[s, a] + gamma * ((1 - budget) * stay + budget * after)
+    return columns
 
 
 @njit(cache=True, nogil=True)
@@ -274,14 +147,16 @@ def _shapley_sweep(
     record: bool,
     driver: np.ndarray,
     nature: np.ndarray,
-) -> float:
-    """One Shapley backup of every state, cell by cell in ``order``; the largest change.
+    start: int,
+) -> tuple[float, int]:
+    """One Shapley backup of the states, cell by cell in ``order``, from position ``start``.
 
-    State ``c * n + j`` gets ``val(M_s)`` of the module docstring, with
-    ``W(a, k) = source[next_cell[c, a] * n + successors[j, k]]`` over the legal sets
-    (``successors >= 0``), written to ``target`` (``target is source``: Gauss-Seidel).
-    With ``record`` the driver's optimal strategy goes to ``driver[s]`` and nature's
-    (``q'``, over the lane sets) to ``nature[s]``.
+    Position ``p`` is state ``order[p // n] * n + p % n``; it gets ``val(M_s)``
+    (:func:`_shapley_game`), written to ``target`` (``target is source``:
+    Gauss-Seidel). With ``record`` the driver's optimal strategy goes to ``driver[s]`` and
+    nature's (``q'``, over the lane sets) to ``nature[s]``. Returns the largest change and
+    ``-1``, or, where the simplex failed, the change so far and the failing position (its
+    state left as it was: :func:`_resumed` solves it and resumes).
     """
     n, sets = successors.shape
     payoff = np.empty((N_ACTIONS, sets))
@@ -291,58 +166,63 @@ def _shapley_sweep(
     y = np.empty(sets)
     legal = np.empty(sets, dtype=np.int64)
     largest = 0.0
-    for c in order:
-        for j in range(n):
-            s = c * n + j
-            columns = 0
-            for k in range(sets):
-                if successors[j, k] >= 0:
-                    legal[columns] = k
-                    columns += 1
-            for a in range(N_ACTIONS):
-                base = next_cell[c, a] * n
-                stay = source[base + successors[j, 0]]
-                for i in range(columns):
-                    after = source[base + successors[j, legal[i]]]
-                    payoff[a, i] = reward[s, a] + gamma * ((1 - budget) * stay + budget * after)
-            new = _solve_game(payoff, N_ACTIONS, columns, tableau, basis, x)
-            largest = max(largest, abs(new - source[s]))
-            target[s] = new
-            if record:
-                _column_strategy(tableau, basis, payoff, N_ACTIONS, columns, new, y)
-                for a in range(N_ACTIONS):
-                    driver[s, a] = x[a]
-                for k in range(sets):
-                    nature[s, k] = 0.0
-                for i in range(columns):
-                    nature[s, legal[i]] = y[i]
-    return largest
-
-
-def matrix_game_value(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """The value and optimal strategies of a zero-sum matrix game (the row player maximises).
-
-    The compiled simplex of the module docstring, as Shapley's sweeps solve each
-    state's game (3 rows in :func:`minimax`, a basis's size in :func:`restricted_game`).
-
-    Args:
-        payoff: float ``(R, K)``, the row player's payoff.
-
-    Returns:
-        The value, the row player's strategy ``(R,)`` and the column player's ``(K,)``.
-    """
-    payoff = np.ascontiguousarray(payoff, dtype=np.float64)
-    if payoff.ndim != 2 or min(payoff.shape) < 1 or not np.all(np.isfinite(payoff)):
-        raise ParameterError(
-            f"a matrix game is a 2-d table of finite payoffs, not shape {payoff.shape}"
+    for p in range(start, len(order) * n):
+        s = order[p // n] * n + p % n
+        columns = _shapley_game(
+            s, source, next_cell, successors, reward, budget, gamma, payoff, legal
         )
-    rows, columns = payoff.shape
-    tableau = np.empty((rows + 1, columns + rows + 1))
-    basis = np.empty(rows, dtype=np.int64)
-    x, y = np.empty(rows), np.empty(columns)
-    value = _solve_game(payoff, rows, columns, tableau, basis, x)
-    _column_strategy(tableau, basis, payoff, rows, columns, value, y)
-    return float(value), x, y
+        new = _solve_game(payoff, N_ACTIONS, columns, tableau, basis, x)
+        if np.isnan(new):
+            return largest, p
+        if record:
+            if not _column_strategy(tableau, basis, payoff, N_ACTIONS, columns, new, y):
+                return largest, p
+            _store_shapley(s, x, y, legal[:columns], driver, nature)
+        largest = max(largest, abs(new - source[s]))
+        target[s] = new
+    return largest, -1
+
+
+@njit(cache=True, nogil=True)
+def _store_shapley(
+    s: int, x: np.ndarray, y: np.ndarray, legal: np.ndarray, driver: np.ndarray, nature: np.ndarray
+) -> None:
+    """State ``s``'s strategies: ``x`` over the actions, ``y`` over its ``legal`` sets."""
+    for a in range(N_ACTIONS):
+        driver[s, a] = x[a]
+    for k in range(nature.shape[1]):
+        nature[s, k] = 0.0
+    for i in range(len(legal)):
+        nature[s, legal[i]] = y[i]
+
+
+def _resumed(run, game_of, store, order: np.ndarray, n: int):
+    """A compiled sweep that resumes past each state whose game its simplex could not solve.
+
+    Such a state is solved in Python by :func:`~nature_game.exact.matrix_game.lp_game`
+    (HiGHS, certified). ``run(source, target, record, start)`` is the compiled sweep (its
+    largest change and the failing position, or ``-1``); ``game_of(s, source)`` the
+    state's game and whatever ``store(s, x, y, extra)`` needs to keep its strategies.
+    The sweep it makes, ``sweep(source, target, record)``, is :func:`_iterate`'s.
+    """
+
+    def sweep(source: np.ndarray, target: np.ndarray, record: bool) -> float:
+        largest, start = 0.0, 0
+        while True:
+            change, failed = run(source, target, record, start)
+            largest = max(largest, change)
+            if failed < 0:
+                return largest
+            s = int(order[failed // n]) * n + failed % n
+            payoff, extra = game_of(s, source)
+            value, x, y = lp_game(payoff)
+            if record:
+                store(s, x, y, extra)
+            largest = max(largest, abs(value - source[s]))
+            target[s] = value
+            start = failed + 1
+
+    return sweep
 
 
 @dataclass(frozen=True, eq=False)
@@ -459,7 +339,7 @@ def _iterate(
         except ArithmeticError as err:  # the compiled simplex's own check, or a division
             raise SolverError(
                 f"the exact solver stopped in sweep {sweeps + 1}: {err}; a state's matrix "
-                "game of nearly alike strategies defeated the simplex, and no answer is given"
+                "game defeated both the simplex and HiGHS, and no answer is given"
             ) from err
 
     while True:
@@ -501,7 +381,7 @@ def minimax(
         ParameterError: terrain control on, a budget out of ``[0, 1]``, ``gamma`` out of
             ``[0, 1)``.
         ModelTooLargeError: where the model has more than ``max_states`` states.
-        SolverError: where a state's matrix game defeats the simplex (rounding).
+        SolverError: where a state's matrix game defeats both the simplex and HiGHS.
     """
     budget, gamma = _budget(budget), _gamma(gamma)
     tolerance = checks.positive("the minimax tolerance", tolerance)
@@ -514,21 +394,22 @@ def minimax(
     driver = np.zeros((model.n_states, N_ACTIONS))
     nature = np.zeros((model.n_states, sets))
 
-    def sweep(source: np.ndarray, target: np.ndarray, record: bool) -> float:
+    steps = structure.next_cell, structure.successors, reward, budget, gamma
+
+    def run(source: np.ndarray, target: np.ndarray, record: bool, start: int):
         return _shapley_sweep(
-            source,
-            target,
-            structure.order,
-            structure.next_cell,
-            structure.successors,
-            reward,
-            budget,
-            gamma,
-            record,
-            driver,
-            nature,
+            source, target, structure.order, *steps, record, driver, nature, start
         )
 
+    def game_of(s: int, source: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        payoff, legal = np.empty((N_ACTIONS, sets)), np.empty(sets, dtype=np.int64)
+        columns = _shapley_game(s, source, *steps, payoff, legal)
+        return payoff[:, :columns], legal[:columns]
+
+    def store(s: int, x: np.ndarray, y: np.ndarray, legal: np.ndarray) -> None:
+        _store_shapley(s, x, y, legal, driver, nature)
+
+    sweep = _resumed(run, game_of, store, structure.order, len(structure.successors))
     values, rho, sweeps = _iterate(sweep, model.n_states, tolerance, max_sweeps)
     spawn = np.zeros((model.n_states, rules.n_lane_sets))
     spawn[:, :sets] = budget * nature
@@ -549,46 +430,42 @@ def minimax(
 
 
 @njit(cache=True, nogil=True)
-def _entry(payoff: np.ndarray, line: int, other: int, by_rows: bool) -> float:
-    """``payoff[line, other]`` (``by_rows``) or ``payoff[other, line]``."""
-    return payoff[line, other] if by_rows else payoff[other, line]
+def _restricted_state_game(
+    s: int,
+    source: np.ndarray,
+    next_cell: np.ndarray,
+    successors: np.ndarray,
+    reward: np.ndarray,
+    drivers: np.ndarray,
+    natures: np.ndarray,
+    gamma: float,
+    after: np.ndarray,
+    payoff: np.ndarray,
+) -> None:
+    """State ``s``'s game of the game restricted to a basis into ``payoff`` ``(N, M)``.
 
-
-@njit(cache=True, nogil=True)
-def _unique_lines(
-    payoff: np.ndarray, rows: int, columns: int, kept: np.ndarray, by_rows: bool
-) -> int:
-    """Move the rows (or columns) of ``payoff[:rows, :columns]`` unlike every earlier one first.
-
-    Lines equal within ``1e-12`` (two basis drivers, or two nature strategies, that act
-    alike in a state) are one strategy to the game, and left in they make the simplex's
-    tableau degenerate beyond what floating point resolves. ``kept[t]`` gets the original
-    index of line ``t``; returns how many are kept. The value is unchanged; a line left
-    out gets weight 0.
+    With ``s = c * n + j``: ``M_s[i, m] = sum_a drivers[i, s, a] (reward[s, a] + gamma
+    sum_k natures[m, s, k] source[next_cell[c, a] * n + successors[j, k]])``; ``after``
+    ``(3, M)`` is scratch.
     """
-    lines, length = (rows, columns) if by_rows else (columns, rows)
-    count = 0
-    for i in range(lines):
-        duplicate = False
-        for t in range(count):
-            same = True
-            for k in range(length):
-                if abs(_entry(payoff, i, k, by_rows) - _entry(payoff, t, k, by_rows)) > 1e-12:
-                    same = False
-                    break
-            if same:
-                duplicate = True
-                break
-        if not duplicate:
-            if count != i:
-                for k in range(length):
-                    if by_rows:
-                        payoff[count, k] = payoff[i, k]
-                    else:
-                        payoff[k, count] = payoff[k, i]
-            kept[count] = i
-            count += 1
-    return count
+    n, sets = successors.shape
+    c, j = s // n, s % n
+    rows, columns = drivers.shape[0], natures.shape[0]
+    for a in range(N_ACTIONS):
+        base = next_cell[c, a] * n
+        for m in range(columns):
+            total = 0.0
+            for k in range(sets):
+                q = natures[m, s, k]
+                if q != 0.0:
+                    total += q * source[base + successors[j, k]]
+            after[a, m] = reward[s, a] + gamma * total
+    for i in range(rows):
+        for m in range(columns):
+            total = 0.0
+            for a in range(N_ACTIONS):
+                total += drivers[i, s, a] * after[a, m]
+            payoff[i, m] = total
 
 
 @njit(cache=True, nogil=True)
@@ -605,15 +482,16 @@ def _restricted_sweep(
     record: bool,
     driver_weights: np.ndarray,
     nature_weights: np.ndarray,
-) -> float:
-    """One backup of every state of the game restricted to a basis (:func:`restricted_game`).
+    start: int,
+) -> tuple[float, int]:
+    """One backup of the states of the game restricted to a basis (:func:`restricted_game`).
 
-    State ``s = c * n + j`` gets the value of the matrix game
-    ``M_s[i, m] = sum_a drivers[i, s, a] (reward[s, a] + gamma sum_k natures[m, s, k]
-    source[next_cell[c, a] * n + successors[j, k]])``; with ``record`` the two players'
-    optimal weights go to ``driver_weights[s]`` and ``nature_weights[s]``.
+    As :func:`_shapley_sweep`, from position ``start``, with each state's game
+    :func:`_restricted_state_game` (its alike rows and columns merged first,
+    :func:`~nature_game.exact.matrix_game._unique_lines`); with ``record`` the two
+    players' optimal weights go to ``driver_weights[s]`` and ``nature_weights[s]``.
     """
-    n, sets = successors.shape
+    n = successors.shape[0]
     rows, columns = drivers.shape[0], natures.shape[0]
     after = np.empty((N_ACTIONS, columns))
     payoff = np.empty((rows, columns))
@@ -624,40 +502,30 @@ def _restricted_sweep(
     x = np.empty(rows)
     y = np.empty(columns)
     largest = 0.0
-    for c in order:
-        for j in range(n):
-            s = c * n + j
-            for a in range(N_ACTIONS):
-                base = next_cell[c, a] * n
-                for m in range(columns):
-                    total = 0.0
-                    for k in range(sets):
-                        q = natures[m, s, k]
-                        if q != 0.0:
-                            total += q * source[base + successors[j, k]]
-                    after[a, m] = reward[s, a] + gamma * total
+    for p in range(start, len(order) * n):
+        s = order[p // n] * n + p % n
+        _restricted_state_game(
+            s, source, next_cell, successors, reward, drivers, natures, gamma, after, payoff
+        )
+        unique = _unique_lines(payoff, rows, columns, kept_rows, True)
+        distinct = _unique_lines(payoff, unique, columns, kept_columns, False)
+        new = _solve_game(payoff, unique, distinct, tableau, basis, x)
+        if np.isnan(new):
+            return largest, p
+        if record:
+            if not _column_strategy(tableau, basis, payoff, unique, distinct, new, y):
+                return largest, p
             for i in range(rows):
-                for m in range(columns):
-                    total = 0.0
-                    for a in range(N_ACTIONS):
-                        total += drivers[i, s, a] * after[a, m]
-                    payoff[i, m] = total
-            unique = _unique_lines(payoff, rows, columns, kept_rows, True)
-            distinct = _unique_lines(payoff, unique, columns, kept_columns, False)
-            new = _solve_game(payoff, unique, distinct, tableau, basis, x)
-            largest = max(largest, abs(new - source[s]))
-            target[s] = new
-            if record:
-                _column_strategy(tableau, basis, payoff, unique, distinct, new, y)
-                for i in range(rows):
-                    driver_weights[s, i] = 0.0
-                for t in range(unique):
-                    driver_weights[s, kept_rows[t]] = x[t]
-                for m in range(columns):
-                    nature_weights[s, m] = 0.0
-                for t in range(distinct):
-                    nature_weights[s, kept_columns[t]] = y[t]
-    return largest
+                driver_weights[s, i] = 0.0
+            for t in range(unique):
+                driver_weights[s, kept_rows[t]] = x[t]
+            for m in range(columns):
+                nature_weights[s, m] = 0.0
+            for t in range(distinct):
+                nature_weights[s, kept_columns[t]] = y[t]
+        largest = max(largest, abs(new - source[s]))
+        target[s] = new
+    return largest, -1
 
 
 @dataclass(frozen=True, eq=False)
@@ -721,8 +589,7 @@ def restricted_game(
     Raises:
         ParameterError: tables of the wrong shape, not distributions, or a nature
             strategy that spawns a set its state does not allow.
-        SolverError: where a state's matrix game defeats the simplex (rounding: nearly
-            alike basis strategies).
+        SolverError: where a state's matrix game defeats both the simplex and HiGHS.
     """
     gamma = _gamma(gamma)
     tolerance = checks.positive("the restricted game's tolerance", tolerance)
@@ -754,22 +621,22 @@ def restricted_game(
     driver_weights = np.zeros((model.n_states, len(drivers)))
     nature_weights = np.zeros((model.n_states, len(natures)))
 
-    def sweep(source: np.ndarray, target: np.ndarray, record: bool) -> float:
+    steps = structure.next_cell, structure.successors, reward, drivers, legal, gamma
+
+    def run(source: np.ndarray, target: np.ndarray, record: bool, start: int):
         return _restricted_sweep(
-            source,
-            target,
-            structure.order,
-            structure.next_cell,
-            structure.successors,
-            reward,
-            drivers,
-            legal,
-            gamma,
-            record,
-            driver_weights,
-            nature_weights,
+            source, target, structure.order, *steps, record, driver_weights, nature_weights, start
         )
 
+    def game_of(s: int, source: np.ndarray) -> tuple[np.ndarray, None]:
+        payoff = np.empty((len(drivers), len(natures)))
+        _restricted_state_game(s, source, *steps, np.empty((N_ACTIONS, len(natures))), payoff)
+        return payoff, None
+
+    def store(s: int, x: np.ndarray, y: np.ndarray, _: None) -> None:
+        driver_weights[s], nature_weights[s] = x, y
+
+    sweep = _resumed(run, game_of, store, structure.order, n_configs)
     values, rho, sweeps = _iterate(sweep, model.n_states, tolerance, max_sweeps)
     return RestrictedGame(
         values,

@@ -183,13 +183,84 @@ DEGENERATE_ON_C = [
 ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ArithmeticError,
-    reason="known: the compiled simplex stops on this near-degenerate game (growth on c)",
-)
-def test_the_near_degenerate_game_of_road_c_is_solved():
-    _assert_solved(np.array(DEGENERATE_ON_C))
+def test_the_near_degenerate_game_of_road_c_is_solved_by_highs_and_certified():
+    """A game the compiled simplex loses its pivot row on is still solved, and certified.
+
+    Guards the fallback of ``nature_game.exact.matrix_game``: the simplex alone returns
+    NaN on this game (growth on ``c`` stopped there), HiGHS's answer is certified and
+    agrees with an independent LP.
+    """
+    payoff = np.array(DEGENERATE_ON_C)
+    matrix_game = importlib.import_module("nature_game.exact.matrix_game")
+    rows, columns = payoff.shape
+    compiled = matrix_game._solve_game(
+        payoff.copy(),
+        rows,
+        columns,
+        np.empty((rows + 1, rows + columns + 1)),
+        np.empty(rows, dtype=np.int64),
+        np.empty(rows),
+    )
+    assert np.isnan(compiled)  # the fallback, not the simplex, is what this test reaches
+    _assert_solved(payoff)
+
+
+def test_the_certified_lp_agrees_with_an_independent_lp_on_random_and_alike_games():
+    """``lp_game`` (the fallback) on its own: a wrong dual read, a lost scale or shift."""
+    matrix_game = importlib.import_module("nature_game.exact.matrix_game")
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        payoff = rng.normal(size=(int(rng.integers(1, 13)), int(rng.integers(1, 13))))
+        if trial % 2:  # rows within 1e-9 of each other, payoffs of -0.3 as on road c
+            payoff = -0.3 + payoff[:1] * 1e-3 + payoff * 1e-9
+        value, x, y = matrix_game.lp_game(payoff)
+        # the oracle is as exact as HiGHS's default tolerance (1e-7) on the raw payoffs;
+        # the certificate below is what pins the value to 1e-9 of the game's range
+        assert value == pytest.approx(_lp_value(payoff), abs=1e-7)
+        width = max(payoff.max() - payoff.min(), 1e-300)
+        assert (x @ payoff).min() >= value - matrix_game.CERTIFIED * width
+        assert (payoff @ y).max() <= value + matrix_game.CERTIFIED * width
+
+
+def test_a_sweep_resumes_after_each_state_the_simplex_could_not_solve():
+    """The resumed sweep solves the failing state by LP and goes on from the next one.
+
+    A compiled sweep stand-in fails at positions 1 and 2 of a Gauss-Seidel sweep whose
+    cells are visited in the order ``[1, 0]`` (two configurations a cell, so positions
+    0..3 are states 2, 3, 0, 1): each failing state gets its game's LP value, the sweep
+    restarts after it, the largest change counts the LP's states, and their strategies
+    are kept on a recording sweep.
+    """
+    minimax_module = importlib.import_module("nature_game.exact.minimax")
+    order, n = np.array([1, 0]), 2
+    failing = {1: 3, 2: 0}  # position -> its state
+    games = {s: np.array([[s + 1.0, 0.0], [0.0, s + 2.0]]) for s in range(4)}  # one optimum
+    starts, stored = [], {}
+
+    def run(source, target, record, start):
+        starts.append(start)
+        for p in range(start, len(order) * n):
+            if p in failing:
+                return 0.25, p
+            target[int(order[p // n]) * n + p % n] = 10.0
+        return 0.5, -1
+
+    sweep = minimax_module._resumed(
+        run,
+        lambda s, source: (games[s], f"extra {s}"),
+        lambda s, x, y, extra: stored.setdefault(s, (x, y, extra)),
+        order,
+        n,
+    )
+    values = np.zeros(4)
+    largest = sweep(values, values, True)
+    assert starts == [0, 2, 3]
+    for s in failing.values():
+        value, x, _ = exact.matrix_game_value(games[s])
+        assert values[s] == pytest.approx(value, abs=1e-12)
+        assert stored[s][2] == f"extra {s}" and stored[s][0] == pytest.approx(x)
+    assert values[2] == 10.0 and values[1] == 10.0  # the others, by the compiled sweep
+    assert largest == pytest.approx(20 / 9)  # state 3's game [[4, 0], [0, 5]], from 0
 
 
 def test_a_simplex_that_stops_is_one_line_naming_the_sweep():
