@@ -15,7 +15,9 @@ caption)``                             its file name in Markdown (``figures/NAME
 =====================================  ============================================================
 
 :func:`draw_figure` turns a drawing function (one of :mod:`analysis.reports.plots`, say) into a
-:class:`Figure` and closes what it drew; :func:`number`, :func:`with_ci` and
+:class:`Figure` and closes what it drew (:class:`PendingFigure` defers it, and
+:func:`draw_pending` draws a report's deferred figures at once, on worker processes if
+given a pool); :func:`number`, :func:`with_ci` and
 :func:`format_floats` format values for tables.
 
 The *rendering* is generic: :func:`render_html` gives one page that opens offline (every
@@ -83,6 +85,8 @@ from nature_game.base.errors import NatureGameError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure as MatplotlibFigure
+
+    from nature_game.base.workers import TaskPool
 
 __all__ = [
     "FIGURES_DIR",
@@ -296,6 +300,46 @@ def draw_figure(name: str, caption: str, draw: Callable[[], Any]) -> Figure:
     finally:
         for opened in set(plt.get_fignums()) - before:
             plt.close(opened)
+
+
+@dataclass(frozen=True)
+class PendingFigure:
+    """A figure not drawn yet: :func:`draw_figure`'s arguments, for :func:`draw_pending`.
+
+    A report's builder makes these instead of drawing each figure in turn, so that the
+    figures can be drawn at once on worker processes. ``draw`` is then sent to a worker:
+    make it picklable (a module-level function, or ``functools.partial`` of one with
+    its data), not a lambda.
+    """
+
+    name: str
+    caption: str
+    draw: Callable[[], Any]
+
+
+def _draw_one(_: None, pending: PendingFigure) -> Figure:
+    """:func:`draw_figure` of ``pending`` (a task of :func:`draw_pending`'s pool)."""
+    return draw_figure(pending.name, pending.caption, pending.draw)
+
+
+def draw_pending(
+    blocks: Iterable[Block | PendingFigure], pool: TaskPool | None = None
+) -> list[Block]:
+    """The blocks with every :class:`PendingFigure` drawn into a :class:`Figure`, in place.
+
+    With a ``pool`` (:func:`nature_game.base.workers.task_pool`'s) the figures are drawn on
+    its workers, all at once; without one, here, in turn. Either way each is drawn by
+    :func:`draw_figure`, whose bytes depend on the drawing alone.
+    """
+    blocks = list(blocks)
+    pending = [index for index, block in enumerate(blocks) if isinstance(block, PendingFigure)]
+    if pool is None or len(pending) < 2:
+        drawn = (_draw_one(None, blocks[index]) for index in pending)
+    else:
+        drawn = pool.map(_draw_one, None, [(blocks[index],) for index in pending])
+    for index, figure in zip(pending, drawn, strict=True):
+        blocks[index] = figure
+    return blocks
 
 
 def number(value: float | None, digits: int = 4) -> str:

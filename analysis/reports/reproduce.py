@@ -59,6 +59,7 @@ import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -74,10 +75,11 @@ from analysis.reports.document import (
     Block,
     Heading,
     Paragraph,
+    PendingFigure,
     ReportError,
     Table,
     check_column,
-    draw_figure,
+    draw_pending,
     format_floats,
     number,
     read_json_object,
@@ -107,6 +109,7 @@ from analysis.reports.tournament import write_tournament_report
 from analysis.tournaments.store import MANIFEST
 from nature_game.base.checks import is_number
 from nature_game.base.errors import NatureGameError
+from nature_game.base.workers import TaskPool
 from nature_game.learning.composition import MODES
 
 __all__ = [
@@ -462,13 +465,13 @@ def _primitives_blocks(results: Results) -> list[Block]:
     if table.empty:
         return [*blocks, Paragraph("`primitives.parquet` has no rows.")]
     blocks.append(
-        draw_figure(
+        PendingFigure(
             "fig3_lane_use",
             "After the paper's figure 3(c): the share of steps spent in each lane (lanes "
             "numbered from 0, left to right) by the expert and by the apprentice, the "
             "primitive MWAL learned from the expert, on each basis road R1 .. R8. Each "
             "panel's title gives each driver's collisions per step.",
-            lambda: lane_use_plot(table),
+            partial(lane_use_plot, table),
         )
     )
     wide = table.pivot_table(
@@ -514,35 +517,35 @@ def _composition_blocks(results: Results) -> list[Block]:
             blocks.append(Paragraph(f"Road {road}: {_NOT_IN_RUN}."))
             continue
         blocks.append(
-            draw_figure(
+            PendingFigure(
                 f"fig{figure}b_game_value_{road}",
                 f"After the paper's figure {figure}(b): the game value of {whose} in each "
                 f"region of road {road} over the iterations of the game against nature, "
                 f"{_running_mean_text(game_value_window(table, road))}",
-                lambda road=road: game_value_plot(table, road),
+                partial(game_value_plot, table[table["road"] == road], road),
             )
         )
         if composites is None:
             continue
         blocks.append(
-            draw_figure(
+            PendingFigure(
                 f"fig{figure}d_weights_{road}",
                 f"After the paper's figure {figure}(d): the weight of each primitive in "
                 f"{whose} in each region of road {road}, the weights it plays "
                 f"(`composites.parquet`): {played}.",
-                lambda road=road: weights_plot(composites, road),
+                partial(weights_plot, composites, road),
             )
         )
         nature = results.composition_nature
         if nature is not None and road in set(nature["road"]):
             blocks.append(
-                draw_figure(
+                PendingFigure(
                     f"fig{figure}e_nature_{road}",
                     f"Nature's weights in each region of road {road}, when it learns "
                     f"(`composition_nature.parquet`): each of its strategies' weight "
                     "averaged over the iterations, the mixture nature plays against the "
                     "composite.",
-                    lambda road=road, nature=nature: nature_weights_plot(nature, road),
+                    partial(nature_weights_plot, nature, road),
                 )
             )
     blocks.append(Heading(3, "Final weights on every composed road", "final-weights"))
@@ -676,7 +679,7 @@ def _assessment_blocks(results: Results) -> list[Block]:
         "collisions_per_step": ("8", "collisions"),
     }.items():
         blocks.append(
-            draw_figure(
+            PendingFigure(
                 f"fig{figure}_{metric.removesuffix('_per_step')}",
                 f"After the paper's figure {figure}: {name} per step ({steps} steps per "
                 "road, policy and seed) on the assessment roads, sorted by increasing length: "
@@ -684,7 +687,7 @@ def _assessment_blocks(results: Results) -> list[Block]:
                 f"primitive average (dashed grey). Points are means over {seeds} seed(s); "
                 "error bars are 95% Student t confidence intervals over seeds (none with one "
                 "seed).",
-                lambda metric=metric: assessment_plot(table, metric, lengths, mode=mode),
+                partial(assessment_plot, table, metric, lengths, mode=mode),
             )
         )
     for metric, summary in summaries.items():
@@ -821,7 +824,9 @@ def _mwal_blocks(results: Results) -> list[Block]:
         return [*blocks, Paragraph(f"MWAL's log (`mwal.parquet`): {_NOT_IN_RUN}.")]
     if table.empty:
         return [*blocks, Paragraph("`mwal.parquet` has no rows.")]
-    blocks.append(draw_figure("mwal_convergence", _mwal_caption(table), lambda: mwal_plot(table)))
+    blocks.append(
+        PendingFigure("mwal_convergence", _mwal_caption(table), partial(mwal_plot, table))
+    )
     rows = []
     for primitive, log in table.groupby("primitive"):
         first, last = log["iteration"].min(), log["iteration"].max()
@@ -935,7 +940,9 @@ def _blocks(results: Results, name: str) -> list[Block]:
     ]
 
 
-def write_report(results_dir: str | PathLike[str], *, name: str | None = None) -> Path:
+def write_report(
+    results_dir: str | PathLike[str], *, name: str | None = None, pool: TaskPool | None = None
+) -> Path:
     """Write ``report.html`` (and ``report.md``, ``figures/*.png``) for a results directory.
 
     A directory that holds a tournament's manifest (``tournament.json``: ``nature-game
@@ -961,6 +968,9 @@ def write_report(results_dir: str | PathLike[str], *, name: str | None = None) -
             ``selfplay``) wrote the tables to.
         name: what the report calls the results (default: the directory's name; ``reproduce``
             builds its results in a temporary directory and passes the final one's).
+        pool: draw the reproduce report's figures on these worker processes, all at once
+            (:func:`~analysis.reports.document.draw_pending`; ``reproduce`` passes the pool
+            of its stages); without one they are drawn here, in turn. The files are the same.
 
     Returns:
         The path of ``report.html``.
@@ -975,4 +985,5 @@ def write_report(results_dir: str | PathLike[str], *, name: str | None = None) -
     if (directory / MANIFEST).is_file():
         return write_tournament_report(directory, name=name)
     results = load_results(directory)
-    return write_document(results.directory, _blocks(results, name or results.directory.name))
+    blocks = draw_pending(_blocks(results, name or results.directory.name), pool)
+    return write_document(results.directory, blocks)

@@ -288,7 +288,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             demonstrations=args.demonstrations,
             force=args.force,
             progress=bars,
-            finish=lambda directory, name: write_report(directory, name=name),
+            finish=lambda directory, name, pool: write_report(directory, name=name, pool=pool),
         ),
     )
     print(f"wrote the run to {out} (open {out / 'report.html'})")

@@ -692,7 +692,7 @@ def reproduce(
     demonstrations: str | os.PathLike[str] | None = None,
     force: bool = False,
     progress: Progress | None = None,
-    finish: Callable[[Path, str], object] | None = None,
+    finish: Callable[[Path, str, TaskPool | None], object] | None = None,
 ) -> Path:
     """Run the whole procedure and write its results to ``out`` (see the module docstring).
 
@@ -704,10 +704,12 @@ def reproduce(
         demonstrations: learn from these demonstrations instead of recording the expert's.
         force: replace an earlier run in ``out``.
         progress: called as ``progress(stage, done, total)``.
-        finish: called as ``finish(directory, name)`` once every table and ``run.json`` are
-            written in the staging ``directory``, before the commit, so what it writes is
-            committed with the run (``name`` is the run's, ``out``'s name): the command line
-            writes the report so (:func:`analysis.reports.reproduce.write_report`).
+        finish: called as ``finish(directory, name, pool)`` once every table and ``run.json``
+            are written in the staging ``directory``, before the commit, so what it writes is
+            committed with the run (``name`` is the run's, ``out``'s name; ``pool`` the
+            stages' worker pool, ``None`` with ``jobs`` 1): the command line writes the
+            report so (:func:`analysis.reports.reproduce.write_report`, its figures drawn on
+            the pool).
 
     Returns:
         ``out``. The run is built in a staging directory and committed whole when it has
@@ -722,7 +724,7 @@ def reproduce(
     with writing(out, RUN, force=force) as output:
         tmp = output.staging
         timings: dict[str, float] = {}
-        with workers(jobs):  # one pool for the four stages (see workers)
+        with workers(jobs) as pool:  # one pool for the four stages and the report (see workers)
             started = time.perf_counter()
             frame = (
                 given if given is not None else demonstrate(settings, jobs=jobs, progress=progress)
@@ -761,21 +763,21 @@ def reproduce(
             timings["assess"] = time.perf_counter() - started
             _write_parquet(assessment, tmp / "assessment.parquet")
 
-        run = {
-            "seed": settings.seed,
-            "quick": settings == QUICK.replace(seed=settings.seed),
-            "version": __version__,
-            "settings": settings.as_dict(),
-            "jobs": jobs,
-            "primitives_from": str(primitives) if primitives is not None else None,
-            "demonstrations_from": str(demonstrations) if demonstrations is not None else None,
-            "road_lengths": {name: scenarios.get(name).length for name in COMPOSED_ROADS},
-            "stages": timings,
-        }
-        if finish is not None:
-            started = time.perf_counter()
-            (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
-            finish(tmp, output.name)  # the run's name, not the staging directory's
-            timings["report"] = time.perf_counter() - started
+            run = {
+                "seed": settings.seed,
+                "quick": settings == QUICK.replace(seed=settings.seed),
+                "version": __version__,
+                "settings": settings.as_dict(),
+                "jobs": jobs,
+                "primitives_from": str(primitives) if primitives is not None else None,
+                "demonstrations_from": str(demonstrations) if demonstrations is not None else None,
+                "road_lengths": {name: scenarios.get(name).length for name in COMPOSED_ROADS},
+                "stages": timings,
+            }
+            if finish is not None:
+                started = time.perf_counter()
+                (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
+                finish(tmp, output.name, pool)  # the run's name, not the staging directory's
+                timings["report"] = time.perf_counter() - started
         (tmp / _RUN_FILE).write_text(json.dumps(run, indent=2), encoding="utf-8")
         return output.commit()

@@ -11,7 +11,9 @@ import pytest
 from runs_support import TINY
 
 import scenarios
+from analysis.reports.reproduce import write_report
 from nature_game.base.errors import NatureGameError
+from nature_game.base.workers import TaskPool
 from nature_game.cli import main
 from nature_game.learning import demonstrations as demos
 from nature_game.learning.pipeline import QUICK, Settings, reproduce
@@ -114,11 +116,31 @@ def test_the_tables_hold_what_the_docs_say(quick_run):
     np.testing.assert_allclose(primitives.groupby(["primitive", "driver"])["lane_use"].sum(), 1)
 
 
-def test_same_seed_same_tables_with_one_or_two_jobs(tiny_run, tmp_path):
+def test_same_seed_same_tables_and_figures_with_one_or_two_jobs(tiny_run, tmp_path):
+    """Two workers change nothing: the tables, nor the report's figures drawn on the workers.
+
+    Guards a stage whose draws depend on which worker ran a task, and a figure whose bytes
+    depend on the process that drew it (the report draws them on the stages' pool).
+    """
     again = tmp_path / "jobs2"
-    reproduce(again, TINY.replace(seed=3), jobs=2)
+    pools = []
+
+    def finish(directory, name, pool):
+        pools.append(pool)
+        write_report(directory, name=name, pool=pool)
+
+    reproduce(again, TINY.replace(seed=3), jobs=2, finish=finish)
     for name in TABLES:
         pd.testing.assert_frame_equal(read(tiny_run, name), read(again, name), check_exact=True)
+    assert len(pools) == 1 and isinstance(pools[0], TaskPool)
+    serial = tmp_path / "serial"
+    shutil.copytree(tiny_run, serial)
+    write_report(serial)  # drawn here, in turn
+    drawn = sorted(path.name for path in (serial / "figures").glob("*.png"))
+    assert len(drawn) >= 5
+    assert drawn == sorted(path.name for path in (again / "figures").glob("*.png"))
+    for name in drawn:
+        assert (serial / "figures" / name).read_bytes() == (again / "figures" / name).read_bytes()
 
 
 def test_reusing_the_primitives_gives_the_same_later_stages(tiny_run, tmp_path):
