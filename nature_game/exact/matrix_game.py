@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from scipy.optimize import linprog
 
 from nature_game.base.errors import ParameterError, SolverError
 
@@ -265,6 +264,8 @@ def lp_game(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     Raises:
         ArithmeticError: where HiGHS finds no optimum or its strategies are not certified.
     """
+    from scipy.optimize import linprog  # lazy: only a game the simplex lost needs it
+
     rows, columns = payoff.shape
     low, high = float(payoff.min()), float(payoff.max())
     scale = high - low if high > low else 1.0

@@ -265,16 +265,36 @@ def _run(
     jobs: int,
     stage: str,
     progress: Progress | None,
+    costs: Sequence[float] | None = None,
 ) -> list[Any]:
-    """``function(shared, *args)`` for every ``args``, in order, on ``jobs`` processes."""
+    """``function(shared, *args)`` for every ``args``, in order, on ``jobs`` processes.
+
+    With ``costs`` (one per task, a guess of its time) the tasks are handed to the
+    workers the costliest first (Graham's LPT rule: the last task to finish is then a
+    short one), the results still in the order of ``arguments``; a task's result does not
+    depend on when it ran (its seed is its index's).
+    """
     total = len(arguments)
     if progress:
         progress(stage, 0, total)
     if jobs <= 1 or total <= 1:
         tasks: Iterator[Any] = (function(shared, *args) for args in arguments)
         return _collect(tasks, stage, total, progress)
+    order = list(range(total))
+    if costs is not None:
+        order.sort(key=lambda task: -costs[task])
     with workers(min(jobs, total)) as pool:
-        return _collect(pool.map(function, shared, arguments), stage, total, progress)
+        done = pool.map(function, shared, [arguments[task] for task in order])
+        results = _collect(done, stage, total, progress)
+    in_order: list[Any] = [None] * total
+    for task, result in zip(order, results, strict=True):
+        in_order[task] = result
+    return in_order
+
+
+def _road_costs(roads: Sequence[str]) -> list[float]:
+    """A guess of each road's task time, for :func:`_run`'s order: its number of rows."""
+    return [float(scenarios.resolve(road).length) for road in roads]
 
 
 def _collect(
@@ -502,6 +522,7 @@ def compose_roads(
         jobs=jobs,
         stage="compose",
         progress=progress,
+        costs=_road_costs(roads),
     )
     return {str(road): result for road, result in zip(roads, results, strict=True)}
 
@@ -573,6 +594,7 @@ def _per_composed_road(
         jobs=jobs,
         stage=stage,
         progress=progress,
+        costs=_road_costs(roads),
     )
     return pd.concat(frames, ignore_index=True)
 
