@@ -241,6 +241,55 @@ def test_the_step_kernel_plays_the_rules_on_named_groups():
     assert out.reward.tolist() == [-10.0, 0.0]
 
 
+def test_the_step_kernel_writes_natures_region_where_a_game_enters_it_past_row_0():
+    """Terrain control on a 6 x 2 road of two regions of 3 rows: regions not square.
+
+    Game 0 enters region 1 at row 3 under choice 1, game 1 enters region 0 again at row 0
+    (the road wraps) under choice 0, game 2 moves within region 1 (row 3 to 4). A region's
+    length is the table's third axis (3 rows), not its fourth (2 lanes), and a game enters
+    a region where its new row is a multiple of it (`new_row % length == 0`), not only at 0.
+    """
+    ints = functools.partial(np.array, dtype=np.int64)
+    regions = np.arange(24, dtype=np.float64).reshape(2, 2, 3, 2) / 24  # every cell its own
+    navigability = np.full((3, 6, 2), -1.0)  # each game's terrain, unwritten
+    groups = {
+        "state": game.State(
+            row=ints([2, 5, 3]), lane=ints([0, 1, 0]), distance=ints([[3] * 2] * 3)
+        ),
+        "actions": game.Actions(driver=ints([1, 1, 1]), spawn=ints([0, 0, 0])),  # stay
+        "tables": game.Tables(
+            next_lane=ints([0, 0, 1, 0, 1, 1]),
+            next_row=ints([1, 2, 3, 4, 5, 0]),
+            closer=ints([-1, 3, 1, 3]),  # 3 is no car
+            horizon=2,
+            threshold=0.5,
+            paved_reward=0.0,
+            unpaved_reward=-1.0,
+            collision_reward=-10.0,
+        ),
+        "terrain": game.Terrain(navigability=navigability, table=regions, choice=ints([1, 0, 1])),
+    }
+    out = game.Outcome(
+        row=ints([0] * 3),
+        lane=ints([0] * 3),
+        distance=ints([[0] * 2] * 3),
+        paved=np.zeros(3, dtype=bool),
+        collision=np.zeros(3, dtype=bool),
+        reward=np.zeros(3),
+    )
+    game.step(**groups, out=out)
+    expected = np.full((3, 6, 2), -1.0)
+    expected[0, 3:6] = regions[1, 1]  # all three rows of region 1, choice 1
+    expected[1, 0:3] = regions[0, 0]
+    np.testing.assert_array_equal(navigability, expected)
+    assert out.row.tolist() == [3, 0, 4] and out.lane.tolist() == [0, 1, 0]
+    # game 0's cell (row 3, lane 0) is 18/24, paved; game 1's (row 0, lane 1) 1/24, and game
+    # 2's, never written, -1: unpaved
+    assert out.paved.tolist() == [True, False, False]
+    assert out.reward.tolist() == [0.0, -1.0, -1.0]
+    assert not out.collision.any() and (out.distance == 3).all()
+
+
 def test_the_step_kernel_refuses_a_group_in_another_groups_place():
     """The kernel of 41 positional arguments took ``row`` for ``out_row`` without a word."""
     groups, out = three_lane_step()
