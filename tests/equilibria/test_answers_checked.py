@@ -25,7 +25,7 @@ from agents import learner
 from analysis import equilibrium
 from analysis.equilibrium import nash_conv, nash_equilibria, solve_zero_sum
 from analysis.selfplay import Match, play_matches
-from nature_game.base.errors import NatureGameError
+from nature_game.base.errors import NatureGameError, ParameterError
 from nature_game.base.matrix_game import MatrixGame
 from nature_game.cli import main
 
@@ -818,3 +818,213 @@ def test_the_strategy_check_refuses_exactly_what_is_no_distribution(rows, width,
         ]
     expected = ok.index(False) if False in ok else -1
     assert first_off_simplex(strategies, valid, STRATEGY_TOLERANCE) == expected
+
+
+# -- the refusals word for word, the limit given, and the solvers' paths --------------------
+
+
+def bimatrix(a, b) -> MatrixGame:
+    return MatrixGame(np.array([a, b], dtype=float), None, None)
+
+
+def test_an_unknown_method_is_refused_in_words_that_name_every_method():
+    with pytest.raises(ParameterError) as refused:
+        nash_equilibria(MatrixGame.zero_sum(np.eye(2)), "lp")
+    assert str(refused.value) == (
+        "method must be one of support_enumeration, vertex_enumeration, lemke_howson, not 'lp'"
+    )
+
+
+@pytest.mark.parametrize(
+    ("game", "instead"),
+    [
+        (
+            MatrixGame.zero_sum(np.array([[1.0, -1.0], [-1.0, 1.0]])),
+            "lemke_howson (one equilibrium) or lp",
+        ),
+        (bimatrix([[3, 0], [0, 2]], [[2, 0], [0, 3]]), "lemke_howson (one equilibrium)"),
+    ],
+)
+def test_the_limit_given_is_the_size_guard_itself(game, instead):
+    """A 2 x 2 game has 5 pairs of supports: taken at a limit of 5, refused at 4 (the limit
+    given, not the default), with the LP offered for a zero-sum game only."""
+    assert equilibrium.support_pairs(2, 2) == 5
+    assert nash_equilibria(game, "support_enumeration", limit=5)
+    with pytest.raises(equilibrium.GameTooLargeError) as refused:
+        nash_equilibria(game, "support_enumeration", limit=4)
+    assert str(refused.value) == (
+        "support_enumeration of this 2 x 2 game would take up to 5 pairs of supports, past the "
+        f"limit of 4: use {instead} instead"
+    )
+
+
+def yielding(*profiles):
+    """A solver that yields ``profiles`` whatever the game (planted for the method's own)."""
+
+    def solver(a, b):
+        yield from ((np.asarray(x, float), np.asarray(y, float)) for x, y in profiles)
+
+    return solver
+
+
+NAN_PROFILE = ([np.nan] * 2, [np.nan] * 3)  # no strategies at all: refused, never repaired
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(
+    ("payoffs", "instead"),
+    [
+        (np.array([[[1, 0, 2], [0, 1, 2]], [[-1, 0, -2], [0, -1, -2]]]), "lp"),
+        (np.array([[[1, 0, 2], [0, 1, 2]], [[1, 0, 2], [0, 1, 2]]]), "another method"),
+    ],
+)
+def test_a_solver_that_finds_nothing_is_refused_in_one_line(monkeypatch, method, payoffs, instead):
+    monkeypatch.setattr(equilibrium, f"_{method}", yielding())
+    game = MatrixGame(payoffs.astype(float), None, None)
+    with pytest.raises(equilibrium.EquilibriumError) as refused:
+        nash_equilibria(game, method)
+    assert str(refused.value) == (
+        f"{method} found no equilibrium of this 2 x 3 game, which has at least one: the game "
+        f"is degenerate; use {instead} instead"
+    )
+
+
+def test_lemke_howson_passes_over_a_refused_answer_for_the_next_verified_one(monkeypatch):
+    """The answer of the first path that verifies, though an earlier path's was refused."""
+    monkeypatch.setattr(equilibrium, "_lemke_howson", yielding(NAN_PROFILE, ([0, 1], [0, 1, 0])))
+    game = bimatrix([[1, 0, 0], [0, 1, 0]], [[1, 0, 0], [0, 1, 0]])
+    (found,) = nash_equilibria(game, "lemke_howson")
+    assert found.row.tolist() == [0.0, 1.0] and found.col.tolist() == [0.0, 1.0, 0.0]
+
+
+@pytest.mark.parametrize("method", ["support_enumeration", "vertex_enumeration"])
+def test_an_enumerations_answer_refused_is_refused_in_the_enumerations_name(monkeypatch, method):
+    monkeypatch.setattr(equilibrium, f"_{method}", yielding(NAN_PROFILE))
+    game = bimatrix([[1, 0, 0], [0, 1, 0]], [[1, 0, 0], [0, 1, 0]])
+    with pytest.raises(equilibrium.EquilibriumError) as refused:
+        nash_equilibria(game, method)
+    assert str(refused.value).startswith(
+        f"{method}'s answer is not an equilibrium of this 2 x 3 game (its strategies are not "
+        "probabilities"
+    )
+
+
+def test_only_the_solvers_runtime_warnings_are_silenced(monkeypatch):
+    """nashpy's and the pivots' RuntimeWarnings are silenced, nothing else a solver says."""
+
+    def solver(a, b):
+        warnings.warn("overflow in the pivots", RuntimeWarning, stacklevel=1)
+        warnings.warn("a word from the solver", UserWarning, stacklevel=1)
+        yield np.array([1.0, 0.0]), np.array([1.0, 0.0])
+
+    monkeypatch.setattr(equilibrium, "_support_enumeration", solver)
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        nash_equilibria(bimatrix([[3, 0], [0, 2]], [[2, 0], [0, 3]]), "support_enumeration")
+    assert [(w.category, str(w.message)) for w in said] == [(UserWarning, "a word from the solver")]
+
+
+def test_vertex_enumeration_finds_every_vertex_equilibrium_of_a_game_with_ties():
+    """Row payoffs ``[[2, 1], [1, 1]]``, column payoffs ``[[1, 1], [1, 2]]``: against column
+    1 both rows earn 1, and against row 0 both columns earn 1, so row 0 against column 0,
+    row 0 against column 1 and row 1 against column 1 are equilibria (and their mixtures
+    along the two ties); row 1 against column 0 is not (row 0 earns 2 there). A degenerate
+    game: its vertices meet vertices of other label counts (row 0's vertex has three labels),
+    so each pair must be found by the full cover test as well as by the look-up; and each
+    row strategy is the enumeration's own, not one completed from the column's (row 0 and
+    row 1 both answer column 1). nashpy's own vertex enumeration finds the same three."""
+    game = bimatrix([[2, 1], [1, 1]], [[1, 1], [1, 2]])
+    expected = [([1, 0], [1, 0]), ([1, 0], [0, 1]), ([0, 1], [0, 1])]
+    expected = as_set((np.array(x, float), np.array(y, float)) for x, y in expected)
+    found = nash_equilibria(game, "vertex_enumeration")
+    assert len(found) == 3 and as_set((e.row, e.col) for e in found) == expected
+    import nashpy
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        assert as_set(nashpy.Game(*game.payoffs).vertex_enumeration()) == expected
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "words"),
+    [
+        # (1, 0, 0) against (1/3, 2/3): supports of 1 and 2, among 3 equilibria
+        (
+            [[2, 1], [2, 0], [0, 2]],
+            [[1, 1], [2, 1], [2, 1]],
+            "3 equilibria found, some with supports of unequal size",
+        ),
+        # four pure equilibria: an even number, every support of size 1
+        ([[0, 1, 2], [2, 1, 2]], [[1, 2, 0], [2, 2, 2]], "4 equilibria found"),
+    ],
+)
+def test_a_degenerate_game_is_warned_about_in_words_that_say_why(a, b, words):
+    with pytest.warns(equilibrium.DegenerateGameWarning) as said:
+        nash_equilibria(bimatrix(a, b), "vertex_enumeration")
+    assert [str(w.message) for w in said] == [
+        f"the game looks degenerate ({words}): equilibria may be missing or repeated"
+    ]
+
+
+def lemke_howson_paths(game: MatrixGame) -> list[tuple[np.ndarray, np.ndarray]]:
+    scaled, _ = equilibrium._scaled(game)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return list(equilibrium._lemke_howson(*scaled))
+
+
+def test_lemke_howson_follows_a_path_from_every_label_as_nashpy_does():
+    """Row payoffs ``[[0, 0, 0], [1, 0, 0]]``, column payoffs ``[[0, 1, 0], [1, 0, 0]]`` (a
+    degenerate game: the rows tie against columns 1 and 2). From each initial dropped label
+    0 to 4 in turn the path ends where nashpy's own ``lemke_howson(initial_dropped_label=k)``
+    ends: row 0 against column 1 from labels 0, 3 and 4, row 1 against column 0 from labels
+    1 and 2 (the first pivot is on the tableau where the label is a non-basic variable: the
+    row player's for labels 0 and 1, the column player's for 2 to 4). The answer is label
+    0's."""
+    import nashpy
+
+    game = bimatrix([[0, 0, 0], [1, 0, 0]], [[0, 1, 0], [1, 0, 0]])
+    paths = lemke_howson_paths(game)
+    assert len(paths) == 5
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for label, (x, y) in enumerate(paths):
+            expected = nashpy.Game(*game.payoffs).lemke_howson(initial_dropped_label=label)
+            assert as_set([(x, y)]) == as_set([expected]), label
+    first = ([1.0, 0.0], [0.0, 1.0, 0.0])
+    assert as_set(paths[:1]) == as_set([tuple(map(np.array, first))])
+    (found,) = nash_equilibria(game, "lemke_howson")
+    assert (found.row.tolist(), found.col.tolist()) == first
+
+
+def test_lemke_howson_pivots_lexicographically_on_a_game_of_ties():
+    """The row player's payoffs all 0, the column player's ``[[0, 2], [0, 2]]``: every ratio
+    of the pivoting ties, and only the lexicographic rule on both tableaux finds the path
+    (without it the pivots lose the basis, NaN, and nothing verifies). Column 1 is dominant;
+    every row answers it: the path from label 0 ends at row 0 against column 1."""
+    game = bimatrix([[0, 0], [0, 0]], [[0, 2], [0, 2]])
+    (found,) = nash_equilibria(game, "lemke_howson")
+    assert found.row.tolist() == [1.0, 0.0] and found.col.tolist() == [0.0, 1.0]
+
+
+def test_lemke_howson_goes_on_to_the_next_label_after_a_path_that_raises(monkeypatch):
+    """nashpy raises on some degenerate games (``could not find dropped label``): that path
+    yields nothing and the next label's is taken, here label 1's of the battle of the sexes."""
+    import nashpy
+    import nashpy.linalg
+
+    made = []
+    create = nashpy.linalg.create_col_tableau
+
+    def failing_first(payoffs, lexicographic=False):
+        made.append(1)
+        if len(made) == 1:
+            raise ValueError("could not find dropped label")
+        return create(payoffs, lexicographic)
+
+    monkeypatch.setattr(nashpy.linalg, "create_col_tableau", failing_first)
+    game = bimatrix([[3, 0], [0, 2]], [[2, 0], [0, 3]])
+    paths = lemke_howson_paths(game)
+    assert len(made) == 4 and len(paths) == 3  # label 0's path raised; labels 1 to 3 ran
+    expected = nashpy.Game(*equilibrium._scaled(game)[0]).lemke_howson(initial_dropped_label=1)
+    assert as_set(paths[:1]) == as_set([expected])
