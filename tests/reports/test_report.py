@@ -394,21 +394,19 @@ def test_final_weights_table_matches_the_data(full_run):
         ("run", "Run metadata (run.json): not in this run."),
     ],
 )
-def test_a_missing_table_is_said_in_one_line(tmp_path, missing, line):
+def test_a_missing_table_is_said_in_one_line(tmp_path, missing, line, figures_not_drawn):
     plt.close("all")
     directory = write_tables(tmp_path / "results", skip=(missing,))
     page = read_page(write_report(directory))
     assert page.heading_texts("h2") == SECTIONS
     assert line in page.all_text()
     assert page.all_text().count("not in this run") == 1
-    assert len(page.images) == 8 - LOST.get(missing, 0)
-    for image in page.images:
-        assert_real_image(decode_image(image["src"]))
+    assert len(page.images) == len(figures_not_drawn) == 8 - LOST.get(missing, 0)
     assert line.replace("(", "(`").replace(")", "`)") in (directory / "report.md").read_text()
     assert plt.get_fignums() == []
 
 
-def test_a_missing_figure_road_is_said(tmp_path):
+def test_a_missing_figure_road_is_said(tmp_path, figures_not_drawn):
     directory = write_tables(tmp_path / "results")
     for name in ("composition", "composites"):
         table = pd.read_parquet(directory / f"{name}.parquet")
@@ -494,7 +492,7 @@ def test_the_settings_are_a_table_by_stage(tmp_path):
     assert "settings" not in metadata.index and metadata["seed"] == "7"
 
 
-def test_the_composites_are_named_by_their_mode(tmp_path):
+def test_the_composites_are_named_by_their_mode(tmp_path, figures_not_drawn):
     """The report never said which mode the composite used; beside a composite of the other
     mode, each is named by its mode, and the primitive average leaves both out."""
     directory = write_tables(tmp_path / "results")
@@ -598,7 +596,7 @@ def test_with_a_learning_nature_the_report_shows_the_weights_the_composite_plays
     assert similar.loc["fig5 regions 0 and 2", "estimate"] == "0.6000"
 
 
-def test_a_run_with_one_composite_says_only_its_mode(tmp_path):
+def test_a_run_with_one_composite_says_only_its_mode(tmp_path, figures_not_drawn):
     directory = write_tables(tmp_path / "results", skip=("primitives", "mwal"))
     # a run from before the regions setting composed every region alone
     text = read_page(write_report(with_settings(directory, without=("regions",)))).all_text()
@@ -739,7 +737,7 @@ def test_report_error_is_a_value_error_and_a_nature_game_error():
     assert issubclass(ReportError, ValueError) and issubclass(ReportError, NatureGameError)
 
 
-def test_a_failed_write_keeps_the_previous_report(tmp_path, monkeypatch):
+def test_a_failed_write_keeps_the_previous_report(tmp_path, monkeypatch, figures_not_drawn):
     directory = write_tables(tmp_path / "results", skip=("assessment", "composition"))
     previous = "<!DOCTYPE html><p>the previous report</p>"
     (directory / "report.html").write_text(previous, encoding="utf-8")
@@ -1239,7 +1237,7 @@ def test_a_learning_natures_weights_are_drawn_and_a_fixed_nature_needs_none(tmp_
     assert "Nature's weights" not in text and "composition_nature" not in text
 
 
-def test_the_exploitability_table_shows_each_policys_difference(tmp_path):
+def test_the_exploitability_table_shows_each_policys_difference(tmp_path, figures_not_drawn):
     directory = write_tables(tmp_path / "results", skip=("primitives", "mwal"))
     rows = [
         ("a", policy, budget, 0.9, -0.1, -0.1 - gap, gap, 1e-7, gap, high)

@@ -346,7 +346,7 @@ def test_the_strategy_figures_show_seed_0_against_the_first_entrants(payoffs):
         assert f"{caption} (seed 0)" in markdown
 
 
-def test_the_report_takes_a_name(road, tmp_path):
+def test_the_report_takes_a_name(road, tmp_path, figures_not_drawn):
     copy = copy_of(road, tmp_path)
     assert write_report(copy, name="the final one") == copy / "report.html"
     assert "The tournament in `the final one`" in (copy / "report.md").read_text(encoding="utf-8")
