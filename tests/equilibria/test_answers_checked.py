@@ -999,12 +999,22 @@ def test_lemke_howson_follows_a_path_from_every_label_as_nashpy_does():
 
 def test_lemke_howson_pivots_lexicographically_on_a_game_of_ties():
     """The row player's payoffs all 0, the column player's ``[[0, 2], [0, 2]]``: every ratio
-    of the pivoting ties, and only the lexicographic rule on both tableaux finds the path
-    (without it the pivots lose the basis, NaN, and nothing verifies). Column 1 is dominant;
-    every row answers it: the path from label 0 ends at row 0 against column 1."""
+    of the pivoting ties. Column 1 is dominant and every row answers it; with the
+    lexicographic rule on both tableaux the path from label 0 ends at row 0 against column 1,
+    as nashpy's ``lemke_howson(initial_dropped_label=0)`` does. Without it on the row
+    player's tableau the pivots lose the basis (NaN) and nothing verifies; without it on the
+    column player's the path ends at no vertex (a column strategy of three entries, NaN),
+    which only the verification's repair makes an equilibrium, ``(1/2, 1/2)`` against
+    column 1."""
+    import nashpy
+
     game = bimatrix([[0, 0], [0, 0]], [[0, 2], [0, 2]])
     (found,) = nash_equilibria(game, "lemke_howson")
     assert found.row.tolist() == [1.0, 0.0] and found.col.tolist() == [0.0, 1.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        x, y = nashpy.Game(*game.payoffs).lemke_howson(initial_dropped_label=0)
+    assert x.tolist() == [1.0, 0.0] and y.tolist() == [0.0, 1.0]
 
 
 def test_lemke_howson_goes_on_to_the_next_label_after_a_path_that_raises(monkeypatch):
