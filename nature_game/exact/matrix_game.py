@@ -208,6 +208,27 @@ def _column_strategy(
 
 
 @njit(cache=True, nogil=True)
+def _solve_state(
+    payoff: np.ndarray,
+    rows: int,
+    columns: int,
+    tableau: np.ndarray,
+    basis: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    strategies: bool,
+) -> float:
+    """:func:`_solve_game`, and with ``strategies`` :func:`_column_strategy` into ``y``.
+
+    NaN where the simplex failed at either (the caller solves the game otherwise).
+    """
+    value = _solve_game(payoff, rows, columns, tableau, basis, x)
+    if np.isnan(value) or not strategies:
+        return value
+    return value if _column_strategy(tableau, basis, payoff, rows, columns, value, y) else np.nan
+
+
+@njit(cache=True, nogil=True)
 def _unique_lines(
     payoff: np.ndarray, rows: int, columns: int, kept: np.ndarray, by_rows: bool
 ) -> int:
@@ -322,8 +343,8 @@ def matrix_game_value(payoff: np.ndarray) -> tuple[float, np.ndarray, np.ndarray
     tableau = np.empty((rows + 1, columns + rows + 1))
     basis = np.empty(rows, dtype=np.int64)
     x, y = np.empty(rows), np.empty(columns)
-    value = _solve_game(payoff, rows, columns, tableau, basis, x)
-    if not np.isnan(value) and _column_strategy(tableau, basis, payoff, rows, columns, value, y):
+    value = _solve_state(payoff, rows, columns, tableau, basis, x, y, True)
+    if not np.isnan(value):
         return float(value), x, y
     try:
         return lp_game(payoff)

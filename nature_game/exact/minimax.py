@@ -73,12 +73,7 @@ from nature_game.exact.best_response import (
     _gamma,
     _NatureMDP,
 )
-from nature_game.exact.matrix_game import (
-    _column_strategy,
-    _solve_game,
-    _unique_lines,
-    lp_game,
-)
+from nature_game.exact.matrix_game import _solve_state, _unique_lines, lp_game
 from nature_game.exact.model import (
     DEFAULT_MAX_STATES,
     ExactModel,
@@ -171,12 +166,10 @@ def _shapley_sweep(
         columns = _shapley_game(
             s, source, next_cell, successors, reward, budget, gamma, payoff, legal
         )
-        new = _solve_game(payoff, N_ACTIONS, columns, tableau, basis, x)
+        new = _solve_state(payoff, N_ACTIONS, columns, tableau, basis, x, y, record)
         if np.isnan(new):
             return largest, p
         if record:
-            if not _column_strategy(tableau, basis, payoff, N_ACTIONS, columns, new, y):
-                return largest, p
             _store_shapley(s, x, y, legal[:columns], driver, nature)
         largest = max(largest, abs(new - source[s]))
         target[s] = new
@@ -509,12 +502,10 @@ def _restricted_sweep(
         )
         unique = _unique_lines(payoff, rows, columns, kept_rows, True)
         distinct = _unique_lines(payoff, unique, columns, kept_columns, False)
-        new = _solve_game(payoff, unique, distinct, tableau, basis, x)
+        new = _solve_state(payoff, unique, distinct, tableau, basis, x, y, record)
         if np.isnan(new):
             return largest, p
         if record:
-            if not _column_strategy(tableau, basis, payoff, unique, distinct, new, y):
-                return largest, p
             for i in range(rows):
                 driver_weights[s, i] = 0.0
             for t in range(unique):
