@@ -53,8 +53,9 @@ class SolverError(NatureGameError, ArithmeticError):
     """An exact solver that could not answer: its own check failed (rounding, not a guess).
 
     Raised where a computation on a valid input stops rather than give an answer it cannot
-    stand behind (the simplex of a state's matrix game that lost its pivot row to rounding,
-    say); the message says where. Not bad input, but said in one line all the same.
+    stand behind (a state's matrix game that neither the compiled simplex nor HiGHS could
+    solve with a certified answer, say); the message says where. Not bad input, but said
+    in one line all the same.
     """
 
 

@@ -329,7 +329,7 @@ def _iterate(
     def checked(source: np.ndarray, target: np.ndarray, record: bool) -> float:
         try:
             return sweep(source, target, record)
-        except ArithmeticError as err:  # the compiled simplex's own check, or a division
+        except ArithmeticError as err:  # lp_game's: HiGHS too gave no certified answer
             raise SolverError(
                 f"the exact solver stopped in sweep {sweeps + 1}: {err}; a state's matrix "
                 "game defeated both the simplex and HiGHS, and no answer is given"
